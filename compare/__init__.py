@@ -1,0 +1,1 @@
+"""Side-by-side comparison of fem_core and Exudyn: CLI, tables, figures, report, baselines."""

@@ -1,0 +1,354 @@
+"""Link assembly, joints and the configuration-dependent reduction q_full = T(phi2) q_r.
+
+Each moving link is assembled in its own rigid-body frame (x along the link, origin at its
+reference point O12, O23 or O41) from the elements of :mod:`fem_core.elements`; a rigid link is
+one :class:`~fem_core.elements.RigidLinkElement`. The joints of FORMULATION.md section 4 (paper
+Table 1) are linear constraints A(phi2) q_full = 0:
+
+* O12, crank clamped to the shaft: u = v = theta = 0 at the crank root;
+* O41, rocker pinned to ground: u = v = 0 at the rocker root;
+* O23: d3(0) = C1 d2(L2), C1 = R(phi2 - phi3);
+* O34: d4(L4) = C2 d3(L3), C2 = R(phi3 - phi4);
+
+with d = (u, v) in each link's frame and R(a) = [[cos a, -sin a], [sin a, cos a]]. Nine of the
+link DOFs are chosen as dependent (the paper's choice for flexible links: the crank root, the
+rocker root, the coupler's O23 translations and the rocker's O34 translations) and eliminated:
+q_full = T q_r with T = [I; S] (rows permuted), S = -A_d^-1 A_i. Because A depends on phi2 only
+through cos and sin of a1 = phi2 - phi3 and a2 = phi3 - phi4, T, dT/dphi2 and d2T/dphi2^2 follow in
+closed form from the normalised kinematics (eq. 17-19, 22 and Appendix A.3 of the paper).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .elements import (
+    DEFAULT_ELEMENT,
+    BeamElement,
+    ElementMatrices,
+    RigidLinkElement,
+    Section,
+    get_element,
+)
+from .kinematics import kinematics
+from .mechanism import LINK_NAMES, Mechanism
+
+_RIGID = RigidLinkElement()
+_J = np.array([[0.0, -1.0], [1.0, 0.0]])  # R(a) = cos a I + sin a J
+
+
+@dataclass(frozen=True)
+class PointMass:
+    """A concentrated mass carried by a link at link coordinate ``x``."""
+
+    x: float
+    mass: float
+
+
+class LinkModel:
+    """One link assembled in its moving frame: the link matrices of the paper's eq. (13).
+
+    Attributes
+    ----------
+    name : str
+        "crank", "coupler" or "rocker".
+    matrices : ElementMatrices
+        Assembled M, G, K, K_d0, K_d1, K_d2 over the link DOFs (point masses included in M, G).
+    n_dof : int
+    """
+
+    def __init__(self, name: str, link, element: BeamElement, point_masses=()):
+        self.name = name
+        self.link = link
+        self.length = link.length
+        self.element = _RIGID if link.rigid else element
+        self.n_elements = 1 if link.rigid else link.elements
+        self.section = Section.of(link)
+        el = self.element
+        n_nodes_el = len(el.node_positions)
+        dofs_node = len(el.dofs_per_node[0])
+        self._element_length = self.length / self.n_elements
+        if link.rigid:
+            self.n_dof = el.n_dof
+            self._element_dofs = [np.arange(el.n_dof)]
+        else:
+            n_link_nodes = self.n_elements * (n_nodes_el - 1) + 1
+            self.n_dof = n_link_nodes * dofs_node
+            self._element_dofs = [
+                np.arange(e * (n_nodes_el - 1) * dofs_node, (e * (n_nodes_el - 1) + n_nodes_el) * dofs_node)
+                for e in range(self.n_elements)
+            ]
+        self.node_x = self._node_coordinates()
+        mats = [np.zeros((self.n_dof, self.n_dof)) for _ in range(6)]
+        for e, dofs in enumerate(self._element_dofs):
+            em = el.matrices(self._element_length, self.section, x_offset=e * self._element_length)
+            for total, part in zip(mats, em.as_tuple(), strict=True):
+                total[np.ix_(dofs, dofs)] += part
+        self.point_masses = tuple(point_masses)
+        for pm in self.point_masses:
+            n_u, n_v = self.translation(pm.x)
+            mats[0] += pm.mass * (np.outer(n_u, n_u) + np.outer(n_v, n_v))
+            mats[1] += pm.mass * (np.outer(n_v, n_u) - np.outer(n_u, n_v))
+        self.matrices = ElementMatrices(*mats)
+
+    def _node_coordinates(self) -> np.ndarray:
+        if self.link.rigid:
+            return np.array([0.0, self.length])
+        pos = np.asarray(self.element.node_positions)
+        xs = [e * self._element_length + pos[:-1] * self._element_length for e in range(self.n_elements)]
+        return np.concatenate(xs + [[self.length]])
+
+    def shape_functions(self, x) -> tuple[np.ndarray, ...]:
+        """(u, u_x, v, v_x, v_xx) rows over the link DOFs at link coordinates ``x``:
+        each of shape (len(x), n_dof)."""
+        x = np.atleast_1d(np.asarray(x, dtype=float))
+        le = self._element_length
+        out = [np.zeros((x.size, self.n_dof)) for _ in range(5)]
+        e_idx = np.clip((x / le).astype(int), 0, self.n_elements - 1)
+        for e in np.unique(e_idx):
+            pts = np.nonzero(e_idx == e)[0]
+            sf = self.element.shape_functions((x[pts] - e * le) / le, le)
+            dofs = self._element_dofs[e]
+            for target, part in zip(out, (sf.u, sf.u_x, sf.v, sf.v_x, sf.v_xx), strict=True):
+                target[np.ix_(pts, dofs)] = part
+        return tuple(out)
+
+    def translation(self, x: float) -> np.ndarray:
+        """(2, n_dof): the rows giving (u, v) at link coordinate x."""
+        u, _, v, _, _ = self.shape_functions([x])
+        return np.vstack([u[0], v[0]])
+
+    def rotation(self, x: float) -> np.ndarray:
+        """(n_dof,): the row giving theta = dv/dx at link coordinate x."""
+        return self.shape_functions([x])[3][0]
+
+    def kinetic_energy_mass(self) -> np.ndarray:
+        """The mass matrix used for kinetic-energy shares (the link's M, point masses included)."""
+        return self.matrices.mass
+
+
+class ReducedSystem:
+    """The mechanism's elastic model in independent coordinates, for any crank angle.
+
+    Parameters
+    ----------
+    mech : Mechanism
+    element : str
+        Name of a registered element formulation (see :func:`fem_core.elements.element_names`).
+    pin_mass_carriers : (str, str)
+        Which link carries each pin mass in the model: O23 by "crank" or "coupler", O34 by
+        "coupler" or "rocker". The physics must not depend on it (a test checks that).
+
+    Attributes
+    ----------
+    links : tuple of LinkModel
+    n_full, n : int
+        Number of link DOFs and of independent DOFs q_r.
+    link_slices : dict
+        Slice of each link's DOFs in q_full.
+    """
+
+    def __init__(self, mech: Mechanism, element: str = DEFAULT_ELEMENT, pin_mass_carriers=("crank", "coupler")):
+        self.mechanism = mech
+        self.element_name = element
+        el = get_element(element)
+        carriers_o23, carriers_o34 = pin_mass_carriers
+        if carriers_o23 not in ("crank", "coupler") or carriers_o34 not in ("coupler", "rocker"):
+            raise ValueError(f"pin_mass_carriers = {pin_mass_carriers!r}")
+        masses = {name: [] for name in LINK_NAMES}
+        pm = mech.pin_masses
+        if pm.crank_coupler > 0.0:
+            x = mech.crank.length if carriers_o23 == "crank" else 0.0
+            masses[carriers_o23].append(PointMass(x, pm.crank_coupler))
+        if pm.coupler_rocker > 0.0:
+            x = mech.coupler.length if carriers_o34 == "coupler" else mech.rocker.length
+            masses[carriers_o34].append(PointMass(x, pm.coupler_rocker))
+        self.links = tuple(LinkModel(name, getattr(mech, name), el, masses[name]) for name in LINK_NAMES)
+        sizes = [lm.n_dof for lm in self.links]
+        starts = np.concatenate([[0], np.cumsum(sizes)])
+        self.n_full = int(starts[-1])
+        self.link_slices = {lm.name: slice(int(starts[i]), int(starts[i + 1])) for i, lm in enumerate(self.links)}
+        self._build_constraints()
+
+    # ------------------------------------------------------------------ constraints
+    def _build_constraints(self):
+        crank, coupler, rocker = self.links
+        sl = self.link_slices
+        n = self.n_full
+        # A(phi) = A0 + cos a1 Ac1 + sin a1 As1 + cos a2 Ac2 + sin a2 As2
+        parts = np.zeros((5, 9, n))
+        a0, ac1, as1, ac2, as2 = parts
+        a0[0:2, sl["crank"]] = crank.translation(0.0)
+        a0[2, sl["crank"]] = crank.rotation(0.0)
+        a0[3:5, sl["rocker"]] = rocker.translation(0.0)
+        a0[5:7, sl["coupler"]] = coupler.translation(0.0)
+        e2 = crank.translation(crank.length)
+        ac1[5:7, sl["crank"]] = -e2
+        as1[5:7, sl["crank"]] = -_J @ e2
+        a0[7:9, sl["rocker"]] = rocker.translation(rocker.length)
+        e3 = coupler.translation(coupler.length)
+        ac2[7:9, sl["coupler"]] = -e3
+        as2[7:9, sl["coupler"]] = -_J @ e3
+        # Shape functions evaluated at nodes carry round-off in the non-nodal columns.
+        parts[np.abs(parts) < 1e-12 * np.max(np.abs(parts))] = 0.0
+        self._constraint_parts = parts
+
+        def columns(link_name, rows):
+            block = parts[:, rows, sl[link_name]]
+            nonzero = np.nonzero(np.any(np.abs(block) > 0.0, axis=(0, 1)))[0]
+            return [sl[link_name].start + int(i) for i in nonzero]
+
+        dependent = []
+
+        def take(cols):
+            dependent.extend(c for c in cols if c not in dependent)
+
+        take(columns("crank", slice(0, 3)))  # O12
+        take(columns("rocker", slice(3, 5)))  # O41
+        take(columns("coupler", slice(5, 7)))  # O23: coupler side follows the crank
+        if not rocker.link.rigid:  # O34: rocker side follows the coupler
+            take(columns("rocker", slice(7, 9)))
+        elif not coupler.link.rigid:  # rigid rocker: coupler end follows its rotation
+            take(columns("coupler", slice(7, 9)))
+        else:  # both rigid: their rotations are dependent
+            take([sl["coupler"].start + 2, sl["rocker"].start + 2])
+        if len(dependent) != 9:
+            raise RuntimeError(f"joint elimination chose {len(dependent)} dependent DOFs, expected 9")
+        self.dependent = np.array(dependent)
+        mask = np.ones(n, dtype=bool)
+        mask[self.dependent] = False
+        self.independent = np.nonzero(mask)[0]
+        self.n = self.independent.size
+        # Check A_d stays invertible around the cycle (it is constant for flexible links).
+        phi = np.linspace(0.0, 2 * np.pi, 73)
+        ad = self._constraint_matrix(phi)[0][..., self.dependent]
+        sv = np.linalg.svd(ad, compute_uv=False)
+        if np.min(sv[:, -1] / sv[:, 0]) < 1e-9:
+            raise RuntimeError("joint elimination is singular at some crank angle")
+
+    def _angle_coefficients(self, phi2, order: int):
+        """Coefficients c_k(phi2) (and their phi2-derivatives up to ``order``) of the five
+        constraint parts, shape (order + 1, 5, N)."""
+        kin = kinematics(self.mechanism, phi2)
+        a1 = kin.phi2 - kin.phi3
+        a2 = kin.phi3 - kin.phi4
+        d1, d2 = 1.0 - kin.w3, kin.w3 - kin.w4
+        dd1, dd2 = -kin.g3, kin.g3 - kin.g4
+        c1, s1, c2, s2 = np.cos(a1), np.sin(a1), np.cos(a2), np.sin(a2)
+        one, zero = np.ones_like(a1), np.zeros_like(a1)
+        coef = [np.stack([one, c1, s1, c2, s2])]
+        if order >= 1:
+            coef.append(np.stack([zero, -s1 * d1, c1 * d1, -s2 * d2, c2 * d2]))
+        if order >= 2:
+            coef.append(
+                np.stack(
+                    [
+                        zero,
+                        -c1 * d1**2 - s1 * dd1,
+                        -s1 * d1**2 + c1 * dd1,
+                        -c2 * d2**2 - s2 * dd2,
+                        -s2 * d2**2 + c2 * dd2,
+                    ]
+                )
+            )
+        return np.array(coef), kin
+
+    def _constraint_matrix(self, phi2, order: int = 0):
+        phi2 = np.atleast_1d(np.asarray(phi2, dtype=float))
+        coef, _ = self._angle_coefficients(phi2, order)
+        return np.einsum("dkn,kij->dnij", coef, self._constraint_parts)
+
+    def dependent_map(self, phi2, order: int = 0) -> list[np.ndarray]:
+        """S(phi2) and its phi2-derivatives: the dependent DOFs are q_d = S q_r.
+
+        Returns a list of ``order + 1`` arrays of shape (N, 9, n): S, dS/dphi2, d2S/dphi2^2.
+        The independent rows of T are the identity, so T' and T'' are S' and S'' in the
+        dependent rows and zero elsewhere.
+        """
+        a = self._constraint_matrix(phi2, order)
+        dep, ind = self.dependent, self.independent
+        ad, ai = a[..., dep], a[..., ind]
+        s = -np.linalg.solve(ad[0], ai[0])
+        out = [s]
+        if order >= 1:
+            s1 = -np.linalg.solve(ad[0], ad[1] @ s + ai[1])
+            out.append(s1)
+        if order >= 2:
+            s2 = -np.linalg.solve(ad[0], ad[2] @ s + 2.0 * ad[1] @ s1 + ai[2])
+            out.append(s2)
+        return out
+
+    def transformation(self, phi2, order: int = 0) -> list[np.ndarray]:
+        """Dense T(phi2) (and derivatives) of shape (N, n_full, n): q_full = T q_r."""
+        maps = self.dependent_map(phi2, order)
+        out = []
+        for k, s in enumerate(maps):
+            t = np.zeros((s.shape[0], self.n_full, self.n))
+            if k == 0:
+                t[:, self.independent, np.arange(self.n)] = 1.0
+            t[:, self.dependent, :] = s
+            out.append(t)
+        return out
+
+    # ------------------------------------------------------------------ link matrices
+    def full_matrix(self, which: str) -> np.ndarray:
+        """Block-diagonal link matrix over q_full: 'mass', 'gyroscopic', 'stiffness',
+        'geometric_force', 'geometric_acceleration' or 'geometric_centrifugal'."""
+        out = np.zeros((self.n_full, self.n_full))
+        for lm in self.links:
+            s = self.link_slices[lm.name]
+            out[s, s] = getattr(lm.matrices, which)
+        return out
+
+    def project(self, full: np.ndarray, left, right) -> np.ndarray:
+        """T_L^T X T_R for a constant full matrix X (n_full x n_full) or a batch (N, ...).
+
+        ``left`` and ``right`` are (S, with_identity): with_identity is True for T itself and
+        False for its derivatives (which vanish on the independent rows).
+        """
+        ind, dep = self.independent, self.dependent
+        s_l, id_l = left
+        s_r, id_r = right
+        x_dd = full[..., dep[:, None], dep]
+        out = np.swapaxes(s_l, -1, -2) @ x_dd @ s_r
+        if id_r:
+            out = out + np.swapaxes(s_l, -1, -2) @ full[..., dep[:, None], ind]
+        if id_l:
+            out = out + full[..., ind[:, None], dep] @ s_r
+        if id_l and id_r:
+            out = out + full[..., ind[:, None], ind]
+        return out
+
+    def reduced(self, which: str, phi2) -> np.ndarray:
+        """T^T X T for one of the link matrices, batched over ``phi2``: (N, n, n)."""
+        (s,) = self.dependent_map(phi2, 0)
+        return self.project(self.full_matrix(which), (s, True), (s, True))
+
+    def mass(self, phi2) -> np.ndarray:
+        """Reduced mass matrix M_r(phi2) = T^T M T, shape (N, n, n)."""
+        return self.reduced("mass", phi2)
+
+    def stiffness(self, phi2) -> np.ndarray:
+        """Reduced structural stiffness K_r(phi2) = T^T K T, shape (N, n, n)."""
+        return self.reduced("stiffness", phi2)
+
+    def full_vectors(self, q_r: np.ndarray, phi2) -> np.ndarray:
+        """q_full = T(phi2) q_r for q_r of shape (N, n) or (N, n, k)."""
+        (s,) = self.dependent_map(phi2, 0)
+        q_r = np.asarray(q_r)
+        squeeze = q_r.ndim == 2
+        if squeeze:
+            q_r = q_r[..., None]
+        out = np.zeros((q_r.shape[0], self.n_full, q_r.shape[2]))
+        out[:, self.independent] = q_r
+        out[:, self.dependent] = s @ q_r
+        return out[..., 0] if squeeze else out
+
+    def describe(self) -> str:
+        parts = [
+            f"{lm.name}: {'rigid' if lm.link.rigid else f'{lm.n_elements} x {lm.element.name}'} ({lm.n_dof} DOF)"
+            for lm in self.links
+        ]
+        return f"{self.mechanism.name}: " + ", ".join(parts) + f"; {self.n} independent DOF"

@@ -1,0 +1,285 @@
+"""Beam element formulations, chosen by name from a registry.
+
+An element declares its nodes (positions as fractions of the element length), its DOF layout
+and its shape functions; :meth:`BeamElement.matrices` integrates the element matrices of
+FORMULATION.md section 3 from those shape functions by Gauss-Legendre quadrature, exact for
+polynomial shape functions. Assembly lives in :mod:`fem_core.assembly` and knows nothing about
+the element beyond this interface, so a new formulation is one class here plus one
+:func:`register_element` call.
+
+Shipped formulations:
+
+``yu-cleghorn-3node``
+    The paper's element: nodes at 0, l/2, l with (u, v, theta = dv/dx) each; quadratic axial,
+    quintic lateral shape functions, 9 DOF (paper Appendix A).
+``hermite-2node``
+    The classical element: nodes at 0, l; linear axial, cubic Hermite lateral, 6 DOF.
+
+Both are instances of :class:`NodalPolynomialElement`; :class:`RigidLinkElement` is the
+zero-strain element that represents a link declared ``rigid`` (not in the registry: it is chosen
+by the link's ``rigid`` flag, not by the user's element name).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import FourbarInputError
+
+
+@dataclass(frozen=True)
+class Section:
+    """Section properties of a link: rho A (kg/m), E A (N), E I (N m^2)."""
+
+    mass_per_length: float
+    axial_stiffness: float
+    bending_stiffness: float
+
+    @classmethod
+    def of(cls, link) -> Section:
+        return cls(link.mass_per_length, link.axial_stiffness, link.bending_stiffness)
+
+
+@dataclass(frozen=True)
+class ShapeFunctions:
+    """Shape functions at points along an element, each of shape (n_points, n_dof).
+
+    ``u`` = N_u B_u and ``v`` = N_v B_v in the paper's notation; derivatives are with respect to
+    the physical coordinate x (not the normalised one).
+    """
+
+    u: np.ndarray
+    u_x: np.ndarray
+    v: np.ndarray
+    v_x: np.ndarray
+    v_xx: np.ndarray
+
+
+@dataclass(frozen=True)
+class ElementMatrices:
+    """Element matrices of FORMULATION.md section 2-3 (all n_dof x n_dof).
+
+    mass : M_e = int rhoA (N_u^T N_u + N_v^T N_v)
+    gyroscopic : G_e = int rhoA (N_v^T N_u - N_u^T N_v)  (skew; qdot^T G q = int rhoA (u vdot - v udot))
+    stiffness : K_e = int EA N_u,x^T N_u,x + EI N_v,xx^T N_v,xx
+    geometric_force : K_d0 = int N_v,x^T N_v,x
+    geometric_acceleration : K_d1 = int rhoA x N_v,x^T N_v,x
+    geometric_centrifugal : K_d2 = 1/2 int rhoA x^2 N_v,x^T N_v,x
+    (x is the link coordinate: element offset plus local coordinate.)
+    """
+
+    mass: np.ndarray
+    gyroscopic: np.ndarray
+    stiffness: np.ndarray
+    geometric_force: np.ndarray
+    geometric_acceleration: np.ndarray
+    geometric_centrifugal: np.ndarray
+
+    def as_tuple(self):
+        return (
+            self.mass,
+            self.gyroscopic,
+            self.stiffness,
+            self.geometric_force,
+            self.geometric_acceleration,
+            self.geometric_centrifugal,
+        )
+
+
+class BeamElement(ABC):
+    """Interface of a planar beam element for axial (u) and lateral (v) deformation.
+
+    Subclasses set ``name``, ``description``, ``node_positions`` (fractions of the element
+    length, first 0 and last 1; a node at 0 and at 1 is required because links connect there),
+    ``dofs_per_node`` (names, one tuple per node) and ``quadrature_points``, and implement
+    :meth:`shape_functions`. The element DOF vector lists the DOFs node by node.
+    """
+
+    name: str = ""
+    description: str = ""
+    node_positions: tuple[float, ...] = ()
+    dofs_per_node: tuple[tuple[str, ...], ...] = ()
+    quadrature_points: int = 8
+
+    @property
+    def n_dof(self) -> int:
+        return sum(len(d) for d in self.dofs_per_node)
+
+    @property
+    def dof_labels(self) -> list[tuple[int, str]]:
+        """(node index, DOF name) for each element DOF, in element order."""
+        return [(i, name) for i, names in enumerate(self.dofs_per_node) for name in names]
+
+    @abstractmethod
+    def shape_functions(self, s: np.ndarray, length: float) -> ShapeFunctions:
+        """Shape functions at normalised positions ``s`` in [0, 1] (x = s * length)."""
+
+    def matrices(self, length: float, section: Section, x_offset: float = 0.0) -> ElementMatrices:
+        """Element matrices for an element of ``length`` starting at link coordinate ``x_offset``.
+
+        Gauss-Legendre with ``quadrature_points`` points; exact when the integrands are
+        polynomials of degree below ``2 * quadrature_points``.
+        """
+        gauss_s, gauss_w = np.polynomial.legendre.leggauss(self.quadrature_points)
+        s = 0.5 * (gauss_s + 1.0)
+        w = 0.5 * gauss_w * length
+        sf = self.shape_functions(s, length)
+        x = x_offset + s * length
+        rho_a, ea, ei = section.mass_per_length, section.axial_stiffness, section.bending_stiffness
+
+        def integral(a, b, weight):
+            return np.einsum("p,pi,pj->ij", w * weight, a, b)
+
+        ones = np.ones_like(s)
+        vx_vx = (sf.v_x, sf.v_x)
+        return ElementMatrices(
+            mass=integral(sf.u, sf.u, rho_a * ones) + integral(sf.v, sf.v, rho_a * ones),
+            gyroscopic=integral(sf.v, sf.u, rho_a * ones) - integral(sf.u, sf.v, rho_a * ones),
+            stiffness=integral(sf.u_x, sf.u_x, ea * ones) + integral(sf.v_xx, sf.v_xx, ei * ones),
+            geometric_force=integral(*vx_vx, ones),
+            geometric_acceleration=integral(*vx_vx, rho_a * x),
+            geometric_centrifugal=integral(*vx_vx, 0.5 * rho_a * x**2),
+        )
+
+
+class NodalPolynomialElement(BeamElement):
+    """A nodal element with polynomial shape functions (the paper's Appendix A construction).
+
+    With n nodes carrying (u, v, theta = dv/dx): the axial polynomial has degree n - 1 and
+    interpolates u at the nodes; the lateral polynomial has degree 2n - 1 and interpolates v and
+    theta at the nodes. The coefficient matrices D_u and D_v are the inverses of the matrices that
+    evaluate the monomials (and v's slope) at the nodes, in the normalised coordinate s = x / l
+    for conditioning.
+    """
+
+    def __init__(self, name: str, node_positions, description: str = ""):
+        self.name = name
+        self.description = description
+        self.node_positions = tuple(float(p) for p in node_positions)
+        if self.node_positions[0] != 0.0 or self.node_positions[-1] != 1.0:
+            raise ValueError("the first node must be at 0 and the last at 1")
+        n = len(self.node_positions)
+        self.dofs_per_node = tuple(("u", "v", "theta") for _ in range(n))
+        self._n_nodes = n
+        # The highest integrand degree is 2 (2n - 1) (lateral mass; K_d2 has the same):
+        # 2n Gauss points integrate degree 4n - 1 exactly.
+        self.quadrature_points = 2 * n
+        nodes = np.array(self.node_positions)
+        axial_degree, lateral_degree = n - 1, 2 * n - 1
+        self._coef_u = np.linalg.inv(_monomials(nodes, axial_degree, 0))
+        lateral_conditions = np.empty((2 * n, lateral_degree + 1))
+        lateral_conditions[0::2] = _monomials(nodes, lateral_degree, 0)
+        lateral_conditions[1::2] = _monomials(nodes, lateral_degree, 1)  # d/ds; scaled by l below
+        self._coef_v = np.linalg.inv(lateral_conditions)
+        self._u_dofs = np.arange(n) * 3
+        self._v_dofs = np.ravel(np.column_stack([np.arange(n) * 3 + 1, np.arange(n) * 3 + 2]))
+
+    def shape_functions(self, s, length):
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        n = self._n_nodes
+        npts = s.size
+        # theta DOFs are physical slopes dv/dx = (1/l) dv/ds: scale their columns by l.
+        slope_scale = np.ones(2 * n)
+        slope_scale[1::2] = length
+
+        def lateral(order):
+            return (_monomials(s, 2 * n - 1, order) @ self._coef_v) * slope_scale / length**order
+
+        def axial(order):
+            return (_monomials(s, n - 1, order) @ self._coef_u) / length**order
+
+        u, u_x = (np.zeros((npts, 3 * n)) for _ in range(2))
+        v, v_x, v_xx = (np.zeros((npts, 3 * n)) for _ in range(3))
+        u[:, self._u_dofs] = axial(0)
+        u_x[:, self._u_dofs] = axial(1)
+        v[:, self._v_dofs] = lateral(0)
+        v_x[:, self._v_dofs] = lateral(1)
+        v_xx[:, self._v_dofs] = lateral(2)
+        return ShapeFunctions(u=u, u_x=u_x, v=v, v_x=v_x, v_xx=v_xx)
+
+
+class RigidLinkElement(BeamElement):
+    """A whole link that cannot deform: u(x) = a, v(x) = b + c x (its small rigid-body motion).
+
+    Three DOF (a, b, c), one 'node' spanning the link; no strain energy (K = 0) but mass,
+    gyroscopic and geometric (pendulum) terms, which are exactly the E -> infinity limit of a
+    flexible link: a rigid rocker under axial load still resists turning about O41.
+    """
+
+    name = "rigid"
+    description = "rigid link: u = a, v = b + c x"
+    node_positions = (0.0, 1.0)
+    dofs_per_node = (("a", "b", "c"),)
+    quadrature_points = 3
+
+    def shape_functions(self, s, length):
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        npts = s.size
+        u = np.zeros((npts, 3))
+        v = np.zeros((npts, 3))
+        v_x = np.zeros((npts, 3))
+        u[:, 0] = 1.0
+        v[:, 1] = 1.0
+        v[:, 2] = s * length
+        v_x[:, 2] = 1.0
+        return ShapeFunctions(u=u, u_x=np.zeros((npts, 3)), v=v, v_x=v_x, v_xx=np.zeros((npts, 3)))
+
+
+def _monomials(s: np.ndarray, degree: int, order: int) -> np.ndarray:
+    """Matrix of d^order/ds^order s^k, k = 0..degree, at points s: shape (len(s), degree + 1)."""
+    s = np.atleast_1d(s)
+    out = np.zeros((s.size, degree + 1))
+    for k in range(order, degree + 1):
+        coef = np.prod(np.arange(k - order + 1, k + 1)) if order else 1.0
+        out[:, k] = coef * s ** (k - order)
+    return out
+
+
+_REGISTRY: dict[str, BeamElement] = {}
+
+
+def register_element(element: BeamElement, replace: bool = False) -> BeamElement:
+    """Make ``element`` available by ``element.name`` everywhere (CLI ``--element``, regress)."""
+    if not element.name:
+        raise ValueError("an element needs a name")
+    if element.name in _REGISTRY and not replace:
+        raise ValueError(f"element {element.name!r} is already registered")
+    _REGISTRY[element.name] = element
+    return element
+
+
+def unregister_element(name: str) -> None:
+    _REGISTRY.pop(name, None)
+
+
+def get_element(name: str) -> BeamElement:
+    """The registered element called ``name``."""
+    try:
+        return _REGISTRY[name]
+    except KeyError:
+        raise FourbarInputError(
+            f"element = {name!r}: unknown element (registered: {', '.join(sorted(_REGISTRY))})"
+        ) from None
+
+
+def element_names() -> list[str]:
+    return sorted(_REGISTRY)
+
+
+DEFAULT_ELEMENT = "yu-cleghorn-3node"
+
+register_element(
+    NodalPolynomialElement(
+        "yu-cleghorn-3node",
+        (0.0, 0.5, 1.0),
+        "Yu & Cleghorn (2002): three nodes, quadratic axial, quintic lateral, 9 DOF",
+    )
+)
+register_element(
+    NodalPolynomialElement(
+        "hermite-2node", (0.0, 1.0), "classical two-node beam: linear axial, cubic Hermite lateral, 6 DOF"
+    )
+)

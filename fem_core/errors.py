@@ -1,0 +1,14 @@
+"""Exceptions raised for bad user input.
+
+Everything a user can get wrong (a mechanism file, a case name, a CLI range) raises a
+:class:`FourbarInputError` whose message names the offending field and its value. The CLI turns
+it into one line on stderr and exit status 2, without a traceback.
+"""
+
+
+class FourbarInputError(ValueError):
+    """Invalid user input: the message names the field and the value."""
+
+
+class MechanismError(FourbarInputError):
+    """An invalid mechanism description (TOML file or dataclass arguments)."""

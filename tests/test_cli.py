@@ -1,0 +1,43 @@
+"""The fourbar command line: output formats and files."""
+
+import csv
+import json
+
+import numpy as np
+
+from compare.cli import main
+
+
+def test_frequencies_json_is_one_object(capsys, tables):
+    assert main(["frequencies", "case1", "--phi2", "0", "90", "--mesh", "1,2,2", "--json"]) == 0
+    out = capsys.readouterr().out
+    data = json.loads(out)
+    assert out.count("\n") == 1
+    assert data["case"] == "case1" and data["element"] == "yu-cleghorn-3node" and data["mesh"] == [1, 2, 2]
+    assert data["phi2_deg"] == [0.0, 90.0]
+    f = np.array(data["frequencies_hz"])
+    assert f.shape == (2, 10)
+    np.testing.assert_allclose(f[0], tables["table3"]["phi2_deg_0"]["mesh1"], atol=5e-4)
+
+
+def test_frequencies_hermite_element(capsys):
+    assert (
+        main(["frequencies", "case1", "--element", "hermite-2node", "--mesh", "8,8,8", "--modes", "3", "--json"]) == 0
+    )
+    data = json.loads(capsys.readouterr().out)
+    assert data["element"] == "hermite-2node"
+    np.testing.assert_allclose(data["frequencies_hz"][0], [23.366, 48.114, 64.255], rtol=2e-4)
+
+
+def test_sweep_writes_csvs_and_figure(tmp_path, capsys):
+    assert main(["sweep", "case1", "--nfft", "64", "--modes", "3", "--out", str(tmp_path), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    rows = list(csv.reader(open(summary["files"]["frequencies_csv"])))
+    assert rows[0] == ["phi2_deg", "f1_hz", "f2_hz", "f3_hz"] and len(rows) == 65
+    assert float(rows[1][1]) == np.float64(float(rows[1][1])) and abs(float(rows[1][1]) - 23.366) < 1e-3
+    harm = list(csv.reader(open(summary["files"]["harmonics_csv"])))
+    assert harm[0][:3] == ["order", "f1_cos_hz", "f1_sin_hz"] and len(harm) == 34
+    png = open(summary["files"]["figure_png"], "rb").read(8)
+    assert png.startswith(b"\x89PNG")
+    # mean of the first frequency with 64 configurations is already the 1024 value to 0.01 Hz
+    assert abs(summary["mean_hz"][0] - 33.621) < 0.01
