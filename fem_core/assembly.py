@@ -194,6 +194,7 @@ class ReducedSystem:
         # Shape functions evaluated at nodes carry round-off in the non-nodal columns.
         parts[np.abs(parts) < 1e-12 * np.max(np.abs(parts))] = 0.0
         self._constraint_parts = parts
+        self._map_cache = None  # (key, maps) of the last dependent_map call: sweeps reuse it
 
         def columns(link_name, rows):
             block = parts[:, rows, sl[link_name]]
@@ -221,7 +222,11 @@ class ReducedSystem:
         mask[self.dependent] = False
         self.independent = np.nonzero(mask)[0]
         self.n = self.independent.size
-        # Check A_d stays invertible around the cycle (it is constant for flexible links).
+        # A_d is constant when the dependent DOFs carry no rotation C1, C2 (all links flexible):
+        # then S = -A_d^-1 A_i(phi2) is a product with a fixed inverse.
+        varying = parts[1:][..., self.dependent]
+        self._ad_inverse = np.linalg.inv(parts[0][:, self.dependent]) if not np.any(varying) else None
+        # Check A_d stays invertible around the cycle.
         phi = np.linspace(0.0, 2 * np.pi, 73)
         ad = self._constraint_matrix(phi)[0][..., self.dependent]
         sv = np.linalg.svd(ad, compute_uv=False)
@@ -267,9 +272,20 @@ class ReducedSystem:
         The independent rows of T are the identity, so T' and T'' are S' and S'' in the
         dependent rows and zero elsewhere.
         """
+        phi2 = np.atleast_1d(np.asarray(phi2, dtype=float))
+        key = (phi2.tobytes(), order)
+        if self._map_cache is not None and self._map_cache[0] == key:
+            return self._map_cache[1]
+        out = self._dependent_map(phi2, order)
+        self._map_cache = (key, out)
+        return out
+
+    def _dependent_map(self, phi2, order):
         a = self._constraint_matrix(phi2, order)
         dep, ind = self.dependent, self.independent
         ad, ai = a[..., dep], a[..., ind]
+        if self._ad_inverse is not None:  # A_d constant: A_d' = A_d'' = 0
+            return [-(self._ad_inverse @ ai[k]) for k in range(order + 1)]
         s = -np.linalg.solve(ad[0], ai[0])
         out = [s]
         if order >= 1:

@@ -2,10 +2,14 @@
 
 Free vibration at a frozen configuration drops the motion terms: K_r(phi2) X = w_n^2 M_r(phi2) X
 (the paper's eq. 24-26). Over the cycle the modes are solved at N_FFT configurations
-phi2_k = 2 pi k / N_FFT, mass-normalised, made sign-continuous (X_k^T M_k X_(k-1) > 0) and
-tracked through close approaches by their overlap rather than by frequency order
-(FORMULATION.md section 6). The natural frequencies and modes are then 2 pi-periodic and their
-FFT gives the harmonic compositions of the paper's Table 4.
+phi2_k = 2 pi k / N_FFT, mass-normalised, made sign-continuous and tracked through close
+approaches by their overlap rather than by frequency order (FORMULATION.md section 6). The
+natural frequencies and modes are then 2 pi-periodic and their FFT gives the harmonic
+compositions of the paper's Table 4.
+
+Two solvers give the same answer: ``dense`` solves each configuration with LAPACK (simple, the
+reference); ``substructure`` (:mod:`fem_core.substructure`) condenses each link once onto its
+pin DOFs and finds all configurations' roots at once, which is much faster for a sweep.
 """
 
 from __future__ import annotations
@@ -14,58 +18,69 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
+import scipy.linalg.lapack
 from scipy.optimize import linear_sum_assignment
 
 from . import fourier
 from .assembly import ReducedSystem
+from .errors import FourbarInputError
+
+METHODS = ("substructure", "dense")
 
 
-def natural_frequencies(system: ReducedSystem, phi2, n_modes: int = 10):
-    """Natural circular frequencies (rad/s) and mass-normalised modes at crank angles ``phi2``.
+_ABSTOL = 2.0 * np.finfo(float).tiny
 
-    Returns
-    -------
-    omega : (N, n_modes) ascending at each angle
-    modes : (N, n, n_modes) with X^T M_r X = I
+
+def dense_solve(system: ReducedSystem, phi2, n_modes: int):
+    """Lowest ``n_modes`` eigenpairs of (K_r, M_r) at each angle, one LAPACK call per angle.
+
+    LAPACK dsygvx with the bisection tolerance at its most accurate (``abstol`` = 2 * tiny).
+    Its default, eps * ||T||, is what ``scipy.linalg.eigh(..., subset_by_index=...)`` uses; the
+    axial stiffness of the links, and far more the paper's E = 68900 GPa links, make ||T||
+    huge, and the default then shifts the first frequency of case 2 by 1e-4 relative.
     """
     phi2 = np.atleast_1d(np.asarray(phi2, dtype=float))
-    n_modes = _check_modes(system, n_modes)
     omega = np.empty((phi2.size, n_modes))
     modes = np.empty((phi2.size, system.n, n_modes))
-    for _ in _solve_chunks(system, phi2, n_modes, omega, modes):
-        pass  # the generator fills omega and modes
-    return omega, modes
-
-
-def _solve_chunks(system: ReducedSystem, phi2, n_modes, omega, modes):
-    """Solve the frozen eigenproblems chunk by chunk into ``omega`` and ``modes``; yields
-    (slice, mass matrices, stiffness matrices) of each chunk so callers can reuse them."""
-    chunk = _chunk(system)
+    chunk = max(1, int(4e6 // (system.n * system.n)))  # bound the dense batch to ~32 MB
     for start in range(0, phi2.size, chunk):
         sel = slice(start, min(start + chunk, phi2.size))
         mass, stiffness = system.mass(phi2[sel]), system.stiffness(phi2[sel])
         for i in range(mass.shape[0]):
-            w2, x = scipy.linalg.eigh(
-                stiffness[i], mass[i], subset_by_index=[0, n_modes - 1], check_finite=False, driver="gvx"
+            w2, x, found, _, info = scipy.linalg.lapack.dsygvx(
+                stiffness[i], mass[i], jobz="V", range="I", il=1, iu=n_modes, abstol=_ABSTOL
             )
-            omega[start + i] = np.sqrt(np.maximum(w2, 0.0))
-            modes[start + i] = x
-        yield sel, mass, stiffness
+            if info != 0 or found != n_modes:
+                raise RuntimeError(f"LAPACK dsygvx failed (info = {info}) at phi2 = {phi2[start + i]:.6g} rad")
+            omega[start + i] = np.sqrt(np.maximum(w2[:n_modes], 0.0))
+            modes[start + i] = x[:, :n_modes]
+    return omega, modes
+
+
+def natural_frequencies(system: ReducedSystem, phi2, n_modes: int = 10, method: str = "dense"):
+    """Natural circular frequencies (rad/s) and mass-normalised modes at crank angles ``phi2``.
+
+    Returns
+    -------
+    omega : (N, n_modes), ascending at each angle
+    modes : (N, n, n_modes) with X^T M_r X = I
+    """
+    n_modes = _check_modes(system, n_modes)
+    if method == "dense":
+        return dense_solve(system, phi2, n_modes)
+    if method == "substructure":
+        from .substructure import SubstructureSolver
+
+        return SubstructureSolver(system).solve(phi2, n_modes)
+    raise FourbarInputError(f"method = {method!r}: one of {', '.join(METHODS)}")
 
 
 def _check_modes(system: ReducedSystem, n_modes: int) -> int:
-    from .errors import FourbarInputError
-
     if isinstance(n_modes, bool) or not isinstance(n_modes, (int, np.integer)) or n_modes < 1:
         raise FourbarInputError(f"modes = {n_modes!r}: must be a whole number of at least 1")
     if n_modes > system.n:
         raise FourbarInputError(f"modes = {n_modes}: the model has only {system.n} DOF")
     return int(n_modes)
-
-
-def _chunk(system: ReducedSystem) -> int:
-    # Bound the batch of dense reduced matrices to about 64 MB.
-    return max(1, int(4e6 // (system.n * system.n)))
 
 
 @dataclass
@@ -75,9 +90,11 @@ class EigenSweep:
     Attributes
     ----------
     phi2 : (N,) crank angles 2 pi k / N
-    omega : (N, m) natural circular frequencies (rad/s), column j is tracked mode j
+    omega : (N, m) natural circular frequencies (rad/s); column j is tracked mode j, labelled
+        by frequency order at phi2 = 0
     modes : (N, n, m) mass-normalised modal vectors in reduced coordinates
-    min_overlap : smallest |X_k^T M_k X_(k-1)| accepted by the tracking (1 = no change)
+    min_overlap : smallest |overlap| between neighbouring configurations accepted by the
+        tracking (1 = no change; near 0.7 would mean two modes mixing half-way)
     system : the ReducedSystem
     """
 
@@ -100,48 +117,74 @@ class EigenSweep:
         return fourier.harmonics(self.frequencies_hz, n_orders)
 
 
-def eigen_sweep(system: ReducedSystem, n_fft: int = 1024, n_modes: int = 10, spare_modes: int = 4) -> EigenSweep:
+def eigen_sweep(
+    system: ReducedSystem, n_fft: int = 1024, n_modes: int = 10, spare_modes: int = 4, method: str = "substructure"
+) -> EigenSweep:
     """Modes at the ``n_fft`` configurations phi2_k = 2 pi k / n_fft, tracked by overlap.
 
     ``spare_modes`` extra modes are solved so that a tracked mode can cross the highest
-    requested one without being lost. Raises ``RuntimeError`` if the tracked set does not close
-    on itself after a full turn (the modes would not be 2 pi-periodic).
-    """
-    from .errors import FourbarInputError
+    requested one without being lost. The overlap of neighbouring configurations is measured in
+    link coordinates, psi_k^T M psi_(k-1) with psi = T(phi2) X (the mass-weighted overlap of the
+    mechanism's deformed shapes; M is the constant block-diagonal link mass matrix).
 
+    Raises ``RuntimeError`` if the tracked set does not close on itself after a full turn (the
+    modes would not be 2 pi-periodic).
+    """
     if isinstance(n_fft, bool) or not isinstance(n_fft, (int, np.integer)) or n_fft < 8:
         raise FourbarInputError(f"nfft = {n_fft!r}: must be a whole number of at least 8")
     n_modes = _check_modes(system, n_modes)
     n_solve = min(system.n, n_modes + spare_modes)
     phi2 = fourier.sample_angles(n_fft)
-    omega = np.empty((n_fft, n_solve))
-    modes = np.empty((n_fft, system.n, n_solve))
-    min_overlap = 1.0
+    if method == "substructure":
+        from .substructure import SubstructureSolver
+
+        omega, modes, psi = SubstructureSolver(system).solve(phi2, n_solve, link_vectors=True)
+    else:
+        omega, modes = natural_frequencies(system, phi2, n_solve, method)
+        psi = system.full_vectors(modes, phi2)  # (N, n_full, m)
+    weighted = np.matmul(system.full_matrix("mass"), psi)
+    # overlap[k] = psi_k^T M psi_(k-1): rows new (k), columns previous (k-1); [0] closes the cycle
+    overlap = np.matmul(np.swapaxes(weighted, 1, 2), np.roll(psi, 1, axis=0))
     labels = np.arange(n_solve)
-    for sel, mass, _ in _solve_chunks(system, phi2, n_solve, omega, modes):
-        for k in range(max(sel.start, 1), sel.stop):
-            overlap = modes[k].T @ mass[k - sel.start] @ modes[k - 1]  # rows new, cols previous
-            order = _assignment(overlap)
-            tracked = np.abs(overlap[order, labels])
-            signs = np.where(overlap[order, labels] < 0.0, -1.0, 1.0)
-            omega[k] = omega[k, order]
-            modes[k] = modes[k][:, order] * signs
-            min_overlap = min(min_overlap, float(np.min(tracked[:n_modes])))
-    # Close the cycle: the last configuration must lead back to the first with no relabelling.
-    m0 = system.mass(phi2[:1])[0]
-    closing = modes[0].T @ m0 @ modes[-1]
-    order = _assignment(closing)
-    if np.any(order[:n_modes] != np.arange(n_modes)):
+    # Step k: for each raw (frequency-ordered) mode at k-1, the raw mode at k it continues as.
+    # Almost everywhere that is the identity; the assignment problem is solved only elsewhere.
+    magnitude = np.abs(overlap)
+    trivial = np.all(np.argmax(magnitude, axis=1) == labels, axis=1) & np.all(
+        magnitude[:, labels, labels] > 0.5, axis=1
+    )
+    step_order = np.broadcast_to(labels, (n_fft, n_solve)).copy()
+    for k in np.nonzero(~trivial)[0]:
+        step_order[k] = _assignment(overlap[k])
+    # Compose the steps into labels: raw index of each tracked mode at every configuration.
+    raw = np.empty((n_fft, n_solve), dtype=int)
+    raw[0] = labels
+    changes = np.nonzero(~trivial[1:])[0] + 1
+    bounds = np.concatenate([[1], changes, [n_fft]])
+    current = labels
+    for a, b in zip(bounds[:-1], bounds[1:], strict=True):
+        if a in changes:
+            current = step_order[a][current]
+        raw[a:b] = current
+    rows = np.arange(n_fft)[:, None]
+    link = overlap[rows[1:], raw[1:], raw[:-1]]  # overlap of each tracked mode with itself
+    sign = np.ones((n_fft, n_solve))
+    sign[1:] = np.cumprod(np.where(link < 0.0, -1.0, 1.0), axis=0)
+    min_overlap = float(np.min(np.abs(link[:, :n_modes]))) if n_fft > 1 else 1.0
+    closing_raw = step_order[0][raw[-1]]
+    if np.any(closing_raw[:n_modes] != labels[:n_modes]):
         raise RuntimeError(
             "mode tracking does not close after one crank turn: modes swap labels "
             "(increase n_fft or the number of modes)"
         )
-    if np.any(np.diag(closing)[:n_modes] < 0.0):
+    closing = overlap[0][labels, raw[-1]] * sign[-1]
+    if np.any(closing[:n_modes] < 0.0):
         raise RuntimeError(
             "a tracked mode returns with its sign flipped after one crank turn "
             "(it is 4 pi-periodic); the 2 pi modal reduction does not apply"
         )
-    min_overlap = min(min_overlap, float(np.min(np.abs(np.diag(closing))[:n_modes])))
+    min_overlap = min(min_overlap, float(np.min(np.abs(closing[:n_modes]))))
+    omega = omega[rows, raw]
+    modes = np.take_along_axis(modes, raw[:, None, :], axis=2) * sign[:, None, :]
     return EigenSweep(
         phi2=phi2, omega=omega[:, :n_modes], modes=modes[:, :, :n_modes], min_overlap=min_overlap, system=system
     )

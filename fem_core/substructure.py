@@ -1,0 +1,487 @@
+"""Exact eigenanalysis over many configurations by substructuring (dynamic stiffness).
+
+Why: the reduced matrices K_r(phi2), M_r(phi2) change with the crank angle only through the
+2 x 2 rotations C1, C2 that join the links at O23 and O34 (FORMULATION.md section 4). Each link
+is constant in its own frame. So each link is condensed once, exactly, onto the DOFs that the
+joints touch (its boundary), by its fixed-interface modes (Craig-Bampton with *all* interior
+modes kept, so nothing is truncated):
+
+    D_i(lam) = Khat_bb - lam Mhat_bb - lam^2 sum_k m_k m_k^T / (theta_k - lam)
+
+and the whole mechanism's dynamic stiffness on its few independent pin DOFs z is
+D(lam, phi2) = T_B^T blockdiag(D_i) T_B (4 x 4 for flexible links). The natural frequencies are
+the roots of det D(lam, phi2) = 0, counted exactly by the Wittrick-Williams theorem:
+
+    #(eigenvalues < lam) = sum_i #(theta_ik < lam) + #(negative eigenvalues of D(lam, phi2)),
+
+which is Sylvester's law of inertia applied to the block LDL^T factorisation of K_r - lam M_r.
+Roots are found for all configurations and modes at once (vectorised) by Newton's method on
+det D, safeguarded by count-based brackets; starting values come from dense solves at a few
+anchor configurations. Mode shapes follow from the null vector of D and the interior modal
+amplitudes eta_k = lam m_k^T x_b / (theta_k - lam).
+
+Weak spots, handled by falling back to the dense solver for the configuration concerned: a
+natural frequency that coincides with a fixed-interface link frequency whose mode does not move
+the pins (the root is a pole of D, not a zero of det D), and Newton iterations that fail to
+converge within the iteration limit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from .assembly import ReducedSystem
+
+_SERIES_TERMS = 16
+
+
+@dataclass
+class _Configurations:
+    """Per-configuration data of the condensed problem (leading axis: configurations)."""
+
+    tb: np.ndarray  # T_B: boundary DOFs from the independent pin DOFs z, (N, n_B, n_z)
+    a0: np.ndarray  # T_B^T Khat T_B, (N, n_z, n_z)
+    b0: np.ndarray  # T_B^T Mhat T_B
+    g: np.ndarray  # T_B^T m_k for every link mode k, (N, n_z, K)
+    theta_near: np.ndarray  # near poles (K_near,)
+    kernel: np.ndarray  # [g_k g_k^T of near poles | series coefficients], (N, K_near + P, n_z^2)
+    theta_ref: float
+    inv_series: np.ndarray  # series coefficients of sum_far 1 / (theta - lam), (P,)
+    scale: np.ndarray  # congruence scaling s_i s_j, (N, n_z^2)
+
+    def take(self, rows) -> _Configurations:
+        return _Configurations(
+            self.tb[rows],
+            self.a0[rows],
+            self.b0[rows],
+            self.g[rows],
+            self.theta_near,
+            self.kernel[rows],
+            self.theta_ref,
+            self.inv_series,
+            self.scale[rows],
+        )
+
+
+class SubstructureSolver:
+    """Exact natural frequencies and modes of a :class:`ReducedSystem` at many angles."""
+
+    max_iterations = 16  # then the configuration is solved densely
+
+    def __init__(self, system: ReducedSystem):
+        self.system = system
+        parts = system._constraint_parts
+        in_constraint = np.any(np.abs(parts) > 0.0, axis=(0, 1))
+        boundary, interior_blocks = [], []
+        k_hat, m_hat, m_beta, thetas = [], [], [], []
+        self._links = []
+        for lm in system.links:
+            sl = system.link_slices[lm.name]
+            local = np.arange(lm.n_dof)
+            is_b = in_constraint[sl]
+            b, i = local[is_b], local[~is_b]
+            mats = lm.matrices
+            kk, mm = mats.stiffness, mats.mass
+            if i.size:
+                k_ii, m_ii = kk[np.ix_(i, i)], mm[np.ix_(i, i)]
+                theta, phi = scipy.linalg.eigh(k_ii, m_ii)
+                psi = -scipy.linalg.solve(k_ii, kk[np.ix_(i, b)], assume_a="pos")
+                kh = kk[np.ix_(b, b)] + kk[np.ix_(b, i)] @ psi
+                mh = mm[np.ix_(b, b)] + mm[np.ix_(b, i)] @ psi + psi.T @ mm[np.ix_(i, b)] + psi.T @ m_ii @ psi
+                mb = (mm[np.ix_(b, i)] + psi.T @ m_ii) @ phi
+            else:
+                theta, phi, psi = np.zeros(0), np.zeros((0, 0)), np.zeros((0, b.size))
+                kh, mh, mb = kk[np.ix_(b, b)], mm[np.ix_(b, b)], np.zeros((b.size, 0))
+            self._links.append(
+                dict(
+                    start=sl.start,
+                    b=b,
+                    i=i,
+                    psi=psi,
+                    phi=phi,
+                    b_offset=len(boundary),
+                    k_offset=sum(t.size for t in thetas),
+                )
+            )
+            boundary.extend(sl.start + b)
+            interior_blocks.append(i)
+            k_hat.append(kh)
+            m_hat.append(mh)
+            m_beta.append(mb)
+            thetas.append(theta)
+        self.boundary = np.array(boundary)
+        self.theta = np.concatenate(thetas)
+        self.k_hat = scipy.linalg.block_diag(*k_hat)
+        self.m_hat = scipy.linalg.block_diag(*m_hat)
+        self.m_beta = scipy.linalg.block_diag(*m_beta) if self.theta.size else np.zeros((len(boundary), 0))
+        independent_pos = {int(g): k for k, g in enumerate(system.independent)}
+        dependent_pos = {int(g): k for k, g in enumerate(system.dependent)}
+        self._z_cols = np.array([independent_pos[int(g)] for g in self.boundary if int(g) in independent_pos])
+        self._b_rows_ind = np.array([k for k, g in enumerate(self.boundary) if int(g) in independent_pos])
+        self._b_rows_dep = np.array([k for k, g in enumerate(self.boundary) if int(g) in dependent_pos])
+        self._dep_index = np.array([dependent_pos[int(g)] for g in self.boundary if int(g) in dependent_pos])
+        self.n_z = self._z_cols.size
+        if set(self.boundary.tolist()) & set(np.concatenate([lk["start"] + lk["i"] for lk in self._links]).tolist()):
+            raise RuntimeError("boundary and interior DOFs overlap")
+
+    # ------------------------------------------------------------------ per-configuration data
+    def _boundary_map(self, phi2) -> np.ndarray:
+        """T_B(phi2): boundary DOFs of all links from the independent pin DOFs z, (N, n_B, n_z)."""
+        (s,) = self.system.dependent_map(phi2, 0)
+        tb = np.zeros((phi2.size, self.boundary.size, self.n_z))
+        tb[:, self._b_rows_ind, np.arange(self.n_z)] = 1.0
+        tb[:, self._b_rows_dep, :] = s[:, self._dep_index][:, :, self._z_cols]
+        return tb
+
+    def _configuration_data(self, phi2, lam_top: float) -> _Configurations:
+        """Per-configuration data for eigenvalues up to about ``lam_top``.
+
+        Link modes with theta_k >= 20 lam_top ("far" poles) enter D only through
+        sum_far m_k m_k^T lam^2 / (theta_k - lam) = lam^2 sum_p x^p Hhat_p with x = lam / theta_ref,
+        theta_ref the lowest far theta: a power series truncated after ``_SERIES_TERMS`` terms,
+        exact to round-off while x < 1/8 (the evaluation flags larger x as unreliable).
+        """
+        tb = self._boundary_map(phi2)
+        tbt = np.swapaxes(tb, 1, 2)
+        a0 = tbt @ self.k_hat @ tb
+        b0 = tbt @ self.m_hat @ tb
+        g = tbt @ self.m_beta  # (N, n_z, K): g_k = T_B^T m_k
+        far = self.theta >= 20.0 * lam_top
+        near = ~far
+        n, p = phi2.size, self.n_z
+
+        def outer(gk):  # g_k g_k^T flattened: (N, n_z^2, K)
+            return (gk[:, :, None, :] * gk[:, None, :, :]).reshape(n, p * p, -1)
+
+        near_kernel = np.swapaxes(outer(g[:, :, near]), 1, 2)
+        if np.any(far):
+            theta_ref = float(np.min(self.theta[far]))
+            ratio = theta_ref / self.theta[far]
+            powers = ratio[:, None] ** (np.arange(_SERIES_TERMS) + 1.0)[None, :]  # (K_far, P)
+            series = np.swapaxes(np.matmul(outer(g[:, :, far]), powers / theta_ref), 1, 2)
+            inv_series = powers.sum(axis=0) / theta_ref
+        else:
+            theta_ref, series, inv_series = np.inf, np.zeros((n, 0, p * p)), np.zeros(0)
+        scale = 1.0 / np.sqrt(np.abs(np.diagonal(a0, axis1=-2, axis2=-1)))
+        return _Configurations(
+            tb=tb,
+            a0=a0,
+            b0=b0,
+            g=g,
+            theta_near=self.theta[near],
+            kernel=np.concatenate([near_kernel, series], axis=1),
+            theta_ref=theta_ref,
+            inv_series=inv_series,
+            scale=(scale[:, :, None] * scale[:, None, :]).reshape(phi2.size, -1),
+        )
+
+    def _dynamic_stiffness(self, lam, cfg: _Configurations, derivative: bool = True):
+        """D(lam) and dD/dlam for lam of shape (N, m): arrays (N, m, n_z^2) (row-major).
+
+        Near poles exactly: with t = lam / (theta - lam), lam^2 / (theta - lam) = lam t, whose
+        derivative is t (2 + t); far poles by their power series. Also returns
+        sum_k 1 / (theta_k - lam), shape (N, m), and a flag that the series is converged.
+        """
+        n, m = lam.shape
+        lam3 = lam[:, :, None]
+        k_near = cfg.theta_near.size
+        n_terms = cfg.inv_series.size
+        inv = np.subtract(cfg.theta_near, lam3)  # (N, m, K_near)
+        np.reciprocal(inv, out=inv)
+        inv_sum = inv.sum(axis=-1)
+        weights = np.empty((n, 2 * m if derivative else m, k_near + n_terms))
+        t = np.multiply(inv, lam3, out=inv)
+        np.multiply(t, lam3, out=weights[:, :m, :k_near])
+        if derivative:
+            np.add(t, 2.0, out=weights[:, m:, :k_near])
+            weights[:, m:, :k_near] *= t
+        x = lam / cfg.theta_ref
+        series_ok = x < 0.125
+        if n_terms:
+            powers = np.empty((n, m, n_terms))  # x^p, p = 0..P-1
+            powers[..., 0] = 1.0
+            for q in range(1, n_terms):
+                np.multiply(powers[..., q - 1], x, out=powers[..., q])
+            inv_sum += powers @ cfg.inv_series
+            np.multiply(powers, lam3**2, out=weights[:, :m, k_near:])
+            if derivative:
+                np.multiply(powers, lam3 * (np.arange(n_terms) + 2.0), out=weights[:, m:, k_near:])
+        sums = np.matmul(weights, cfg.kernel)  # (N, 2m, p^2)
+        d = cfg.a0.reshape(n, 1, -1) - lam3 * cfg.b0.reshape(n, 1, -1) - sums[:, :m]
+        dd = -cfg.b0.reshape(n, 1, -1) - sums[:, m:] if derivative else None
+        return d, dd, inv_sum, series_ok
+
+    def _counts(self, lam, cfg: _Configurations):
+        """Wittrick-Williams count #(eigenvalues < lam) and the Newton step for the
+        characteristic polynomial p(lam) = det(K_r - lam M_r) at lam (N, m).
+
+        p(lam) = c det D(lam) prod_k (theta_k - lam) with c > 0 (block LDL^T), so
+        p'/p = tr(D^-1 D') - sum_k 1 / (theta_k - lam): pole-free, unlike det D itself.
+        D is scaled by a diagonal congruence per configuration (inertia and p'/p unchanged) that
+        tames the stiff pin directions.
+        """
+        d, dd, inv_sum, series_ok = self._dynamic_stiffness(lam, cfg)
+        d *= cfg.scale[:, None, :]
+        dd *= cfg.scale[:, None, :]
+        p = self.n_z
+        shape = lam.shape
+        pivots, trace = _ldlt_trace(np.moveaxis(d, -1, 0).reshape(p, p, -1), np.moveaxis(dd, -1, 0).reshape(p, p, -1))
+        pivots, trace = pivots.reshape((p,) + shape), trace.reshape(shape)
+        reliable = series_ok & np.all(np.isfinite(pivots) & (np.abs(pivots) > 1e-13), axis=0)
+        count = self._below(lam) + np.count_nonzero(pivots < 0.0, axis=0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = -1.0 / (trace - inv_sum)
+        return count, step, reliable
+
+    def _below(self, lam) -> np.ndarray:
+        """#(theta < lam) for lam of any shape."""
+        return np.searchsorted(np.sort(self.theta), lam, side="left")
+
+    # ------------------------------------------------------------------ solver
+    def solve(self, phi2, n_modes: int, anchors: int = 16, link_vectors: bool = False):
+        """Natural circular frequencies (N, n_modes) and mass-normalised modes (N, n, n_modes)
+        at crank angles ``phi2``.
+
+        Configurations are solved in refinement levels: dense solves at ``anchors`` angles,
+        then, level by level, the midpoints of the gaps between solved angles (taken in
+        increasing order around the cycle), each started from the linear interpolation of
+        its two solved neighbours. Close neighbours give starting values within about 1e-5,
+        so most roots converge in two Newton steps.
+
+        With ``link_vectors`` the modes in link coordinates psi = T(phi2) X, (N, n_full,
+        n_modes), are returned as a third array (the solver builds them anyway).
+        """
+        from .eigen import dense_solve
+
+        phi2 = np.atleast_1d(np.asarray(phi2, dtype=float))
+        n = phi2.size
+        if self.n_z == 0 or n <= 2 * anchors:
+            omega, modes = dense_solve(self.system, phi2, n_modes)
+            if link_vectors:
+                return omega, modes, self.system.full_vectors(modes, phi2)
+            return omega, modes
+        n_est = min(n_modes + 1, self.system.n)  # one spare mode brackets the highest
+        order = np.argsort(np.mod(phi2, 2 * np.pi), kind="stable")
+        angle = np.mod(phi2, 2 * np.pi)[order]  # solve in increasing angle, cyclically
+        lam = np.full((n, n_est), np.nan)
+        modes = np.zeros((n, self.system.n, n_modes))
+        known = np.zeros(n, dtype=bool)
+        anchor_pos = np.unique(np.linspace(0, n, anchors, endpoint=False).astype(int))
+        omega_a, modes_a = dense_solve(self.system, phi2[order][anchor_pos], n_est)
+        cfg = self._configuration_data(phi2[order], lam_top=1.5 * float(np.max(omega_a[:, -1])) ** 2)
+        lam[anchor_pos] = omega_a**2
+        modes[anchor_pos] = modes_a[:, :, :n_modes]
+        known[anchor_pos] = True
+        fallback = np.zeros(n, dtype=bool)
+        steps = np.diff(np.concatenate([angle, [angle[0] + 2 * np.pi]]))
+        uniform = np.allclose(steps, 2 * np.pi / n, rtol=1e-9, atol=0.0)
+        while not known.all():
+            solved = np.nonzero(known)[0]
+            nxt = np.roll(solved, -1)
+            gap = np.mod(nxt - solved, n)
+            gap[gap == 0] = n
+            wide = gap > 1
+            left, right = solved[wide], nxt[wide]
+            mid = np.mod(left + gap[wide] // 2, n)
+            if uniform and np.all(gap == gap[0]) and gap[0] % 2 == 0 and solved.size >= 4:
+                # equal gaps: cubic through the solved neighbours at -3h, -h, +h, +3h
+                h = gap[0] // 2
+                lam0 = (
+                    9.0 * (lam[left] + lam[right]) - lam[np.mod(left - 2 * h, n)] - lam[np.mod(right + 2 * h, n)]
+                ) / 16.0
+            else:
+                span = np.mod(angle[right] - angle[left], 2 * np.pi)
+                frac = np.mod(angle[mid] - angle[left], 2 * np.pi) / np.where(span > 0, span, 1.0)
+                lam0 = lam[left] + frac[:, None] * (lam[right] - lam[left])
+            roots, ok = self._find_roots(lam0, cfg.take(mid), n_modes)
+            good = ok[:, :n_modes].all(axis=1)
+            lam[mid] = np.where(good[:, None], roots, lam0)
+            fallback[mid[~good]] = True
+            known[mid] = True
+        lam_m = lam[:, :n_modes]
+        solve_vec = ~fallback
+        solve_vec[anchor_pos] = False
+        rows = np.nonzero(solve_vec)[0]
+        vecs, vec_ok, q_full = self._mode_shapes(lam_m[rows], cfg.take(rows))
+        modes[rows] = vecs
+        psi = np.empty((n, self.system.n_full, n_modes)) if link_vectors else None
+        if link_vectors:
+            psi[rows] = np.swapaxes(q_full, 1, 2)
+        fallback[rows[~vec_ok.all(axis=1)]] = True
+        omega = np.sqrt(lam_m)
+        if np.any(fallback):
+            omega_b, modes_b = dense_solve(self.system, phi2[order][fallback], n_modes)
+            omega[fallback], modes[fallback] = omega_b, modes_b
+        self.fallbacks = int(np.count_nonzero(fallback))
+        if link_vectors:
+            redo = fallback.copy()
+            redo[anchor_pos] = True
+            psi[redo] = self.system.full_vectors(modes[redo], phi2[order][redo])
+        inverse = np.empty_like(order)
+        inverse[order] = np.arange(n)
+        if link_vectors:
+            return omega[inverse], modes[inverse], psi[inverse]
+        return omega[inverse], modes[inverse]
+
+    def _find_roots(self, lam0, cfg: _Configurations, n_wanted):
+        """Eigenvalue j of every configuration: Newton's method on the characteristic
+        polynomial, safeguarded by brackets [lo, hi] with count(lo) <= j < count(hi).
+
+        The first brackets are the geometric midpoints between neighbouring starting values
+        (one count evaluation for all modes); a root is accepted only inside a certified
+        bracket, count(lo) = j and count(hi) = j + 1, so Newton cannot settle on a neighbouring
+        mode. Only the first ``n_wanted`` modes must converge; a further starting value only
+        supplies a bracket.
+        """
+        n, m = lam0.shape
+        j = np.broadcast_to(np.arange(m)[None, :], (n, m))
+        ends = np.empty((n, m + 1))
+        ends[:, 1:-1] = np.sqrt(lam0[:, 1:] * lam0[:, :-1])
+        ends[:, 0] = 0.5 * lam0[:, 0]
+        ends[:, -1] = lam0[:, -1] * (lam0[:, -1] / lam0[:, -2]) ** 0.5 if m > 1 else 2.0 * lam0[:, -1]
+        count_ends, _, ok_ends = self._counts(ends, cfg)
+        lo = np.where(ok_ends[:, :-1] & (count_ends[:, :-1] <= j), ends[:, :-1], 0.0)
+        count_lo = np.where(lo > 0.0, count_ends[:, :-1], 0)
+        hi = np.where(ok_ends[:, 1:] & (count_ends[:, 1:] > j), ends[:, 1:], np.inf)
+        count_hi = np.where(np.isfinite(hi), count_ends[:, 1:], np.iinfo(np.int64).max)
+        lam = lam0.copy()
+        result = lam0.copy()
+        converged = np.zeros((n, m), dtype=bool)
+        converged[:, n_wanted:] = True  # bracket suppliers only
+        for _ in range(self.max_iterations):
+            rows = np.nonzero(~converged.all(axis=1))[0]
+            if rows.size == 0:
+                break
+            sub = np.ix_(rows, np.arange(m))
+            lam_s, jj = lam[sub], j[sub]
+            count, step, reliable = self._counts(lam_s, cfg if rows.size == n else cfg.take(rows))
+            act = ~converged[sub]
+            upd = act & reliable
+            lo_s, hi_s, clo_s, chi_s = lo[sub], hi[sub], count_lo[sub], count_hi[sub]
+            lower = upd & (count <= jj) & (lam_s >= lo_s)
+            upper = upd & (count > jj) & (lam_s <= hi_s)
+            lo_s, clo_s = np.where(lower, lam_s, lo_s), np.where(lower, count, clo_s)
+            hi_s, chi_s = np.where(upper, lam_s, hi_s), np.where(upper, count, chi_s)
+            certified = (clo_s == jj) & (chi_s == jj + 1)
+            target = lam_s + step
+            newton_ok = reliable & np.isfinite(target) & (target > lo_s) & (target < hi_s)
+            # Accept the Newton target of a step below 1e-8: the error left is of order
+            # step^2 / (distance to the next root), far below the ~1e-9 relative round-off
+            # that the links' axial stiffness puts on lambda anyway (the dense solver has the
+            # same floor), which also makes smaller steps jitter.
+            # (the step is tested before the bracket: when it is below one ulp of lambda,
+            # lam + step == lam is not strictly inside a bracket that ends at lam)
+            small_step = reliable & np.isfinite(step) & (np.abs(step) <= 1e-8 * lam_s)
+            done = certified & (small_step | (hi_s - lo_s <= 3e-9 * hi_s))
+            bisect = np.where(np.isfinite(hi_s), 0.5 * (lo_s + hi_s), 2.0 * np.maximum(lam_s, lo_s))
+            new = np.where(newton_ok, target, np.where(reliable, bisect, lam_s * (1.0 + 1e-9)))
+            # Newton has settled but the bracket does not yet certify the root (a close
+            # neighbour inside): probe just below and just above it instead of bisecting.
+            settled = small_step & ~certified
+            probe = np.where(clo_s != jj, target * (1.0 - 1e-8), target * (1.0 + 1e-8))
+            new = np.where(settled & (probe > lo_s) & (probe < hi_s), probe, new)
+            result[sub] = np.where(
+                act & done, np.where(small_step, np.clip(target, lo_s, hi_s), 0.5 * (lo_s + hi_s)), result[sub]
+            )
+            lo[sub], hi[sub], count_lo[sub], count_hi[sub] = lo_s, hi_s, clo_s, chi_s
+            converged[sub] |= act & done
+            lam[sub] = np.where(act & ~done, new, lam_s)
+        return result, converged
+
+    def _mode_shapes(self, lam, cfg: _Configurations):
+        """Mass-normalised modes at converged eigenvalues ``lam`` (N, m).
+
+        Returns the modes in reduced coordinates (N, n, m), a flag per mode that the null
+        vector was found (residual below 1e-8 of |D|, no pole at the root), and the modes in link
+        coordinates (N, m, n_full).
+        """
+        system = self.system
+        n, m = lam.shape
+        p = self.n_z
+        tb, b0, g = cfg.tb, cfg.b0, cfg.g
+        d = self._dynamic_stiffness(lam, cfg, derivative=False)[0].reshape(n, m, p, p)
+        finite = np.all(np.isfinite(d), axis=(-1, -2))
+        d = np.where(finite[..., None, None], d, np.eye(p))
+        scale = np.linalg.norm(d.reshape(n, m, -1), axis=-1)
+        # Null vector of D by inverse iteration. D is singular to ~1e-9 relative at the root, so
+        # one step from a generic start leaves the null vector ~1e9 times stronger than the
+        # rest (the residual check confirms); the tiny shift keeps an exactly singular D solvable.
+        shifted = d + (1e-13 * scale)[..., None, None] * np.eye(p)
+        start = np.broadcast_to(np.linspace(1.0, 2.0, p)[:, None], (n, m, p, 1))
+        z = np.linalg.solve(shifted, start)[..., 0]
+        z /= np.linalg.norm(z, axis=-1, keepdims=True)
+        resid = np.linalg.norm(np.matmul(d, z[..., None])[..., 0], axis=-1)
+        ok = finite & np.isfinite(resid) & (resid <= 1e-8 * scale)
+        sorted_theta = np.sort(self.theta)
+        pos = np.clip(np.searchsorted(sorted_theta, lam), 1, max(sorted_theta.size - 1, 1))
+        if sorted_theta.size:
+            nearest = np.minimum(np.abs(sorted_theta[pos] - lam), np.abs(sorted_theta[pos - 1] - lam))
+            ok &= nearest > 1e-9 * lam
+        gz = np.matmul(z, g)  # (N, m, K): m_k^T x_b
+        with np.errstate(divide="ignore", invalid="ignore"):
+            eta = np.subtract(self.theta, lam[..., None])
+            np.divide(lam[..., None], eta, out=eta)
+            eta *= gz
+        x_b = np.matmul(z, np.swapaxes(tb, 1, 2))  # (N, m, n_B)
+        q_full = np.zeros((n, m, system.n_full))
+        q_full[..., self.boundary] = x_b
+        for lk in self._links:
+            if lk["i"].size == 0:
+                continue
+            nb, nk = lk["b"].size, lk["phi"].shape[1]
+            xb = x_b[..., lk["b_offset"] : lk["b_offset"] + nb]
+            et = eta[..., lk["k_offset"] : lk["k_offset"] + nk]
+            q_full[..., lk["start"] + lk["i"]] = xb @ lk["psi"].T + et @ lk["phi"].T
+        # |q|_M^2 = z^T (T_B^T Mhat T_B) z + 2 sum_k eta_k m_k^T x_b + sum_k eta_k^2
+        norm2 = np.einsum("nmi,nij,nmj->nm", z, b0, z) + np.einsum("nmk,nmk->nm", eta, 2.0 * gz + eta)
+        ok &= np.isfinite(norm2) & (norm2 > 0.0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            q_full /= np.sqrt(np.where(ok, norm2, 1.0))[..., None]
+        q_full[~ok] = 0.0
+        modes = np.swapaxes(q_full[..., system.independent], 1, 2)
+        return modes, ok, q_full
+
+
+def _ldlt_trace(a: np.ndarray, b: np.ndarray):
+    """Pivots of the LDL^T factorisation of symmetric A and tr(A^-1 B), entry-major.
+
+    ``a``, ``b``: (p, p, Q) stacks of symmetric matrices (entries first, so every operation
+    is a contiguous vector operation over the Q matrices). No pivoting: by Sylvester's law of
+    inertia the number of negative pivots is the number of negative eigenvalues; a zero pivot
+    (probability zero here) shows up as inf/nan, which the caller rejects.
+    """
+    p = a.shape[0]
+    work = np.array(a, copy=True)
+    lower = [[None] * p for _ in range(p)]
+    pivots = np.empty((p,) + a.shape[2:])
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for j in range(p):
+            pivots[j] = work[j, j]
+            inv_pivot = 1.0 / work[j, j]
+            for i in range(j + 1, p):
+                lower[i][j] = work[i, j] * inv_pivot
+            for i in range(j + 1, p):
+                for k in range(j + 1, i + 1):
+                    work[i, k] -= lower[i][j] * work[k, j]
+        # X = L^-1 (unit lower triangular), row by row.
+        x = [[None] * p for _ in range(p)]
+        for i in range(p):
+            for k in range(i):
+                acc = -lower[i][k]
+                for jj in range(k + 1, i):
+                    acc = acc - lower[i][jj] * x[jj][k]
+                x[i][k] = acc
+        # tr(A^-1 B) = sum_i (X B X^T)_ii / d_i, with X_ii = 1.
+        trace = np.zeros(a.shape[2:])
+        for i in range(p):
+            row = [x[i][k] for k in range(i)] + [None]
+            quad = b[i, i].copy()
+            for k in range(i):
+                quad += 2.0 * row[k] * b[k, i]
+                for kk in range(i):
+                    quad += row[k] * row[kk] * b[k, kk]
+            trace += quad / pivots[i]
+    return pivots, trace
