@@ -67,6 +67,63 @@ def _add_model(p, element=True):
         p.add_argument("--element", default=DEFAULT_ELEMENT, help=f"element formulation (default {DEFAULT_ELEMENT})")
 
 
+GROWTH_METHODS = ("floquet-modal", "floquet-nodal")
+RPM_PER_RAD_S = 60.0 / (2.0 * np.pi)
+
+
+def _add_stability_model(p):
+    _add_model(p)
+    p.add_argument("--modes", type=_positive_int("modes"), default=2, help="modal coordinates (default 2)")
+    p.add_argument("--nfft", type=_positive_int("nfft"), default=1024)
+    p.add_argument(
+        "--coef-harmonics",
+        type=_positive_int("coef-harmonics"),
+        default=16,
+        help="N1, harmonics kept in Lambda, C, P (default 16, the paper's)",
+    )
+    p.add_argument(
+        "--derivative", choices=("five-point", "spectral"), default="five-point", help="phi2-derivatives of the modes"
+    )
+    p.add_argument(
+        "--axial-force-scale",
+        type=float,
+        default=1.0,
+        metavar="S",
+        help="research knob: scale the rigid-body axial force N(x) by S (1 = physical)",
+    )
+
+
+def parse_range(text: str, name: str = "speed-range", with_count: bool = False):
+    """'LO:HI' (or 'LO:HI:N') into floats (and a count), checked."""
+    parts = text.split(":")
+    want = 3 if with_count else 2
+    form = "LO:HI:N" if with_count else "LO:HI"
+    if len(parts) != want:
+        raise FourbarInputError(f"{name} = {text!r}: expected {form}")
+    try:
+        lo, hi = float(parts[0]), float(parts[1])
+        count = int(parts[2]) if with_count else None
+    except ValueError:
+        raise FourbarInputError(f"{name} = {text!r}: expected numbers as {form}") from None
+    if not (np.isfinite(lo) and np.isfinite(hi)) or lo <= 0.0 or hi <= lo:
+        raise FourbarInputError(f"{name} = {text!r}: needs 0 < LO < HI (the range is empty)")
+    if with_count:
+        if count < 1:
+            raise FourbarInputError(f"{name} = {text!r}: N must be at least 1")
+        return lo, hi, count
+    return lo, hi
+
+
+def _stability_inputs(args):
+    from fem_core.assembly import ReducedSystem
+
+    mech = load_case(args)
+    get_element(args.element)
+    if not np.isfinite(args.axial_force_scale):
+        raise FourbarInputError(f"axial-force-scale = {args.axial_force_scale!r}: must be finite")
+    return mech, ReducedSystem(mech, args.element)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="fourbar", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -95,6 +152,40 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, help="output folder (default results/CASE)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("critical-speeds", help="critical running speeds and Floquet-classified ranges")
+    _add_case(p)
+    _add_stability_model(p)
+    p.add_argument("--harmonics", type=_positive_int("harmonics"), default=33, help="N2, harmonics in the solution")
+    p.add_argument("--speed-range", metavar="LO:HI", help="only report speeds in this range")
+    p.add_argument("--units", choices=("rad/s", "rpm"), default="rad/s", help="of --speed-range and the table")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_critical_speeds)
+
+    p = sub.add_parser("growth", help="growth rates of small disturbances at given crank speeds")
+    _add_case(p)
+    group = p.add_mutually_exclusive_group(required=True)
+    group.add_argument("--speeds", type=float, nargs="+", metavar="W", help="crank speeds (rad/s)")
+    group.add_argument("--speed-range", metavar="LO:HI:N", help="N speeds from LO to HI (rad/s)")
+    p.add_argument("--method", choices=GROWTH_METHODS, default="floquet-modal")
+    _add_stability_model(p)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_growth)
+
+    p = sub.add_parser("chart", help="stability chart: critical speeds against the fictitious parameter e")
+    _add_case(p)
+    _add_stability_model(p)
+    p.add_argument("--e-steps", type=_positive_int("e-steps"), default=101)
+    p.add_argument(
+        "--speed-range",
+        metavar="LO:HI",
+        help="speed window (rad/s; default from w1/12 to 2.5 w_m: order 24 of the first mode to "
+        "beyond order 1 of the highest)",
+    )
+    p.add_argument("--harmonics", type=_positive_int("harmonics"), default=33)
+    p.add_argument("--out", type=Path, help="output folder (default results/CASE)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_chart)
 
     p = sub.add_parser("bench", help="timings (median of repeats) as figures")
     p.add_argument("--repeats", type=_positive_int("repeats"), default=5)
@@ -202,6 +293,213 @@ def cmd_sweep(args) -> int:
             print(f"{j + 1:4d} {cos[0, j]:11.3f} {freqs[:, j].min():11.3f} {freqs[:, j].max():11.3f}")
         print(f"wrote {freq_csv}, {harm_csv}, {png}")
     return 0
+
+
+def cmd_critical_speeds(args) -> int:
+    from compare import paper
+    from fem_core.stability.analysis import stability_analysis
+    from fem_core.stability.diagnostics import axial_force_margin, mathieu_parameters
+
+    mech, system = _stability_inputs(args)
+    unit = RPM_PER_RAD_S if args.units == "rpm" else 1.0
+    window = parse_range(args.speed_range) if args.speed_range else (0.0, np.inf)
+    window = (window[0] / unit, window[1] / unit)  # rad/s
+    analysis = stability_analysis(
+        system, args.modes, args.nfft, args.harmonics, args.coef_harmonics, args.derivative, args.axial_force_scale
+    )
+    inside = lambda w: window[0] <= w <= window[1]  # noqa: E731
+    crit = analysis.critical
+    ranges = [iv for iv in analysis.unstable_ranges if inside(iv.lower)]
+    gaps = [iv for iv in analysis.stable_gaps if inside(iv.lower)]
+    out = {
+        "case": mech.name,
+        "settings": {
+            **analysis.settings,
+            "speed_range_rad_s": [window[0], None if np.isinf(window[1]) else window[1]],
+            "lagrangian_defect": analysis.modal.lagrangian_defect,
+        },
+        "critical_speeds_rad_s": {
+            "2pi": [float(w) for w in crit.period_2pi if inside(w)],
+            "4pi": [float(w) for w in crit.period_4pi if inside(w)],
+        },
+        "unstable_ranges": [iv.as_dict() for iv in ranges],
+        "stable_gaps": [iv.as_dict() for iv in gaps],
+    }
+    margin = axial_force_margin(mech)
+    probe = np.array([40.0, 60.0, 90.0, 120.0, 200.0, 465.0])
+    a, q = mathieu_parameters(analysis.modal, probe)
+    out["diagnostics"] = {
+        "coupler_peak_compression_per_w2_N_s2": margin.peak_compression_per_w2,
+        "coupler_euler_load_N": margin.euler_load,
+        "coupler_euler_speed_rad_s": margin.euler_speed,
+        "mathieu_mode1": [
+            {"speed_rad_s": float(w), "a": float(ai), "q": float(qi)} for w, ai, qi in zip(probe, a, q, strict=True)
+        ],
+    }
+    if mech.name == "case2" and args.speed_range is None:
+        out["paper_table5"] = paper.table5_comparison(analysis)
+    if mech.name == "case4" and args.speed_range is None:
+        out["paper_table7"] = paper.table7_comparison(analysis)
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    u = args.units
+    print(
+        f"{system.describe()}; {args.modes} modes, N_FFT {args.nfft}, N2 = {args.harmonics}, "
+        f"N1 = {args.coef_harmonics}, axial-force scale {args.axial_force_scale:g}"
+    )
+    print(
+        f"critical speeds: {len(out['critical_speeds_rad_s']['2pi'])} of period 2 pi, "
+        f"{len(out['critical_speeds_rad_s']['4pi'])} of period 4 pi; {len(ranges)} unstable ranges, "
+        f"{len(gaps)} stable gaps (each checked by its Floquet multiplier)"
+    )
+    print(f"\nUnstable ranges ({u}):")
+    print(f"{'order':>5} {'lower':>11} {'upper':>11} {'bounds':>9} {'width':>10} {'link':>8} {'max|mu| mid':>12}")
+    for iv in ranges:
+        upper = "unbounded" if iv.upper is None else f"{iv.upper * unit:11.4f}"
+        width = "-" if iv.upper is None else f"{iv.width * unit:10.4g}"
+        print(
+            f"{iv.order:5d} {iv.lower * unit:11.4f} {upper:>11} {iv.lower_period + '/' + str(iv.upper_period):>9} "
+            f"{width:>10} {iv.predominant_link:>8} {iv.midpoint_multiplier:12.6g}"
+        )
+    if "paper_table5" in out:
+        t5 = out["paper_table5"]
+        print(
+            f"\nTable 5 (case 2): all 20 values matched within {t5['max_diff_paper_percent']:.2f} % (paper) and "
+            f"{t5['max_diff_cleghorn_percent']:.3f} % (Cleghorn et al.)"
+        )
+        print(
+            f"{'paper':>9} {'Cleghorn':>9} {'ours':>10} {'period':>6} {'order':>5} {'d paper %':>9} {'d Clegh. %':>10}"
+        )
+        for r in t5["rows"]:
+            print(
+                f"{r['paper_rad_s']:9.4f} {r['cleghorn_rad_s']:9.4f} {r['ours_rad_s']:10.5f} {r['period']:>6} "
+                f"{r['order']:5d} {r['diff_paper_percent']:9.3f} {r['diff_cleghorn_percent']:10.3f}"
+            )
+        others = t5["others_in_window"]
+        counts = {}
+        for o in others:
+            counts[o["period"]] = counts.get(o["period"], 0) + 1
+        detail = ", ".join(f"{k} of period {p}" for p, k in sorted(counts.items()))
+        print(f"also in that window, not in the table: {len(others)} critical speeds ({detail})")
+    if "paper_table7" in out:
+        t7 = out["paper_table7"]
+        print("\nTable 7 (case 4), the paper's unstable ranges and our Floquet multiplier at their midpoints:")
+        print(f"{'order':>5} {'paper lower':>11} {'paper upper':>11} {'our max|mu|':>12} {'our nearest bounds':>24}")
+        for r in t7["ranges"]:
+            hi = "unbounded" if r["paper_upper_rad_s"] is None else f"{r['paper_upper_rad_s']:11.3f}"
+            near_hi = "-" if r["our_nearest_to_upper_rad_s"] is None else f"{r['our_nearest_to_upper_rad_s']:.3f}"
+            print(
+                f"{r['order']:5d} {r['paper_lower_rad_s']:11.3f} {hi:>11} "
+                f"{r['our_multiplier_at_paper_midpoint']:12.5g} "
+                f"{r['our_nearest_to_lower_rad_s']:11.3f} / {near_hi:>10}"
+            )
+        print("the paper's stable gaps, as our Floquet analysis sees them:")
+        for g in t7["stable_gaps"]:
+            lo, hi = g["paper_stable_gap_rad_s"]
+            print(
+                f"  {lo:8.3f} - {hi:8.3f} rad/s: {100 * g['fraction_unstable_ours']:5.1f} % unstable, "
+                f"max|mu| {g['max_multiplier_ours']:.4g}"
+            )
+    d = out["diagnostics"]
+    print(
+        f"\nCoupler: peak rigid-body compression {d['coupler_peak_compression_per_w2_N_s2']:.5g} N s^2 x w2^2, "
+        f"Euler load {d['coupler_euler_load_N']:.4g} N, reached at w2 = {d['coupler_euler_speed_rad_s']:.1f} rad/s"
+    )
+    print("one-mode Mathieu parameters (first tongue near a = 1; a < 0 means buckled):")
+    print(
+        "  " + ", ".join(f"w2 = {m['speed_rad_s']:g}: a = {m['a']:.3g}, q = {m['q']:.3g}" for m in d["mathieu_mode1"])
+    )
+    return 0
+
+
+def cmd_growth(args) -> int:
+    from fem_core.modal import modal_model
+    from fem_core.stability import Floquet, PeriodicSystem
+    from fem_core.stability.nodal import NodalFloquet
+
+    mech, system = _stability_inputs(args)
+    if args.speeds is not None:
+        speeds = np.asarray(args.speeds, dtype=float)
+        bad = speeds[~(np.isfinite(speeds) & (speeds > 0))]
+        if bad.size:
+            raise FourbarInputError(f"speeds = {float(bad[0])!r}: crank speeds must be positive")
+    else:
+        lo, hi, count = parse_range(args.speed_range, with_count=True)
+        speeds = np.linspace(lo, hi, count)
+    if args.method == "floquet-modal":
+        modal = modal_model(system, args.modes, args.nfft, args.derivative, args.axial_force_scale)
+        result = Floquet().stability(PeriodicSystem(modal.lam, modal.c, modal.p, args.coef_harmonics), speeds)
+    else:
+        result = NodalFloquet(system, args.axial_force_scale).stability(speeds)
+    out = {
+        "case": mech.name,
+        "method": args.method,
+        "speeds_rad_s": speeds.tolist(),
+        "growth_rate_per_s": result.growth_rate_per_s.tolist(),
+        "growth_per_revolution": result.growth_per_revolution.tolist(),
+        "max_multiplier": result.max_multiplier.tolist(),
+        "stable": result.stable.tolist(),
+    }
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    print(f"{system.describe()}; method {args.method}")
+    print(f"{'speed (rad/s)':>14} {'growth (1/s)':>13} {'per rev':>10} {'max|mu|':>12} verdict")
+    for w, g, r, m, st in zip(
+        speeds,
+        result.growth_rate_per_s,
+        result.growth_per_revolution,
+        result.max_multiplier,
+        result.stable,
+        strict=True,
+    ):
+        print(f"{w:14.4f} {g:13.5g} {r:10.4g} {m:12.6g} {'stable' if st else 'UNSTABLE'}")
+    return 0
+
+
+def cmd_chart(args) -> int:
+    from compare import plots
+    from fem_core.modal import modal_model
+    from fem_core.stability import PeriodicSystem
+    from fem_core.stability.chart import default_window, stability_chart
+
+    mech, system = _stability_inputs(args)
+    modal = modal_model(system, args.modes, args.nfft, args.derivative, args.axial_force_scale)
+    periodic = PeriodicSystem(modal.lam, modal.c, modal.p, args.coef_harmonics)
+    if args.speed_range:
+        window = parse_range(args.speed_range)
+    else:
+        window = default_window(modal.lam)
+    e_values = np.linspace(0.0, 1.0, args.e_steps) if args.e_steps > 1 else np.array([1.0])
+    chart = stability_chart(periodic, window, e_values, args.harmonics)
+    out_dir = args.out or Path("results") / mech.name
+    out_dir.mkdir(parents=True, exist_ok=True)
+    crit_csv, iv_csv = out_dir / "chart_critical.csv", out_dir / "chart_intervals.csv"
+    _write_csv(crit_csv, ["e", "speed_rad_s", "period"], chart.rows_critical())
+    _write_csv(iv_csv, ["e", "lower_rad_s", "upper_rad_s", "max_multiplier", "state"], chart.rows_intervals())
+    png = plots.stability_chart(chart, out_dir / "chart.png", f"{mech.name}: stability chart ({args.modes} modes)")
+    summary = {
+        "case": mech.name,
+        "e_steps": int(e_values.size),
+        "speed_range_rad_s": list(window),
+        "files": {"critical_csv": str(crit_csv), "intervals_csv": str(iv_csv), "figure_png": str(png)},
+    }
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"stability chart of {mech.name}, {e_values.size} values of e, {window[0]:.3f} to {window[1]:.3f} rad/s")
+        print(f"wrote {crit_csv}, {iv_csv}, {png}")
+    return 0
+
+
+def _write_csv(path: Path, header, rows):
+    import csv
+
+    with open(path, "w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(header)
+        writer.writerows(rows)
 
 
 def cmd_bench(args) -> int:

@@ -405,7 +405,8 @@ class SubstructureSolver:
         d = self._dynamic_stiffness(lam, cfg, derivative=False)[0].reshape(n, m, p, p)
         finite = np.all(np.isfinite(d), axis=(-1, -2))
         d = np.where(finite[..., None, None], d, np.eye(p))
-        scale = np.linalg.norm(d.reshape(n, m, -1), axis=-1)
+        # Magnitude reference: the static part T_B^T Khat T_B (D itself vanishes at a root).
+        scale = np.broadcast_to(np.linalg.norm(cfg.a0.reshape(n, -1), axis=-1)[:, None], (n, m))
         # Null vector of D by inverse iteration. D is singular to ~1e-9 relative at the root, so
         # one step from a generic start leaves the null vector ~1e9 times stronger than the
         # rest (the residual check confirms); the tiny shift keeps an exactly singular D solvable.

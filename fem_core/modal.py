@@ -1,0 +1,240 @@
+"""Motion-dependent matrices and the modal reduction (paper eq. 22 and 28-32).
+
+At constant crank speed w2 each link obeys, in its rotating frame (FORMULATION.md section 2),
+
+    M q'' + w2 Gbar q' + (K + w2^2 Kbar) q = 0        (time derivatives)
+    Gbar = 2 w~ G,   Kbar = S (Pbar_o K_d0 + abar_ox K_d1 - w~^2 K_d2) - w~^2 M + g G
+
+where S = 1 is the physical axial force (``axial_force_scale`` is a research knob that scales
+the rigid-body axial force N(x), nothing else). With q_full = T(phi2) q_r (eq. 17-22):
+
+    M_r q_r'' + w2 Gbar_r q_r' + (K_r + w2^2 Kbar_r) q_r = 0
+    Gbar_r = T^T Gbar T + 2 T^T M T',   Kbar_r = T^T Kbar T + T^T M T'' + T^T Gbar T'
+
+and with q_r = Phi(phi2) f, Phi the tracked mass-normalised modes (eq. 28-31), in the crank angle
+
+    f'' + (1/w2^2) Lambda f + e C f' + e P f = 0                                       (eq. 32)
+    C = Phi^T Gbar_r Phi + 2 Phi^T M_r Phi',   P = Phi^T Kbar_r Phi + Phi^T M_r Phi'' + Phi^T Gbar_r Phi'.
+
+They are evaluated in link coordinates, psi = T Phi, where the link matrices are constant:
+C = 2 psi^T M psi' + psi^T Gbar psi and P = psi^T M psi'' + psi^T Gbar psi' + psi^T Kbar psi, with
+psi' = T' Phi + T Phi' and psi'' = T'' Phi + 2 T' Phi' + T Phi'' (algebraically the same).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import fourier
+from .assembly import ReducedSystem
+from .eigen import EigenSweep, eigen_sweep
+from .forces import force_analysis
+from .mechanism import LINK_NAMES
+
+
+@dataclass(frozen=True)
+class LinkMotion:
+    """Per-link scalars of the motion terms at angles phi2 (each (N,)): w~, g, Pbar_o, abar_ox."""
+
+    rate: dict
+    acceleration: dict
+    axial_force: dict
+    axial_acceleration: dict
+
+
+def link_motion(system: ReducedSystem, phi2) -> LinkMotion:
+    """The normalised rigid-body scalars that enter Gbar and Kbar of each link."""
+    fa = force_analysis(system.mechanism, phi2)
+    return LinkMotion(
+        rate=fa.rates,
+        acceleration=fa.accelerations,
+        axial_force=fa.axial_force,
+        axial_acceleration=fa.axial_acceleration,
+    )
+
+
+def _link_terms(system: ReducedSystem, motion: LinkMotion, axial_force_scale: float):
+    """For each link: (slice, [(coefficient (N,), constant matrix)] for Gbar, same for Kbar)."""
+    out = []
+    for lm in system.links:
+        name = lm.name
+        mats = lm.matrices
+        w, g = motion.rate[name], motion.acceleration[name]
+        s = axial_force_scale
+        gbar = [(2.0 * w, mats.gyroscopic)]
+        kbar = [
+            (s * motion.axial_force[name], mats.geometric_force),
+            (s * motion.axial_acceleration[name], mats.geometric_acceleration),
+            (-s * w**2, mats.geometric_centrifugal),
+            (-(w**2), mats.mass),
+            (g, mats.gyroscopic),
+        ]
+        out.append((system.link_slices[name], gbar, kbar))
+    return out
+
+
+def motion_matrices_full(system: ReducedSystem, phi2, axial_force_scale: float = 1.0):
+    """Gbar and Kbar over the link DOFs q_full, batched over ``phi2``: (N, n_full, n_full)."""
+    phi2 = np.atleast_1d(np.asarray(phi2, dtype=float))
+    motion = link_motion(system, phi2)
+    gbar = np.zeros((phi2.size, system.n_full, system.n_full))
+    kbar = np.zeros_like(gbar)
+    for sl, gterms, kterms in _link_terms(system, motion, axial_force_scale):
+        for target, terms in ((gbar, gterms), (kbar, kterms)):
+            for coef, mat in terms:
+                target[:, sl, sl] += coef[:, None, None] * mat
+    return gbar, kbar
+
+
+def reduced_motion_matrices(system: ReducedSystem, phi2, axial_force_scale: float = 1.0):
+    """Gbar_r(phi2) and Kbar_r(phi2) of the paper's eq. (22), (N, n, n) each."""
+    s, s1, s2 = system.dependent_map(phi2, 2)
+    mass = system.full_matrix("mass")
+    gbar, kbar = motion_matrices_full(system, phi2, axial_force_scale)
+    t, t1, t2 = (s, True), (s1, False), (s2, False)
+    g_r = system.project(gbar, t, t) + 2.0 * system.project(mass, t, t1)
+    k_r = system.project(kbar, t, t) + system.project(mass, t, t2) + system.project(gbar, t, t1)
+    return g_r, k_r
+
+
+@dataclass
+class ModalModel:
+    """The reduced periodic system of eq. (32), sampled at phi2_k = 2 pi k / N.
+
+    Attributes
+    ----------
+    phi2 : (N,)
+    lam : (N, m, m) Lambda = diag(w_n^2) (rad^2/s^2)
+    c, p : (N, m, m) the gyroscopic-like and stiffness-like coefficient matrices (dimensionless)
+    sweep : the EigenSweep the modes come from
+    link_energy_share : (m, 3) each mode's kinetic-energy share per link (crank, coupler,
+        rocker), averaged over the cycle
+    derivative : "five-point" or "spectral"
+    axial_force_scale : the factor on the rigid-body axial force (1 = physical)
+    """
+
+    phi2: np.ndarray
+    lam: np.ndarray
+    c: np.ndarray
+    p: np.ndarray
+    sweep: EigenSweep
+    link_energy_share: np.ndarray
+    derivative: str
+    axial_force_scale: float
+    lagrangian_defect: float = 0.0
+
+    @property
+    def n_modes(self) -> int:
+        return self.c.shape[1]
+
+
+def lagrangian_defect(c: np.ndarray, p: np.ndarray) -> float:
+    """How far (C, P) are from an exactly Lagrangian system: the larger of
+    max |C + C^T| / max |C| and max |skew(P) - C'/2| / max |P|.
+
+    Eq. (32) is the Galerkin projection of a Lagrangian system onto a phi-dependent basis, so the
+    exact C is skew-symmetric (psi^T M psi' is skew because psi^T M psi = I) and the skew part of
+    P equals C'/2. Numerical mode derivatives break both at the level of the mode shapes'
+    round-off amplified by differentiation (~1e-5 here).
+    """
+    skew_c = 0.5 * (c - np.swapaxes(c, 1, 2))
+    skew_p = 0.5 * (p - np.swapaxes(p, 1, 2))
+    dc = fourier.derivative(skew_c, 1, "spectral")
+    return max(
+        float(np.max(np.abs(c + np.swapaxes(c, 1, 2))) / np.max(np.abs(c))),
+        float(np.max(np.abs(skew_p - 0.5 * dc)) / np.max(np.abs(p))),
+    )
+
+
+def enforce_lagrangian(c: np.ndarray, p: np.ndarray):
+    """(C, P) with the identities of the exact equations imposed: C <- skew(C),
+    skew(P) <- C'/2 (spectral derivative). A denoising of the numerical derivatives: it keeps
+    the stable multipliers of eq. (32) exactly on the unit circle (Floquet, Hill), where the
+    raw coefficients would put them off it by about the defect."""
+    skew_c = 0.5 * (c - np.swapaxes(c, 1, 2))
+    sym_p = 0.5 * (p + np.swapaxes(p, 1, 2))
+    dc = fourier.derivative(skew_c, 1, "spectral")
+    return skew_c, sym_p + 0.5 * dc
+
+
+def modal_model(
+    system: ReducedSystem,
+    n_modes: int = 2,
+    n_fft: int = 1024,
+    derivative: str = "five-point",
+    axial_force_scale: float = 1.0,
+    sweep: EigenSweep | None = None,
+    lagrangian: bool = True,
+) -> ModalModel:
+    """Modal reduction of the mechanism onto its first ``n_modes`` tracked modes (eq. 30-32).
+
+    Parameters
+    ----------
+    derivative : "five-point" (the paper's eq. 27, O(h^4)) or "spectral" (FFT differentiation)
+        for the phi2-derivatives of the modal matrix.
+    sweep : reuse an eigen sweep with at least ``n_modes`` modes and ``n_fft`` angles.
+    lagrangian : impose the exact identities C = -C^T, skew(P) = C'/2 on the numerical
+        coefficients (see :func:`enforce_lagrangian`); the defect before is kept in
+        ``lagrangian_defect``.
+    """
+    if sweep is None:
+        sweep = eigen_sweep(system, n_fft, n_modes)
+    phi2 = sweep.phi2
+    modes = sweep.modes[:, :, :n_modes]
+    d1 = fourier.derivative(modes, 1, derivative)
+    d2 = fourier.derivative(modes, 2, derivative)
+    s, s1, s2 = system.dependent_map(phi2, 2)
+
+    def to_full(q_r, s_map, with_identity):
+        out = np.zeros((q_r.shape[0], system.n_full, q_r.shape[2]))
+        if with_identity:
+            out[:, system.independent] = q_r
+        out[:, system.dependent] += s_map @ q_r
+        return out
+
+    psi = to_full(modes, s, True)
+    psi1 = to_full(d1, s, True) + to_full(modes, s1, False)
+    psi2 = to_full(d2, s, True) + 2.0 * to_full(d1, s1, False) + to_full(modes, s2, False)
+    motion = link_motion(system, phi2)
+    n = phi2.size
+    c = np.zeros((n, n_modes, n_modes))
+    p = np.zeros_like(c)
+    energy = np.zeros((n_modes, 3))
+    for i, (sl, gterms, kterms) in enumerate(_link_terms(system, motion, axial_force_scale)):
+        lm = system.links[i]
+        a, a1, a2 = psi[:, sl], psi1[:, sl], psi2[:, sl]
+        at = np.swapaxes(a, 1, 2)
+        m_a = lm.matrices.mass
+        c += 2.0 * at @ (m_a @ a1)
+        p += at @ (m_a @ a2)
+        for coef, mat in gterms:
+            c += coef[:, None, None] * (at @ (mat @ a))
+            p += coef[:, None, None] * (at @ (mat @ a1))
+        for coef, mat in kterms:
+            p += coef[:, None, None] * (at @ (mat @ a))
+        energy[:, i] = np.mean(np.einsum("nim,ij,njm->nm", a, m_a, a), axis=0)
+    lam = np.zeros((n, n_modes, n_modes))
+    idx = np.arange(n_modes)
+    lam[:, idx, idx] = sweep.omega[:, :n_modes] ** 2
+    share = energy / energy.sum(axis=1, keepdims=True)
+    defect = lagrangian_defect(c, p)
+    if lagrangian:
+        c, p = enforce_lagrangian(c, p)
+    return ModalModel(
+        phi2=phi2,
+        lam=lam,
+        c=c,
+        p=p,
+        sweep=sweep,
+        link_energy_share=share,
+        derivative=derivative,
+        axial_force_scale=axial_force_scale,
+        lagrangian_defect=defect,
+    )
+
+
+def predominant_link(share: np.ndarray) -> list[str]:
+    """Name of the link with the largest kinetic-energy share, for each row of ``share``."""
+    return [LINK_NAMES[int(i)] for i in np.argmax(share, axis=-1)]

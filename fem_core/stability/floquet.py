@@ -1,0 +1,248 @@
+"""Floquet analysis: the monodromy matrix of eq. (32) over one crank revolution (section 9).
+
+For a Lagrangian system (c skew, skew(p) = c'/2, as eq. 32 is; see
+:func:`fem_core.modal.enforce_lagrangian`) the state is taken in canonical coordinates
+z = (f, pi), pi = f' + S f with S = e c / 2, where
+
+    z' = [[-S, I], [-Q, -S]] z,   Q = lam / w^2 + e sym(p) - S^2,
+
+a Hamiltonian generator. Otherwise (any other periodic system) y = (f, f') and
+A = [[0, I], [-(lam / w^2 + e p), -e c]]. Either is integrated over phi in [0, 2 pi] from the
+identity with the sixth-order Magnus step (Blanes, Casas & Ros 2000) on the three Gauss points
+c = 1/2 - sqrt(15)/10, 1/2, 1/2 + sqrt(15)/10:
+
+    a1 = h A(c2),  a2 = sqrt(15) h / 3 (A(c3) - A(c1)),  a3 = 10 h / 3 (A(c3) - 2 A(c2) + A(c1))
+    Omega = a1 + a3/12 + [-20 a1 - a3 + [a1, a2], a2 - [a1, 2 a3 + [a1, a2]] / 60] / 240
+
+and exp(Omega) replaced by its diagonal (3,3) Pade approximant
+r(Omega) = (I - Omega/2 + Omega^2/10 - Omega^3/120)^-1 (I + Omega/2 + Omega^2/10 + Omega^3/120).
+Both keep the structure of the problem: with a Hamiltonian generator Omega is Hamiltonian and
+r(Omega) exactly symplectic, so the multipliers of stable motion stay on the unit circle to
+round-off whatever the step size, and the step size only moves the stability boundaries (by
+O(h^6)). The multipliers do not depend on the choice of coordinates, since S(0) = S(2 pi).
+The steps per revolution double until the monodromy matrix changes by less than 63 rtol
+(Richardson's estimate for a sixth-order method). All speeds are integrated at once and the
+monodromy product is a tree of batched matrix products.
+
+Weak spots: the coefficients between samples come from their trigonometric interpolant, so they
+are only as good as the sampling; at very low speeds (large lam / w^2) the step count grows like
+1 / w.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .periodic import PeriodicSystem
+from .results import CriticalSpeeds, StabilityResult, stability_tolerance
+
+_GAUSS3 = (0.5 - np.sqrt(15.0) / 10.0, 0.5, 0.5 + np.sqrt(15.0) / 10.0)
+
+
+def _commutator(a, b):
+    return a @ b - b @ a
+
+
+class Floquet:
+    """Monodromy matrices and Floquet multipliers of a :class:`PeriodicSystem`.
+
+    Parameters
+    ----------
+    rtol : accepted error of the monodromy matrix (relative, max norm), estimated from its
+        change when the steps are doubled divided by 63 (Richardson, sixth order); the
+        multipliers of a double root at a stability boundary move like the square root of it
+    step_norm : first guess of h ||A|| per step
+    min_steps, max_steps : bounds on the steps per revolution
+    canonical : None (default) uses the canonical, exactly symplectic form whenever the system
+        is Lagrangian; False forces the (f, f') form (an independent integration path, used by
+        the tests to cross-check the canonical one)
+    """
+
+    name = "floquet"
+
+    def __init__(
+        self,
+        rtol: float = 1e-10,
+        step_norm: float = 1.0,
+        min_steps: int = 32,
+        max_steps: int = 1 << 15,
+        canonical: bool | None = None,
+    ):
+        self.canonical = canonical
+        self.rtol = rtol
+        self.step_norm = step_norm
+        self.min_steps = min_steps
+        self.max_steps = max_steps
+
+    # ------------------------------------------------------------------ step count
+    def steps(self, system: PeriodicSystem, speeds, e: float = 1.0) -> np.ndarray:
+        """First guess of the steps per revolution for each speed (powers of two)."""
+        speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
+        lam_max = np.max(np.linalg.eigvalsh(0.5 * (system.lam + np.swapaxes(system.lam, 1, 2))))
+        c_max = np.max(np.linalg.norm(system.c, ord=2, axis=(1, 2)))
+        p_max = np.max(np.linalg.norm(system.p, ord=2, axis=(1, 2)))
+        norm = np.sqrt(np.maximum(lam_max, 0.0) / speeds**2 + abs(e) * p_max) + abs(e) * c_max + 1.0
+        need = np.maximum(2 * np.pi * norm / self.step_norm, 2 * np.pi * system.bandwidth)
+        need = np.maximum(need, self.min_steps)
+        steps = 2 ** np.ceil(np.log2(need)).astype(int)
+        return np.minimum(steps, self.max_steps)
+
+    # ------------------------------------------------------------------ monodromy
+    def monodromy(self, system: PeriodicSystem, speeds, e: float = 1.0, n_steps=None, rtol=None) -> np.ndarray:
+        """Monodromy matrices (S, 2n, 2n) over phi in [0, 2 pi] for speeds w (rad/s).
+
+        With ``n_steps`` None the steps adapt per speed: doubled until the monodromy matrix
+        changes by less than 63 ``rtol`` (relative, max norm; a scalar or one value per speed,
+        default ``self.rtol``); ``self.last_steps`` records the steps used. A fixed
+        ``n_steps`` skips the adaptation.
+        """
+        speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
+        tol = np.broadcast_to(np.asarray(self.rtol if rtol is None else rtol, dtype=float), speeds.shape)
+        e = np.broadcast_to(np.asarray(e, dtype=float), speeds.shape)  # one value per speed allowed
+        out = np.empty((speeds.size, 2 * system.n, 2 * system.n))
+        if n_steps is not None:
+            self.last_steps = np.full(speeds.size, int(n_steps))
+            return self._batched(system, speeds, e, int(n_steps))
+        steps = self.steps(system, speeds, float(np.max(np.abs(e))))
+        previous = np.full_like(out, np.nan)
+        for count in np.unique(steps):
+            sel = np.nonzero(steps == count)[0]
+            previous[sel] = self._batched(system, speeds[sel], e[sel], int(count))
+        pending = np.arange(speeds.size)
+        last_change = np.full(speeds.size, np.inf)
+        while pending.size:
+            steps[pending] *= 2
+            for count in np.unique(steps[pending]):
+                sel = pending[steps[pending] == count]
+                out[sel] = self._batched(system, speeds[sel], e[sel], int(count))
+            scale = np.max(np.abs(out[pending]), axis=(1, 2))
+            change = np.max(np.abs(out[pending] - previous[pending]), axis=(1, 2)) / scale
+            # Converged, or round-off reached: a sixth-order method shrinks the change 64-fold
+            # per doubling until round-off in the long product takes over.
+            stalled = change > 0.25 * last_change[pending]
+            done = (change <= 63.0 * tol[pending]) | stalled | (steps[pending] >= self.max_steps)
+            last_change[pending] = change
+            previous[pending] = out[pending]
+            pending = pending[~done]
+        self.last_steps = steps
+        return out
+
+    def _batched(self, system, speeds, e, n_steps):
+        out = np.empty((speeds.size, 2 * system.n, 2 * system.n))
+        e = np.broadcast_to(np.asarray(e, dtype=float), speeds.shape)
+        for chunk in self._chunks(speeds.size, n_steps, system.n):
+            out[chunk] = self._monodromy(system, speeds[chunk], e[chunk], n_steps)
+        return out
+
+    @staticmethod
+    def _chunks(n_speeds, n_steps, n):
+        # Batches of about 2e6 numbers (16 MB) per step array stay cache- and memory-friendly.
+        per = max(1, int(2e6 // (n_steps * (2 * n) ** 2)))
+        return [slice(i, min(i + per, n_speeds)) for i in range(0, n_speeds, per)]
+
+    def _step_parts(self, system, n_steps):
+        """Speed- and e-independent parts of the Magnus quantities a1, a2, a3 of every step.
+
+        A = A0 + e A1 + e^2 A2 + (1/w^2) A3 (canonical form: A0 = [[0, I], [0, 0]],
+        A1 = [[-S, 0], [-sym(p), -S]] with S = c/2, A2 = [[0, 0], [S^2, 0]], A3 = [[0, 0],
+        [-lam, 0]]; otherwise A1 = [[0, 0], [-p, -c]], A2 = 0). a1, a2, a3 are linear in A, so
+        each is the same combination of four fixed arrays: (4, 3, n_steps, 2n, 2n), cached.
+        """
+        canonical = system.is_lagrangian if self.canonical is None else (self.canonical and system.is_lagrangian)
+        key = ("parts", n_steps, canonical)
+        cache = system.__dict__.setdefault("_floquet_cache", {})
+        if key in cache:
+            return cache[key]
+        n = system.n
+        h = 2.0 * np.pi / n_steps
+        starts = np.arange(n_steps) * h
+        phi = np.concatenate([starts + c * h for c in _GAUSS3])
+        lam, c, p = system.evaluate(phi)
+        parts = np.zeros((4, 3 * n_steps, 2 * n, 2 * n))
+        parts[0, :, :n, n:] = np.eye(n)
+        parts[3, :, n:, :n] = -lam
+        if canonical:
+            half = 0.5 * c
+            parts[1, :, :n, :n] = -half
+            parts[1, :, n:, n:] = -half
+            parts[1, :, n:, :n] = -0.5 * (p + np.swapaxes(p, 1, 2))
+            parts[2, :, n:, :n] = half @ half
+        else:
+            parts[1, :, n:, :n] = -p
+            parts[1, :, n:, n:] = -c
+        g1, g2, g3 = parts[:, :n_steps], parts[:, n_steps : 2 * n_steps], parts[:, 2 * n_steps :]
+        combos = np.stack(
+            [h * g2, (np.sqrt(15.0) * h / 3.0) * (g3 - g1), (10.0 * h / 3.0) * (g3 - 2.0 * g2 + g1)], axis=1
+        )  # (4, 3, n_steps, 2n, 2n)
+        cache.clear()  # one step count at a time keeps memory bounded
+        cache[key] = combos
+        return combos
+
+    def _monodromy(self, system, speeds, e, n_steps):
+        n2 = 2 * system.n
+        combos = self._step_parts(system, n_steps)
+        s = speeds.size
+        e = np.broadcast_to(np.asarray(e, dtype=float), (s,))
+        coef = np.column_stack([np.ones(s), e, e**2, 1.0 / speeds**2])  # (S, 4)
+        alphas = (coef @ combos.reshape(4, -1)).reshape(s, 3, n_steps, n2, n2)
+        a1, a2, a3 = alphas[:, 0], alphas[:, 1], alphas[:, 2]
+        c12 = _commutator(a1, a2)
+        omega = a1 + a3 / 12.0 + _commutator(-20.0 * a1 - a3 + c12, a2 - _commutator(a1, 2.0 * a3 + c12) / 60.0) / 240.0
+        omega2 = omega @ omega
+        even = omega2 / 10.0
+        even += np.eye(n2)
+        odd = omega2 @ omega
+        odd /= 120.0
+        odd += 0.5 * omega
+        steps = np.linalg.solve(even - odd, even + odd)
+        # Product E_(n-1) ... E_1 E_0 as a balanced tree of batched products.
+        eye = np.eye(n2)
+        while steps.shape[1] > 1:
+            if steps.shape[1] % 2:
+                steps = np.concatenate([steps, np.broadcast_to(eye, (s, 1, n2, n2))], axis=1)
+            steps = steps[:, 1::2] @ steps[:, 0::2]
+        return steps[:, 0]
+
+    def multipliers(self, system: PeriodicSystem, speeds, e: float = 1.0, n_steps=None, rtol=None) -> np.ndarray:
+        """Floquet multipliers (S, 2n), complex."""
+        return np.linalg.eigvals(self.monodromy(system, speeds, e, n_steps, rtol))
+
+    def stability(self, system: PeriodicSystem, speeds, e: float = 1.0, rtol=None, n_steps=None) -> StabilityResult:
+        speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
+        mult = self.multipliers(system, speeds, e, n_steps=n_steps, rtol=rtol)
+        tolerance = stability_tolerance(system) if self.canonical is not False else 1e-6
+        return StabilityResult(speeds=speeds, multipliers=mult, e=e, method=self.name, tolerance=tolerance)
+
+    # ------------------------------------------------------------------ boundaries by scanning
+    def critical_speeds(
+        self, system: PeriodicSystem, e: float = 1.0, speed_range=(1.0, 100.0), resolution: int = 400
+    ) -> CriticalSpeeds:
+        """Critical speeds in ``speed_range`` as sign changes of det(M - I) (2 pi) and
+        det(M + I) (4 pi) on a geometric grid of ``resolution`` speeds, refined by bisection.
+
+        Weak spot: tongues narrower than the grid spacing are missed (both boundaries fall in
+        one cell); harmonic balance finds those. Used as an independent check.
+        """
+        lo, hi = speed_range
+        grid = np.geomspace(lo, hi, resolution)
+        found = {}
+        for label, sign in (("2pi", -1.0), ("4pi", 1.0)):
+
+            def g(w, sign=sign):
+                mono = self.monodromy(system, w, e)
+                return np.linalg.det(mono + sign * np.eye(mono.shape[-1]))
+
+            values = g(grid)
+            idx = np.nonzero(np.sign(values[:-1]) * np.sign(values[1:]) < 0)[0]
+            a, b = grid[idx], grid[idx + 1]
+            fa = values[idx]
+            for _ in range(50):
+                mid = 0.5 * (a + b)
+                fm = g(mid)
+                left = np.sign(fm) == np.sign(fa)
+                a, fa = np.where(left, mid, a), np.where(left, fm, fa)
+                b = np.where(left, b, mid)
+                if np.all(b - a <= 1e-12 * b):
+                    break
+            found[label] = np.sort(0.5 * (a + b))
+        return CriticalSpeeds(period_2pi=found["2pi"], period_4pi=found["4pi"], e=e, method=self.name)

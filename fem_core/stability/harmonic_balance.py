@@ -1,0 +1,261 @@
+"""Critical speeds by harmonic balance (Bolotin; FORMULATION.md section 8), and Hill's method.
+
+On a stability boundary of eq. (32) the solution is periodic with period 2 pi or 4 pi:
+
+    2 pi:  f = sum_{j = -N2..N2} F_j exp(i j phi)
+    4 pi:  f = sum_{j = +-1/2, +-3/2, .., +-(N2 - 1/2)} F_j exp(i j phi)
+
+(the paper's eq. 34 and 36 with N2 = 33). Balancing harmonics with the coefficient series
+truncated after N1 harmonics (the paper's 16) gives [D + e B + lam L] F = 0 with lam = 1 / w^2:
+
+    D_jj = -j^2 I,   L_jj' = Lambda_(j-j'),   B_jj' = P_(j-j') + i j' C_(j-j'),
+
+a generalised eigenvalue problem whose real positive eigenvalues are the critical speeds
+w = lam^(-1/2). It is solved in the real cosine/sine basis (the complex exponential basis is
+used only to build it).
+
+Truncation creates spurious eigenvalues. The convergence rule: a critical speed found with N2
+harmonics is kept only if (a) the problem with N2 - ``convergence_drop`` harmonics has one of
+the same period within a relative ``convergence_rtol`` (default 1e-4) of it, and (b) its
+periodic solution is resolved: its dominant half-harmonic index k (the order) is at most N2,
+i.e. the dominant harmonic k/2 lies in the lower half of the basis. Spurious values, carried by
+the highest harmonics, fail (b) and move by 1e-3 to 1e-1 when N2 changes; resolved ones move by
+1e-14 (case 2) to 1e-5 (cases 1 and 3, whose coefficients are rich in harmonics).
+
+Weak spots: boundaries of combination resonances (w near (w_i + w_j) / k with i != j) are not
+periodic, so harmonic balance does not see them; a range between two critical speeds can
+therefore hide an instability, which is why every range is checked by Floquet. The lowest
+speeds need the most harmonics (order k needs N2 well above k / 2).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .periodic import PeriodicSystem
+from .results import CriticalSpeeds, StabilityResult, stability_tolerance
+
+
+def _harmonic_indices(period: str, n2: int) -> np.ndarray:
+    if period == "2pi":
+        return np.arange(-n2, n2 + 1, dtype=float)
+    if period == "4pi":
+        half = np.arange(0, n2) + 0.5
+        return np.concatenate([-half[::-1], half])
+    raise ValueError(f"period = {period!r}: '2pi' or '4pi'")
+
+
+def _toeplitz(coef: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """Block matrix [A_(j - j')] for coefficients A_m, m = -H..H (index m + H), zero beyond H."""
+    h = (coef.shape[0] - 1) // 2
+    n = coef.shape[1]
+    diff = np.rint(j[:, None] - j[None, :]).astype(int)
+    inside = np.abs(diff) <= h
+    blocks = np.zeros((j.size, j.size, n, n), dtype=complex)
+    blocks[inside] = coef[diff[inside] + h]
+    return blocks.transpose(0, 2, 1, 3).reshape(j.size * n, j.size * n)
+
+
+def _real_basis(j: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Q with F = Q x for real coefficients x = (a_0, a_|j|, b_|j|, ...) of
+    f = a_0 + sum a cos(|j| phi) + b sin(|j| phi); and Q^-1."""
+    order = np.argsort(np.abs(j) + 0.25 * (j < 0), kind="stable")  # 0, +j1, -j1, +j2, ...
+    size = j.size
+    q = np.zeros((size, size), dtype=complex)
+    col = 0
+    positions = {float(v): i for i, v in enumerate(j)}
+    done = set()
+    for idx in order:
+        v = float(j[idx])
+        if abs(v) in done:
+            continue
+        done.add(abs(v))
+        if v == 0.0:
+            q[positions[0.0], col] = 1.0
+            col += 1
+            continue
+        p_pos, p_neg = positions[abs(v)], positions[-abs(v)]
+        q[p_pos, col], q[p_neg, col] = 0.5, 0.5  # cos
+        q[p_pos, col + 1], q[p_neg, col + 1] = -0.5j, 0.5j  # sin
+        col += 2
+    q_full = np.kron(q, np.eye(n))
+    return q_full, np.linalg.inv(q_full)
+
+
+class HarmonicBalance:
+    """Critical speeds of eq. (32) by harmonic balance; growth rates by Hill's method.
+
+    Parameters
+    ----------
+    n_harmonics : N2, harmonics in the periodic solutions (the paper: 33)
+    n_coef_harmonics : N1, harmonics kept in Lambda, C, P (the paper: 16)
+    convergence_drop, convergence_rtol : the spurious-value filter (see the module docstring);
+        ``convergence_drop = 0`` switches it off
+    """
+
+    name = "harmonic-balance"
+
+    def __init__(
+        self,
+        n_harmonics: int = 33,
+        n_coef_harmonics: int = 16,
+        convergence_drop: int = 4,
+        convergence_rtol: float = 1e-4,
+    ):
+        self.n_harmonics = int(n_harmonics)
+        self.n_coef_harmonics = int(n_coef_harmonics)
+        self.convergence_drop = int(convergence_drop)
+        self.convergence_rtol = float(convergence_rtol)
+
+    def _matrices(self, system: PeriodicSystem, period: str, n2: int):
+        j = _harmonic_indices(period, n2)
+        n = system.n
+        h = self.n_coef_harmonics
+        lam_c, c_c, p_c = (system.coefficients(k, h) for k in ("lam", "c", "p"))
+        q, q_inv = _real_basis(j, n)
+        d = np.kron(np.diag(-(j**2)), np.eye(n))
+        ell = _toeplitz(lam_c, j)
+        jj = np.kron(j, np.ones(n))
+        b = _toeplitz(p_c, j) + _toeplitz(c_c, j) * (1j * jj)[None, :]
+        to_real = lambda m: (q_inv @ m @ q).real  # noqa: E731
+        return to_real(d), to_real(b), to_real(ell), j
+
+    def _reduced(self, system: PeriodicSystem, period: str, n2: int):
+        """(L^-1 D, L^-1 B, j), cached per system: only their combination depends on e."""
+        key = (id(system), period, n2, self.n_coef_harmonics)
+        cache = self.__dict__.setdefault("_cache", {})
+        if key not in cache or cache[key][0] is not system:
+            d, b, ell, j = self._matrices(system, period, n2)
+            lu = np.linalg.solve(ell, np.hstack([d, b]))
+            size = d.shape[1]
+            cache[key] = (system, lu[:, :size], lu[:, size:], j)
+        _, ld, lb, j = cache[key]
+        return ld, lb, j
+
+    def _solve(self, system: PeriodicSystem, period: str, n2: int, e: float):
+        """Positive real lam = 1 / w^2 with eigenvectors (real basis), sorted by w."""
+        ld, lb, j = self._reduced(system, period, n2)
+        lam, vec = np.linalg.eig(-(ld + e * lb))
+        real = np.abs(lam.imag) <= 1e-7 * np.abs(lam.real)
+        keep = real & (lam.real > 0.0)
+        w = lam.real[keep] ** -0.5
+        vec = vec[:, keep].real if np.all(np.abs(vec[:, keep].imag) < 1e-12) else vec[:, keep]
+        order = np.argsort(w)
+        return w[order], vec[:, order], j
+
+    def critical_speeds_only(self, system: PeriodicSystem, e: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+        """(2 pi, 4 pi) critical speeds without the convergence filter or eigenvectors: the cheap
+        form for scanning many values of e (the stability chart)."""
+        out = []
+        for period in ("2pi", "4pi"):
+            ld, lb, _ = self._reduced(system, period, self.n_harmonics)
+            lam = np.linalg.eigvals(-(ld + e * lb))
+            keep = (np.abs(lam.imag) <= 1e-7 * np.abs(lam.real)) & (lam.real > 0.0)
+            out.append(np.sort(lam.real[keep] ** -0.5))
+        return out[0], out[1]
+
+    def _describe(self, vectors, j, n):
+        """Dominant half-harmonic index k = 2|j| and modal weights of periodic solutions."""
+        if vectors.shape[1] == 0:
+            return np.zeros(0, dtype=int), np.zeros((0, n))
+        amp = np.abs(vectors) ** 2  # real basis: a_0, (a, b) per |j|, each n long
+        absj = np.unique(np.abs(j))
+        per_harmonic = []
+        row = 0
+        for v in absj:
+            width = n if v == 0.0 else 2 * n
+            block = amp[row : row + width].reshape(-1, n, amp.shape[1]).sum(axis=0)  # (n, S)
+            per_harmonic.append(block)
+            row += width
+        stack = np.array(per_harmonic)  # (harmonics, n, S)
+        orders = np.rint(2 * absj[np.argmax(stack.sum(axis=1), axis=0)]).astype(int)
+        weights = stack.sum(axis=0).T
+        weights = weights / weights.sum(axis=1, keepdims=True)
+        return orders, weights
+
+    def critical_speeds(self, system: PeriodicSystem, e: float = 1.0) -> CriticalSpeeds:
+        """Critical speeds (rad/s) of both periods that pass the convergence filter."""
+        out = {}
+        for period in ("2pi", "4pi"):
+            w, vec, j = self._solve(system, period, self.n_harmonics, e)
+            if self.convergence_drop > 0:
+                w_ref, _, _ = self._solve(system, period, self.n_harmonics - self.convergence_drop, e)
+                if w_ref.size:
+                    pos = np.clip(np.searchsorted(w_ref, w), 1, w_ref.size - 1)
+                    nearest = np.minimum(np.abs(w_ref[pos] - w), np.abs(w_ref[pos - 1] - w))
+                    nearest = np.where(w_ref.size > 1, nearest, np.abs(w_ref[0] - w))
+                    ok = nearest <= self.convergence_rtol * w
+                else:
+                    ok = np.zeros(w.size, dtype=bool)
+            else:
+                ok = np.ones(w.size, dtype=bool)
+            orders, weights = self._describe(vec, j, system.n)
+            if self.convergence_drop > 0:
+                ok &= orders <= self.n_harmonics
+            out[period] = (w[ok], orders[ok], weights[ok], w[~ok])
+        return CriticalSpeeds(
+            period_2pi=out["2pi"][0],
+            period_4pi=out["4pi"][0],
+            e=e,
+            method=self.name,
+            orders_2pi=out["2pi"][1],
+            orders_4pi=out["4pi"][1],
+            mode_weights_2pi=out["2pi"][2],
+            mode_weights_4pi=out["4pi"][2],
+            rejected_2pi=out["2pi"][3],
+            rejected_4pi=out["4pi"][3],
+        )
+
+    # ------------------------------------------------------------------ Hill's method
+    def stability(self, system: PeriodicSystem, speeds, e: float = 1.0) -> StabilityResult:
+        """Floquet multipliers by Hill's method: f = exp(s phi) sum_j F_j exp(i j phi),
+        j = -N2..N2, a quadratic eigenvalue problem in the characteristic exponent s.
+
+        Its 2n (2 N2 + 1) eigenvalues are copies s + i m of the 2n Floquet exponents, spoilt
+        near the truncation edge. Kept: eigenvalues whose eigenvectors carry less than 1e-6 of
+        their energy in the outer quarter of the harmonics; their exponents folded into the strip
+        -1/2 < Im s <= 1/2 and deduplicated; the 2n with eigenvectors best centred on j = 0
+        represent the exponents; mu = exp(2 pi s). Weak spot: the truncation must resolve the
+        solution's harmonic content, so low speeds need many harmonics; where fewer than 2n
+        exponents are resolved the missing multipliers are NaN.
+        """
+        speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
+        n = system.n
+        j = _harmonic_indices("2pi", self.n_harmonics)
+        h = self.n_coef_harmonics
+        lam_c, c_c, p_c = (system.coefficients(k, h) for k in ("lam", "c", "p"))
+        ell = _toeplitz(lam_c, j)
+        cc = _toeplitz(c_c, j)
+        pp = _toeplitz(p_c, j)
+        jj = np.kron(j, np.ones(n))
+        size = jj.size
+        q1 = np.diag(2j * jj) + e * cc
+        base = np.diag(-(jj**2)) + e * pp + e * cc * (1j * jj)[None, :]
+        mult = np.empty((speeds.size, 2 * n), dtype=complex)
+        for i, w in enumerate(speeds):
+            q0 = base + ell / w**2
+            companion = np.block([[np.zeros((size, size)), np.eye(size)], [-q0, -q1]])
+            s, vec = np.linalg.eig(companion)
+            weight = np.abs(vec[:size]) ** 2
+            weight /= weight.sum(axis=0)
+            edge = (np.abs(jj) > 0.75 * self.n_harmonics)[:, None]
+            resolved = np.nonzero((weight * edge).sum(axis=0) < 1e-6)[0]
+            centre = np.abs((jj[:, None] * weight[:, resolved]).sum(axis=0))
+            folded = s[resolved] - 1j * np.round(s[resolved].imag)
+            chosen = []
+
+            def same(a, b):  # equal exponents modulo i (the strip's two edges are one exponent)
+                d = a - b
+                return abs(d.real) <= 1e-7 * (1.0 + abs(a)) and abs(d.imag - np.round(d.imag)) <= 1e-7
+
+            for k in np.argsort(centre, kind="stable"):
+                if not any(same(folded[k], folded[c]) for c in chosen):
+                    chosen.append(k)
+                if len(chosen) == 2 * n:
+                    break
+            row = np.full(2 * n, np.nan, dtype=complex)
+            row[: len(chosen)] = np.exp(2.0 * np.pi * folded[chosen])
+            mult[i] = row
+        return StabilityResult(
+            speeds=speeds, multipliers=mult, e=e, method="hill", tolerance=stability_tolerance(system)
+        )

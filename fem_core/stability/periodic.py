@@ -1,0 +1,126 @@
+"""A linear periodic system in the form of the paper's eq. (32):
+
+    f'' + (1/w^2) lam(phi) f + e c(phi) f' + e p(phi) f = 0,       ' = d/dphi,
+
+with lam, c, p 2 pi-periodic (n x n), w the speed (rad/s) and e the fictitious parameter. Given
+as samples at phi_k = 2 pi k / N; between samples it is the trigonometric interpolant, truncated
+after ``n_harmonics`` harmonics if asked (the paper keeps 16).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import FourbarInputError
+
+
+@dataclass(frozen=True)
+class PeriodicSystem:
+    """Samples lam, c, p of shape (N, n, n) at phi_k = 2 pi k / N.
+
+    ``n_harmonics`` (None: all up to the Nyquist order) truncates the Fourier series used
+    between samples and by the methods.
+    """
+
+    lam: np.ndarray
+    c: np.ndarray
+    p: np.ndarray
+    n_harmonics: int | None = None
+
+    def __post_init__(self):
+        arrays = []
+        for name in ("lam", "c", "p"):
+            a = np.asarray(getattr(self, name), dtype=float)
+            if a.ndim == 1:
+                a = a[:, None, None]
+            if a.ndim != 3 or a.shape[1] != a.shape[2]:
+                raise FourbarInputError(f"{name}: expected shape (N, n, n), got {np.shape(getattr(self, name))}")
+            arrays.append(a)
+            object.__setattr__(self, name, a)
+        shapes = {a.shape for a in arrays}
+        if len(shapes) != 1:
+            raise FourbarInputError(f"lam, c, p: shapes differ ({', '.join(str(s) for s in shapes)})")
+        if arrays[0].shape[0] < 4:
+            raise FourbarInputError(f"lam: needs at least 4 samples over the period, got {arrays[0].shape[0]}")
+        nyq = arrays[0].shape[0] // 2
+        if self.n_harmonics is not None and not (0 <= self.n_harmonics <= nyq):
+            raise FourbarInputError(f"n_coef_harmonics = {self.n_harmonics}: must be between 0 and {nyq}")
+
+    @property
+    def is_lagrangian(self) -> bool:
+        """True when lam is symmetric, c skew and skew(p) = c'/2 (to 1e-9 relative): the
+        structure of an equation derived from a Lagrangian, which the Floquet integrator then
+        preserves exactly."""
+        cached = self.__dict__.get("_lagrangian")
+        if cached is None:
+            from ..fourier import derivative
+
+            scale = lambda a: max(float(np.max(np.abs(a))), 1e-300)  # noqa: E731
+            lam_ok = np.max(np.abs(self.lam - np.swapaxes(self.lam, 1, 2))) <= 1e-9 * scale(self.lam)
+            c_ok = np.max(np.abs(self.c + np.swapaxes(self.c, 1, 2))) <= 1e-9 * scale(self.c)
+            skew_p = 0.5 * (self.p - np.swapaxes(self.p, 1, 2))
+            dc = derivative(self.c, 1, "spectral") if self.c.any() else np.zeros_like(self.c)
+            p_ok = np.max(np.abs(skew_p - 0.5 * dc)) <= 1e-9 * max(scale(self.p), scale(dc))
+            cached = bool(lam_ok and c_ok and p_ok)
+            object.__setattr__(self, "_lagrangian", cached)
+        return cached
+
+    @property
+    def n(self) -> int:
+        return self.lam.shape[1]
+
+    @property
+    def n_samples(self) -> int:
+        return self.lam.shape[0]
+
+    @property
+    def max_harmonic(self) -> int:
+        return self.n_samples // 2 if self.n_harmonics is None else self.n_harmonics
+
+    @property
+    def bandwidth(self) -> int:
+        """Highest harmonic carrying more than 1e-10 of the largest coefficient of lam, c or p
+        (at most ``max_harmonic``): what the Floquet step count has to resolve."""
+        cached = self.__dict__.get("_bandwidth")
+        if cached is None:
+            h = self.max_harmonic
+            mags = [np.abs(np.fft.rfft(getattr(self, k), axis=0))[: h + 1].max(axis=(1, 2)) for k in ("lam", "c", "p")]
+            above = [np.nonzero(m[1:] > 1e-10 * m.max())[0] for m in mags if m.max() > 0]
+            cached = int(max([a[-1] + 1 for a in above if a.size] or [0]))
+            object.__setattr__(self, "_bandwidth", cached)
+        return cached
+
+    def coefficients(self, name: str, n_harmonics: int | None = None) -> np.ndarray:
+        """Complex Fourier coefficients A_m, m = -H..H, of ``name``: (2H + 1, n, n), index m + H.
+
+        A(phi) = sum_m A_m exp(i m phi). The Nyquist term (m = N/2 for even N) is split evenly
+        between +N/2 and -N/2 so that the real interpolant is reproduced.
+        """
+        samples = getattr(self, name)
+        n_s = self.n_samples
+        h = self.max_harmonic if n_harmonics is None else min(n_harmonics, self.max_harmonic)
+        spec = np.fft.fft(samples, axis=0) / n_s
+        m = np.arange(-h, h + 1)
+        coef = spec[np.mod(m, n_s)]
+        if n_s % 2 == 0 and h == n_s // 2:
+            coef[0] *= 0.5
+            coef[-1] *= 0.5
+        return coef
+
+    def evaluate(self, phi) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """lam, c, p at arbitrary angles, (len(phi), n, n) each, from the (truncated) series."""
+        phi = np.atleast_1d(np.asarray(phi, dtype=float))
+        h = self.max_harmonic
+        m = np.arange(-h, h + 1)
+        basis = np.exp(1j * np.outer(phi, m))  # (P, 2H + 1)
+        out = []
+        for name in ("lam", "c", "p"):
+            coef = self.coefficients(name)
+            out.append(np.tensordot(basis, coef, axes=(1, 0)).real)
+        return tuple(out)
+
+    def truncated(self, n_harmonics: int) -> PeriodicSystem:
+        """The same system with its series truncated after ``n_harmonics`` harmonics."""
+        return PeriodicSystem(self.lam, self.c, self.p, n_harmonics)

@@ -1,0 +1,94 @@
+"""fourbar critical-speeds, growth and chart: output formats and errors."""
+
+import json
+
+import numpy as np
+import pytest
+
+from compare.cli import main
+
+
+def run(argv, capsys):
+    try:
+        rc = main(argv)
+    except SystemExit as exc:
+        rc = exc.code
+    captured = capsys.readouterr()
+    return rc, captured.out, captured.err
+
+
+def test_critical_speeds_json_schema_and_units(capsys):
+    rc, out, _ = run(["critical-speeds", "case3", "--speed-range", "300:600", "--units", "rpm", "--json"], capsys)
+    assert rc == 0 and out.count("\n") == 1
+    data = json.loads(out)
+    assert data["case"] == "case3"
+    assert set(data["critical_speeds_rad_s"]) == {"2pi", "4pi"}
+    lo, hi = 300 / 9.549296585513721, 600 / 9.549296585513721
+    speeds = data["critical_speeds_rad_s"]["2pi"] + data["critical_speeds_rad_s"]["4pi"]
+    assert speeds and all(lo <= w <= hi for w in speeds)
+    for r in data["unstable_ranges"]:
+        assert set(r) >= {
+            "order",
+            "lower_rad_s",
+            "upper_rad_s",
+            "lower_period",
+            "upper_period",
+            "predominant_link",
+            "midpoint_multiplier",
+        }
+        assert r["midpoint_multiplier"] > 1.0 and r["predominant_link"] in ("crank", "coupler", "rocker")
+    assert data["settings"]["modes"] == 2 and data["settings"]["harmonics"] == 33
+
+
+def test_critical_speeds_case4_reports_table7_side_by_side(capsys):
+    rc, out, _ = run(["critical-speeds", "case4", "--json"], capsys)
+    data = json.loads(out)
+    t7 = data["paper_table7"]
+    assert [r["order"] for r in t7["ranges"]] == [1, 2, 3, 4, 5, 6]
+    # our physics: the paper's widest "stable gap" 202.7-465.4 rad/s is unstable throughout
+    gap = t7["stable_gaps"][-1]
+    assert gap["paper_stable_gap_rad_s"] == [202.679, 465.448] and gap["fraction_unstable_ours"] == 1.0
+    assert data["diagnostics"]["coupler_euler_speed_rad_s"] == pytest.approx(64.0, abs=0.5)
+    rc, text, _ = run(["critical-speeds", "case4"], capsys)
+    assert rc == 0 and "Table 7" in text and "Euler load" in text
+
+
+def test_growth_json(capsys):
+    rc, out, _ = run(["growth", "case4", "--speeds", "95", "120", "--json"], capsys)
+    data = json.loads(out)
+    assert data["method"] == "floquet-modal" and data["speeds_rad_s"] == [95.0, 120.0]
+    assert data["stable"] == [True, False]
+    assert data["growth_rate_per_s"][1] == pytest.approx(39.76, rel=1e-3)
+    np.testing.assert_allclose(
+        np.log(data["max_multiplier"]) * np.array(data["speeds_rad_s"]) / (2 * np.pi),
+        data["growth_rate_per_s"],
+        rtol=1e-12,
+    )
+
+
+def test_chart_writes_files(tmp_path, capsys):
+    rc, out, _ = run(
+        ["chart", "case2", "--e-steps", "6", "--speed-range", "100:300", "--out", str(tmp_path), "--json"], capsys
+    )
+    data = json.loads(out)
+    assert rc == 0 and data["e_steps"] == 6
+    rows = open(data["files"]["intervals_csv"]).read().splitlines()
+    assert rows[0] == "e,lower_rad_s,upper_rad_s,max_multiplier,state"
+    states = {line.rsplit(",", 1)[1] for line in rows[1:]}
+    assert "unstable" in states and "stable" in states
+    assert open(data["files"]["figure_png"], "rb").read(4) == b"\x89PNG"
+
+
+@pytest.mark.parametrize(
+    "argv, expected",
+    [
+        (["critical-speeds", "case1", "--speed-range", "50:10"], "speed-range = '50:10'"),
+        (["growth", "case1", "--speed-range", "1:2"], "expected LO:HI:N"),
+        (["growth", "case1", "--speeds", "0"], "speeds = 0.0"),
+        (["growth", "case1", "--speed-range", "10:20:0"], "N must be at least 1"),
+        (["chart", "case1", "--speed-range", "a:b"], "expected numbers"),
+    ],
+)
+def test_bad_speed_ranges_exit_2(argv, expected, capsys):
+    rc, _, err = run(argv, capsys)
+    assert rc == 2 and expected in err and "Traceback" not in err

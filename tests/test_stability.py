@@ -1,0 +1,110 @@
+"""Stability pipeline: Table 5, and harmonic balance cross-checked by Floquet (and Hill, and the
+nodal route) for every paper case."""
+
+import numpy as np
+import pytest
+
+from compare.paper import table5_comparison
+from fem_core.assembly import ReducedSystem
+from fem_core.mechanism import BUILTIN_CASES, load_mechanism
+from fem_core.modal import modal_model
+from fem_core.stability import Floquet, HarmonicBalance, PeriodicSystem
+from fem_core.stability.analysis import stability_analysis
+from fem_core.stability.nodal import NodalFloquet
+
+
+@pytest.fixture(scope="module")
+def analyses():
+    return {name: stability_analysis(ReducedSystem(load_mechanism(name))) for name in BUILTIN_CASES}
+
+
+def test_table5_critical_speeds(analyses):
+    t5 = table5_comparison(analyses["case2"])
+    # The issue's goals: every printed value within 0.6 % (paper) and 0.15 % (Cleghorn et al.).
+    # Measured: 0.53 % and 0.074 % (a uniform +0.07 % against Cleghorn et al.).
+    assert t5["max_diff_paper_percent"] < 0.6
+    assert t5["max_diff_cleghorn_percent"] < 0.15
+    diffs = np.array([r["diff_cleghorn_percent"] for r in t5["rows"]])
+    assert 0.05 < diffs.min() and diffs.max() < 0.08  # uniformly offset, not scattered
+    # all twenty are bounds of 2 pi periodic solutions of even order 12..22
+    assert {r["period"] for r in t5["rows"]} == {"2pi"}
+    assert sorted({r["order"] for r in t5["rows"]}) == [12, 14, 16, 18, 20, 22]
+
+
+@pytest.mark.parametrize("name", BUILTIN_CASES)
+def test_every_interval_is_confirmed_by_an_independent_floquet_integration(analyses, name):
+    # The classification integrates in canonical coordinates; recompute every midpoint in the
+    # (f, f') form (a different generator, not exactly symplectic) to 1e-12.
+    an = analyses[name]
+    mids = np.array([iv.midpoint for iv in an.intervals])
+    unstable = np.array([iv.unstable for iv in an.intervals])
+    reported = np.array([iv.midpoint_multiplier for iv in an.intervals])
+    check = Floquet(canonical=False, rtol=1e-12).stability(an.system, mids).max_multiplier
+    assert unstable.any() and (~unstable).any()
+    assert np.all(check[~unstable] <= 1.0 + 1e-6)
+    assert np.all(check[unstable] > 1.0)
+    # and the growth per revolution agrees (1e-3 relative; measured 1e-3 at worst, case 1)
+    np.testing.assert_allclose(np.log(check[unstable]), np.log(reported[unstable]), rtol=2e-3)
+
+
+# HB convergence limits how close the critical speeds sit to the Floquet boundaries: the
+# coefficients of cases 2 and 4 are nearly band-limited (HB converges to 1e-14), those of cases 1
+# and 3 are rich in harmonics (1e-5 relative changes between N2 = 29 and 33), and at a boundary
+# the double multiplier moves like the square root of the speed error.
+BOUNDARY_TOLERANCE = {"case1": 5e-2, "case2": 1e-4, "case3": 3e-3, "case4": 1e-4}
+
+
+@pytest.mark.parametrize("name", BUILTIN_CASES)
+def test_harmonic_balance_bounds_are_floquet_boundaries(analyses, name):
+    an = analyses[name]
+    speeds, labels, orders, _ = an.critical.merged()
+    sel = orders <= 12
+    mu = Floquet(rtol=1e-13).multipliers(an.system, speeds[sel])
+    target = np.where(labels[sel] == "2pi", 1.0, -1.0)
+    distance = np.min(np.abs(mu - target[:, None]), axis=1)
+    assert sel.sum() >= 40
+    assert distance.max() < BOUNDARY_TOLERANCE[name]
+
+
+@pytest.mark.parametrize("name", ["case2", "case3", "case4"])
+def test_hill_growth_agrees_with_floquet(analyses, name):
+    an = analyses[name]
+    speeds = [iv.midpoint for iv in an.unstable_ranges if iv.midpoint_multiplier > 1.05][:5]
+    hill = HarmonicBalance(40, 16).stability(an.system, speeds)
+    flo = Floquet().stability(an.system, speeds)
+    np.testing.assert_allclose(hill.growth_per_revolution, flo.growth_per_revolution, rtol=1e-6)
+
+
+def test_nodal_and_modal_floquet_agree():
+    # Coupler-only case 4 with truly rigid crank and rocker, a coarse coupler mesh so that the
+    # nodal route (every DOF, exact matrices at every step) costs about a second per speed.
+    mech = load_mechanism("case4").replace_link("crank", rigid=True).replace_link("rocker", rigid=True)
+    system = ReducedSystem(mech.with_mesh((1, 2, 1)))
+    speeds = [60.0, 95.0, 120.0]
+    nodal = NodalFloquet(system).stability(speeds)
+    growth = {}
+    for modes in (2, 6):
+        mm = modal_model(system, modes)
+        # 32 coefficient harmonics: case 4's coefficients are below 1e-6 beyond 24; the rest of
+        # the spectrum is the mode derivatives' round-off, which only costs integration steps
+        periodic = PeriodicSystem(mm.lam, mm.c, mm.p, 32)
+        growth[modes] = Floquet().stability(periodic, speeds).growth_per_revolution
+    # 95 rad/s stable in both; the unstable speeds agree, and better with more modes
+    assert nodal.stable[1] and growth[2][1] < 1e-9
+    ref = nodal.growth_per_revolution[[0, 2]]
+    err2 = np.abs(growth[2][[0, 2]] / ref - 1)
+    err6 = np.abs(growth[6][[0, 2]] / ref - 1)
+    assert err2.max() < 5e-3  # measured 2.4e-4 and 3.4e-3 (modal truncation)
+    assert np.all(err6 < err2) and err6.max() < 1e-4
+
+
+def test_stiff_links_through_the_modal_route_match_rigid_ones():
+    stiff = load_mechanism("case4")
+    rigid = stiff.replace_link("crank", rigid=True).replace_link("rocker", rigid=True)
+    speeds = [110.0, 120.0, 130.0]
+    out = []
+    for mech in (stiff, rigid):
+        mm = modal_model(ReducedSystem(mech), 2)
+        out.append(Floquet().stability(PeriodicSystem(mm.lam, mm.c, mm.p, 16), speeds).growth_rate_per_s)
+    np.testing.assert_allclose(out[0], out[1], rtol=1e-2)
+    assert np.all(out[0] > 10.0)
