@@ -113,6 +113,9 @@ class ModalModel:
         rocker), averaged over the cycle
     derivative : "five-point" or "spectral"
     axial_force_scale : the factor on the rigid-body axial force (1 = physical)
+    damping_c, damping_p : (N, m, m) Psi^T K Psi (= lam) and Psi^T K Psi', with Psi the modes
+        over all link DOFs and K the links' elastic stiffness: stiffness-proportional material
+        damping D = beta K adds (beta / w) (damping_c f' + damping_p f) to eq. (32)
     """
 
     phi2: np.ndarray
@@ -124,10 +127,20 @@ class ModalModel:
     derivative: str
     axial_force_scale: float
     lagrangian_defect: float = 0.0
+    damping_c: np.ndarray | None = None
+    damping_p: np.ndarray | None = None
 
     @property
     def n_modes(self) -> int:
         return self.c.shape[1]
+
+    def periodic_system(self, n_harmonics: int | None = 16):
+        """The :class:`~fem_core.stability.periodic.PeriodicSystem` of eq. (32), its series
+        truncated after ``n_harmonics`` harmonics (the paper's N1 = 16), damping matrices
+        included."""
+        from .stability.periodic import PeriodicSystem
+
+        return PeriodicSystem(self.lam, self.c, self.p, n_harmonics, self.damping_c, self.damping_p)
 
 
 def lagrangian_defect(c: np.ndarray, p: np.ndarray) -> float:
@@ -201,6 +214,7 @@ def modal_model(
     n = phi2.size
     c = np.zeros((n, n_modes, n_modes))
     p = np.zeros_like(c)
+    damping_c, damping_p = np.zeros_like(c), np.zeros_like(c)
     energy = np.zeros((n_modes, 3))
     for i, (sl, gterms, kterms) in enumerate(_link_terms(system, motion, axial_force_scale)):
         lm = system.links[i]
@@ -209,6 +223,8 @@ def modal_model(
         m_a = lm.matrices.mass
         c += 2.0 * at @ (m_a @ a1)
         p += at @ (m_a @ a2)
+        damping_c += at @ (lm.matrices.stiffness @ a)
+        damping_p += at @ (lm.matrices.stiffness @ a1)
         for coef, mat in gterms:
             c += coef[:, None, None] * (at @ (mat @ a))
             p += coef[:, None, None] * (at @ (mat @ a1))
@@ -232,6 +248,8 @@ def modal_model(
         derivative=derivative,
         axial_force_scale=axial_force_scale,
         lagrangian_defect=defect,
+        damping_c=0.5 * (damping_c + np.swapaxes(damping_c, 1, 2)),
+        damping_p=damping_p,
     )
 
 

@@ -6,6 +6,7 @@ import pytest
 
 from compare.paper import table5_comparison
 from fem_core.assembly import ReducedSystem
+from fem_core.errors import FourbarInputError
 from fem_core.mechanism import BUILTIN_CASES, load_mechanism
 from fem_core.modal import modal_model
 from fem_core.stability import Floquet, HarmonicBalance, PeriodicSystem
@@ -108,3 +109,27 @@ def test_stiff_links_through_the_modal_route_match_rigid_ones():
         out.append(Floquet().stability(PeriodicSystem(mm.lam, mm.c, mm.p, 16), speeds).growth_rate_per_s)
     np.testing.assert_allclose(out[0], out[1], rtol=1e-2)
     assert np.all(out[0] > 10.0)
+
+
+def test_material_damping_modal_and_nodal_agree():
+    # Stiffness-proportional damping D = beta K through two routes: the modal equations gain
+    # (beta / w)(Psi^T K Psi f' + Psi^T K Psi' f), the nodal ones (beta / w)(K_r q' + T^T K T' q).
+    # Measured at 120 rad/s, beta = 2e-4 s: 2.036092 (6 modes) and 2.036026 (nodal), and the
+    # stable 95 rad/s decays at -0.0614 per revolution in both.
+    mech = load_mechanism("case4").replace_link("crank", rigid=True).replace_link("rocker", rigid=True)
+    system = ReducedSystem(mech.with_mesh((1, 2, 1)))
+    mm = modal_model(system, 6)
+    np.testing.assert_allclose(mm.damping_c, mm.lam, atol=1e-9 * np.abs(mm.lam).max())  # K-orthogonal modes
+    beta, speeds = 2e-4, [95.0, 120.0]
+    modal = Floquet().stability(mm.periodic_system(32), speeds, damping=beta)
+    undamped = Floquet().stability(mm.periodic_system(32), speeds)
+    nodal = NodalFloquet(system, damping=beta).stability([120.0])
+    assert modal.growth_per_revolution[1] == pytest.approx(nodal.growth_per_revolution[0], rel=1e-4)
+    assert modal.growth_per_revolution[0] < -0.05 and modal.stable[0]
+    assert undamped.growth_per_revolution[1] - modal.growth_per_revolution[1] > 0.04
+
+
+def test_damping_needs_damping_matrices():
+    periodic = PeriodicSystem(np.ones(8), np.zeros(8), np.zeros(8))
+    with pytest.raises(FourbarInputError, match="no damping matrices"):
+        Floquet().stability(periodic, [1.0], damping=1e-3)

@@ -24,6 +24,10 @@ The steps per revolution double until the monodromy matrix changes by less than 
 (Richardson's estimate for a sixth-order method). All speeds are integrated at once and the
 monodromy product is a tree of batched matrix products.
 
+With stiffness-proportional damping (``damping`` beta > 0, a system with damping matrices) the
+(f, f') form is used with the extra term -(beta / w) (damping_p, damping_c) in its second row;
+the multipliers then move inside the unit circle and the Hamiltonian structure is gone.
+
 Weak spots: the coefficients between samples come from their trigonometric interpolant, so they
 are only as good as the sampling; at very low speeds (large lam / w^2) the step count grows like
 1 / w.
@@ -33,10 +37,20 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import FourbarInputError
 from .periodic import PeriodicSystem
 from .results import CriticalSpeeds, StabilityResult, stability_tolerance
 
 _GAUSS3 = (0.5 - np.sqrt(15.0) / 10.0, 0.5, 0.5 + np.sqrt(15.0) / 10.0)
+
+
+def _check_damping(system: PeriodicSystem, damping) -> float:
+    damping = float(damping)
+    if not np.isfinite(damping) or damping < 0.0:
+        raise FourbarInputError(f"damping = {damping!r}: must be zero or positive (s)")
+    if damping and not system.has_damping:
+        raise FourbarInputError("damping: the periodic system has no damping matrices (damping_c, damping_p)")
+    return damping
 
 
 def _commutator(a, b):
@@ -88,33 +102,37 @@ class Floquet:
         return np.minimum(steps, self.max_steps)
 
     # ------------------------------------------------------------------ monodromy
-    def monodromy(self, system: PeriodicSystem, speeds, e: float = 1.0, n_steps=None, rtol=None) -> np.ndarray:
+    def monodromy(
+        self, system: PeriodicSystem, speeds, e: float = 1.0, n_steps=None, rtol=None, damping: float = 0.0
+    ) -> np.ndarray:
         """Monodromy matrices (S, 2n, 2n) over phi in [0, 2 pi] for speeds w (rad/s).
 
         With ``n_steps`` None the steps adapt per speed: doubled until the monodromy matrix
         changes by less than 63 ``rtol`` (relative, max norm; a scalar or one value per speed,
         default ``self.rtol``); ``self.last_steps`` records the steps used. A fixed
-        ``n_steps`` skips the adaptation.
+        ``n_steps`` skips the adaptation. ``damping``: beta (s) of stiffness-proportional
+        material damping, used with the system's damping matrices.
         """
+        damping = _check_damping(system, damping)
         speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
         tol = np.broadcast_to(np.asarray(self.rtol if rtol is None else rtol, dtype=float), speeds.shape)
         e = np.broadcast_to(np.asarray(e, dtype=float), speeds.shape)  # one value per speed allowed
         out = np.empty((speeds.size, 2 * system.n, 2 * system.n))
         if n_steps is not None:
             self.last_steps = np.full(speeds.size, int(n_steps))
-            return self._batched(system, speeds, e, int(n_steps))
+            return self._batched(system, speeds, e, int(n_steps), damping)
         steps = self.steps(system, speeds, float(np.max(np.abs(e))))
         previous = np.full_like(out, np.nan)
         for count in np.unique(steps):
             sel = np.nonzero(steps == count)[0]
-            previous[sel] = self._batched(system, speeds[sel], e[sel], int(count))
+            previous[sel] = self._batched(system, speeds[sel], e[sel], int(count), damping)
         pending = np.arange(speeds.size)
         last_change = np.full(speeds.size, np.inf)
         while pending.size:
             steps[pending] *= 2
             for count in np.unique(steps[pending]):
                 sel = pending[steps[pending] == count]
-                out[sel] = self._batched(system, speeds[sel], e[sel], int(count))
+                out[sel] = self._batched(system, speeds[sel], e[sel], int(count), damping)
             scale = np.max(np.abs(out[pending]), axis=(1, 2))
             change = np.max(np.abs(out[pending] - previous[pending]), axis=(1, 2)) / scale
             # Converged, or round-off reached: a sixth-order method shrinks the change 64-fold
@@ -127,11 +145,11 @@ class Floquet:
         self.last_steps = steps
         return out
 
-    def _batched(self, system, speeds, e, n_steps):
+    def _batched(self, system, speeds, e, n_steps, damping=0.0):
         out = np.empty((speeds.size, 2 * system.n, 2 * system.n))
         e = np.broadcast_to(np.asarray(e, dtype=float), speeds.shape)
         for chunk in self._chunks(speeds.size, n_steps, system.n):
-            out[chunk] = self._monodromy(system, speeds[chunk], e[chunk], n_steps)
+            out[chunk] = self._monodromy(system, speeds[chunk], e[chunk], n_steps, damping)
         return out
 
     @staticmethod
@@ -140,16 +158,18 @@ class Floquet:
         per = max(1, int(2e6 // (n_steps * (2 * n) ** 2)))
         return [slice(i, min(i + per, n_speeds)) for i in range(0, n_speeds, per)]
 
-    def _step_parts(self, system, n_steps):
+    def _step_parts(self, system, n_steps, damped=False):
         """Speed- and e-independent parts of the Magnus quantities a1, a2, a3 of every step.
 
-        A = A0 + e A1 + e^2 A2 + (1/w^2) A3 (canonical form: A0 = [[0, I], [0, 0]],
+        A = A0 + e A1 + e^2 A2 + (1/w^2) A3 + (beta/w) A4 (canonical form: A0 = [[0, I], [0, 0]],
         A1 = [[-S, 0], [-sym(p), -S]] with S = c/2, A2 = [[0, 0], [S^2, 0]], A3 = [[0, 0],
-        [-lam, 0]]; otherwise A1 = [[0, 0], [-p, -c]], A2 = 0). a1, a2, a3 are linear in A, so
-        each is the same combination of four fixed arrays: (4, 3, n_steps, 2n, 2n), cached.
+        [-lam, 0]], A4 = 0; otherwise A1 = [[0, 0], [-p, -c]], A2 = 0, A4 = [[0, 0],
+        [-damping_p, -damping_c]]). a1, a2, a3 are linear in A, so each is the same combination of
+        five fixed arrays: (5, 3, n_steps, 2n, 2n), cached.
         """
         canonical = system.is_lagrangian if self.canonical is None else (self.canonical and system.is_lagrangian)
-        key = ("parts", n_steps, canonical)
+        canonical = canonical and not damped
+        key = ("parts", n_steps, canonical, damped)
         cache = system.__dict__.setdefault("_floquet_cache", {})
         if key in cache:
             return cache[key]
@@ -158,7 +178,11 @@ class Floquet:
         starts = np.arange(n_steps) * h
         phi = np.concatenate([starts + c * h for c in _GAUSS3])
         lam, c, p = system.evaluate(phi)
-        parts = np.zeros((4, 3 * n_steps, 2 * n, 2 * n))
+        parts = np.zeros((5 if damped else 4, 3 * n_steps, 2 * n, 2 * n))
+        if damped:
+            dc, dp = system.evaluate(phi, ("damping_c", "damping_p"))
+            parts[4, :, n:, :n] = -dp
+            parts[4, :, n:, n:] = -dc
         parts[0, :, :n, n:] = np.eye(n)
         parts[3, :, n:, :n] = -lam
         if canonical:
@@ -173,18 +197,20 @@ class Floquet:
         g1, g2, g3 = parts[:, :n_steps], parts[:, n_steps : 2 * n_steps], parts[:, 2 * n_steps :]
         combos = np.stack(
             [h * g2, (np.sqrt(15.0) * h / 3.0) * (g3 - g1), (10.0 * h / 3.0) * (g3 - 2.0 * g2 + g1)], axis=1
-        )  # (4, 3, n_steps, 2n, 2n)
+        )  # (4 or 5, 3, n_steps, 2n, 2n)
         cache.clear()  # one step count at a time keeps memory bounded
         cache[key] = combos
         return combos
 
-    def _monodromy(self, system, speeds, e, n_steps):
+    def _monodromy(self, system, speeds, e, n_steps, damping=0.0):
         n2 = 2 * system.n
-        combos = self._step_parts(system, n_steps)
+        damped = damping > 0.0
+        combos = self._step_parts(system, n_steps, damped)
         s = speeds.size
         e = np.broadcast_to(np.asarray(e, dtype=float), (s,))
-        coef = np.column_stack([np.ones(s), e, e**2, 1.0 / speeds**2])  # (S, 4)
-        alphas = (coef @ combos.reshape(4, -1)).reshape(s, 3, n_steps, n2, n2)
+        columns = [np.ones(s), e, e**2, 1.0 / speeds**2] + ([damping / speeds] if damped else [])
+        coef = np.column_stack(columns)  # (S, 4 or 5)
+        alphas = (coef @ combos.reshape(len(columns), -1)).reshape(s, 3, n_steps, n2, n2)
         a1, a2, a3 = alphas[:, 0], alphas[:, 1], alphas[:, 2]
         c12 = _commutator(a1, a2)
         omega = a1 + a3 / 12.0 + _commutator(-20.0 * a1 - a3 + c12, a2 - _commutator(a1, 2.0 * a3 + c12) / 60.0) / 240.0
@@ -203,14 +229,19 @@ class Floquet:
             steps = steps[:, 1::2] @ steps[:, 0::2]
         return steps[:, 0]
 
-    def multipliers(self, system: PeriodicSystem, speeds, e: float = 1.0, n_steps=None, rtol=None) -> np.ndarray:
+    def multipliers(
+        self, system: PeriodicSystem, speeds, e: float = 1.0, n_steps=None, rtol=None, damping: float = 0.0
+    ) -> np.ndarray:
         """Floquet multipliers (S, 2n), complex."""
-        return np.linalg.eigvals(self.monodromy(system, speeds, e, n_steps, rtol))
+        return np.linalg.eigvals(self.monodromy(system, speeds, e, n_steps, rtol, damping))
 
-    def stability(self, system: PeriodicSystem, speeds, e: float = 1.0, rtol=None, n_steps=None) -> StabilityResult:
+    def stability(
+        self, system: PeriodicSystem, speeds, e: float = 1.0, rtol=None, n_steps=None, damping: float = 0.0
+    ) -> StabilityResult:
         speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
-        mult = self.multipliers(system, speeds, e, n_steps=n_steps, rtol=rtol)
-        tolerance = stability_tolerance(system) if self.canonical is not False else 1e-6
+        mult = self.multipliers(system, speeds, e, n_steps=n_steps, rtol=rtol, damping=damping)
+        canonical = self.canonical is not False and not damping
+        tolerance = stability_tolerance(system) if canonical else 1e-6
         return StabilityResult(speeds=speeds, multipliers=mult, e=e, method=self.name, tolerance=tolerance)
 
     # ------------------------------------------------------------------ boundaries by scanning

@@ -15,6 +15,10 @@ obeys the Hamiltonian system
 
 which the sixth-order Magnus / (3,3) Pade integrator of :mod:`.floquet` keeps symplectic.
 
+Stiffness-proportional material damping D = beta K (``damping`` = beta, s) acts on the link
+DOFs: T^T D (T q' + T' q) w / w^2 adds (beta / w) (K_r q' + T^T K T' q) to the equation, i.e.
+-(beta / w) [[0, 0], [K_T - K_r M^-1 N, K_r M^-1]] to the generator (K_T = T^T K T').
+
 Weak spot: the nodal system carries the links' axial and high bending modes, up to w_max of
 order 1e5 rad/s, so a revolution needs about 2 pi w_max / w steps of (2n x 2n) matrices: seconds
 per speed for a few tens of DOFs. Links with the paper's E = 68900 GPa make it far stiffer; use
@@ -27,6 +31,7 @@ import numpy as np
 import scipy.linalg
 
 from ..assembly import ReducedSystem
+from ..errors import FourbarInputError
 from ..modal import reduced_motion_matrices
 from .floquet import _GAUSS3, _commutator
 from .results import STABILITY_TOLERANCE, StabilityResult
@@ -44,7 +49,17 @@ class NodalFloquet:
 
     name = "floquet-nodal"
 
-    def __init__(self, system: ReducedSystem, axial_force_scale: float = 1.0, step_norm: float = 2.0, chunk: int = 256):
+    def __init__(
+        self,
+        system: ReducedSystem,
+        axial_force_scale: float = 1.0,
+        step_norm: float = 2.0,
+        chunk: int = 256,
+        damping: float = 0.0,
+    ):
+        if not np.isfinite(damping) or damping < 0.0:
+            raise FourbarInputError(f"damping = {damping!r}: must be zero or positive (s)")
+        self.damping = float(damping)
         self.system = system
         self.axial_force_scale = axial_force_scale
         self.step_norm = step_norm
@@ -57,7 +72,8 @@ class NodalFloquet:
         return int(2 ** np.ceil(np.log2(max(need, 256))))
 
     def _generator_parts(self, phi):
-        """A = A_fixed + (1 / w^2) A_stiff at the angles ``phi``: (len(phi), 2n, 2n) each."""
+        """A = A_fixed + (1 / w^2) A_stiff + (beta / w) A_damp at the angles ``phi``:
+        (len(phi), 2n, 2n) each (A_damp None without damping)."""
         system = self.system
         n = system.n
         mass, stiff = system.mass(phi), system.stiffness(phi)
@@ -73,7 +89,15 @@ class NodalFloquet:
         fixed[:, n:, n:] = -half_skew @ minv
         stiff_part = np.zeros_like(fixed)
         stiff_part[:, n:, :n] = -stiff
-        return fixed, stiff_part
+        damp_part = None
+        if self.damping:
+            s_map, s1_map = system.dependent_map(phi, 1)
+            k_t = system.project(system.full_matrix("stiffness"), (s_map, True), (s1_map, False))
+            k_minv = stiff @ minv
+            damp_part = np.zeros_like(fixed)
+            damp_part[:, n:, :n] = k_minv @ half_skew - k_t
+            damp_part[:, n:, n:] = -k_minv
+        return fixed, stiff_part, damp_part
 
     def monodromy(self, speed: float, n_steps: int | None = None) -> np.ndarray:
         """Monodromy matrix (2n, 2n) at crank speed ``speed`` (rad/s)."""
@@ -86,8 +110,10 @@ class NodalFloquet:
             k = min(self.chunk, n_steps - start)
             base = (start + np.arange(k)) * h
             phi = np.concatenate([base + c * h for c in _GAUSS3])
-            fixed, stiff_part = self._generator_parts(phi)
+            fixed, stiff_part, damp_part = self._generator_parts(phi)
             a = fixed + inv_w2 * stiff_part
+            if damp_part is not None:
+                a += (self.damping / speed) * damp_part
             g1, g2, g3 = a[:k], a[k : 2 * k], a[2 * k :]
             a1 = h * g2
             a2 = (np.sqrt(15.0) * h / 3.0) * (g3 - g1)
@@ -107,4 +133,5 @@ class NodalFloquet:
     def stability(self, speeds, n_steps: int | None = None) -> StabilityResult:
         speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
         mult = np.array([np.linalg.eigvals(self.monodromy(w, n_steps)) for w in speeds])
-        return StabilityResult(speeds=speeds, multipliers=mult, e=1.0, method=self.name, tolerance=STABILITY_TOLERANCE)
+        tolerance = STABILITY_TOLERANCE if not self.damping else 1e-6
+        return StabilityResult(speeds=speeds, multipliers=mult, e=1.0, method=self.name, tolerance=tolerance)

@@ -5,6 +5,10 @@
 with lam, c, p 2 pi-periodic (n x n), w the speed (rad/s) and e the fictitious parameter. Given
 as samples at phi_k = 2 pi k / N; between samples it is the trigonometric interpolant, truncated
 after ``n_harmonics`` harmonics if asked (the paper keeps 16).
+
+Optionally, for stiffness-proportional material damping D = beta K (not in the paper), two more
+sampled matrices: the equation gains (beta / w) (damping_c f' + damping_p f); beta (s) is given
+to the Floquet method, not stored here.
 """
 
 from __future__ import annotations
@@ -28,10 +32,13 @@ class PeriodicSystem:
     c: np.ndarray
     p: np.ndarray
     n_harmonics: int | None = None
+    damping_c: np.ndarray | None = None
+    damping_p: np.ndarray | None = None
 
     def __post_init__(self):
         arrays = []
-        for name in ("lam", "c", "p"):
+        names = ("lam", "c", "p") + tuple(k for k in ("damping_c", "damping_p") if getattr(self, k) is not None)
+        for name in names:
             a = np.asarray(getattr(self, name), dtype=float)
             if a.ndim == 1:
                 a = a[:, None, None]
@@ -41,7 +48,7 @@ class PeriodicSystem:
             object.__setattr__(self, name, a)
         shapes = {a.shape for a in arrays}
         if len(shapes) != 1:
-            raise FourbarInputError(f"lam, c, p: shapes differ ({', '.join(str(s) for s in shapes)})")
+            raise FourbarInputError(f"{', '.join(names)}: shapes differ ({', '.join(str(s) for s in shapes)})")
         if arrays[0].shape[0] < 4:
             raise FourbarInputError(f"lam: needs at least 4 samples over the period, got {arrays[0].shape[0]}")
         nyq = arrays[0].shape[0] // 2
@@ -109,18 +116,26 @@ class PeriodicSystem:
             coef[-1] *= 0.5
         return coef
 
-    def evaluate(self, phi) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """lam, c, p at arbitrary angles, (len(phi), n, n) each, from the (truncated) series."""
+    @property
+    def has_damping(self) -> bool:
+        return self.damping_c is not None or self.damping_p is not None
+
+    def evaluate(self, phi, names=("lam", "c", "p")) -> tuple[np.ndarray, ...]:
+        """``names`` (default lam, c, p) at arbitrary angles, (len(phi), n, n) each, from the
+        (truncated) series; a damping matrix that is not given evaluates to zero."""
         phi = np.atleast_1d(np.asarray(phi, dtype=float))
         h = self.max_harmonic
         m = np.arange(-h, h + 1)
         basis = np.exp(1j * np.outer(phi, m))  # (P, 2H + 1)
         out = []
-        for name in ("lam", "c", "p"):
+        for name in names:
+            if getattr(self, name) is None:
+                out.append(np.zeros((phi.size, self.n, self.n)))
+                continue
             coef = self.coefficients(name)
             out.append(np.tensordot(basis, coef, axes=(1, 0)).real)
         return tuple(out)
 
     def truncated(self, n_harmonics: int) -> PeriodicSystem:
         """The same system with its series truncated after ``n_harmonics`` harmonics."""
-        return PeriodicSystem(self.lam, self.c, self.p, n_harmonics)
+        return PeriodicSystem(self.lam, self.c, self.p, n_harmonics, self.damping_c, self.damping_p)
