@@ -57,6 +57,45 @@ def _positive_int(name: str):
     return convert
 
 
+def _non_negative(name: str):
+    def convert(text):
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} = {text!r}: must be a number") from None
+        if not np.isfinite(value) or value < 0.0:
+            raise argparse.ArgumentTypeError(f"{name} = {value!r}: must be zero or positive")
+        return value
+
+    return convert
+
+
+def _add_exudyn_run(p, revolutions: int):
+    """Options of an Exudyn sweep over crank speeds."""
+    p.add_argument(
+        "--elements-per-link",
+        type=_positive_int("elements-per-link"),
+        default=8,
+        help="ANCF elements per flexible link (Exudyn; default 8)",
+    )
+    p.add_argument(
+        "--revolutions",
+        type=_positive_int("revolutions"),
+        default=revolutions,
+        help=f"measured crank revolutions per Exudyn run (default {revolutions}; stable speeds extend to 40)",
+    )
+    p.add_argument("--workers", type=_positive_int("workers"), help="worker processes (default: number of cores)")
+    p.add_argument(
+        "--scheduler", metavar="ADDRESS", help="run on a Dask cluster: tcp://HOST:PORT, or 'local' (a LocalCluster)"
+    )
+    p.add_argument(
+        "--results",
+        type=Path,
+        metavar="FILE.jsonl",
+        help="append each speed's result as it finishes; speeds already in the file are skipped",
+    )
+
+
 def _add_case(p):
     p.add_argument("case", help="built-in case (case1..case4) or path to a mechanism TOML file")
 
@@ -67,8 +106,14 @@ def _add_model(p, element=True):
         p.add_argument("--element", default=DEFAULT_ELEMENT, help=f"element formulation (default {DEFAULT_ELEMENT})")
 
 
-GROWTH_METHODS = ("floquet-modal", "floquet-nodal")
+GROWTH_METHODS = ("floquet-modal", "floquet-nodal", "exudyn")
 RPM_PER_RAD_S = 60.0 / (2.0 * np.pi)
+
+#: fem_core settings of the converged linear reference for the Exudyn cross-checks: more modes
+#: and coefficient harmonics than the paper's 2 and 16 (case 1 at 250 rad/s: 2.12 per revolution
+#: with the paper's, 4.19 with these, 4.19 by the nodal Floquet method without modal reduction)
+REFERENCE_MODES = 8
+REFERENCE_COEF_HARMONICS = 64
 
 
 def _add_stability_model(p):
@@ -140,6 +185,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_model(p)
     p.add_argument("--modes", type=_positive_int("modes"), default=10)
+    p.add_argument(
+        "--engine", choices=("fem_core", "exudyn"), default="fem_core", help="fem_core (default) or Exudyn ANCF"
+    )
+    p.add_argument(
+        "--elements-per-link",
+        type=_positive_int("elements-per-link"),
+        default=8,
+        help="ANCF elements per flexible link (--engine exudyn; default 8)",
+    )
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(func=cmd_frequencies)
 
@@ -169,8 +223,24 @@ def build_parser() -> argparse.ArgumentParser:
     group.add_argument("--speed-range", metavar="LO:HI:N", help="N speeds from LO to HI (rad/s)")
     p.add_argument("--method", choices=GROWTH_METHODS, default="floquet-modal")
     _add_stability_model(p)
+    p.add_argument(
+        "--damping",
+        type=_non_negative("damping"),
+        default=0.0,
+        metavar="BETA",
+        help="stiffness-proportional material damping D = BETA K (s; default 0)",
+    )
+    _add_exudyn_run(p, revolutions=12)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_growth)
+
+    p = sub.add_parser("validity", help="full Exudyn model: forced deflection, axial force, boundedness per speed")
+    _add_case(p)
+    p.add_argument("--speed-range", metavar="LO:HI:N", required=True, help="N speeds from LO to HI (rad/s)")
+    p.add_argument("--damping", type=_non_negative("damping"), default=0.0, metavar="BETA", help="material damping (s)")
+    _add_exudyn_run(p, revolutions=8)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_validity)
 
     p = sub.add_parser("chart", help="stability chart: critical speeds against the fictitious parameter e")
     _add_case(p)
@@ -211,23 +281,23 @@ def cmd_frequencies(args) -> int:
 
     mech = load_case(args)
     get_element(args.element)
-    system = ReducedSystem(mech, args.element)
-    omega, _ = natural_frequencies(system, np.radians(args.phi2), args.modes)
-    freqs = omega / (2 * np.pi)
+    out = {"case": mech.name, "engine": args.engine}
+    if args.engine == "exudyn":
+        from exudyn_models.frequencies import exudyn_frequencies
+
+        freqs = exudyn_frequencies(mech, np.radians(args.phi2), args.modes, args.elements_per_link)
+        out["elements_per_link"] = args.elements_per_link
+        title = f"{mech.name}: Exudyn ANCF, {args.elements_per_link} elements per flexible link"
+    else:
+        system = ReducedSystem(mech, args.element)
+        omega, _ = natural_frequencies(system, np.radians(args.phi2), args.modes)
+        freqs = omega / (2 * np.pi)
+        title = f"{system.describe()}; element {args.element}"
+    out.update(element=args.element, mesh=list(mech.mesh), phi2_deg=list(args.phi2), frequencies_hz=freqs.tolist())
     if args.json:
-        print(
-            json.dumps(
-                {
-                    "case": mech.name,
-                    "element": args.element,
-                    "mesh": list(mech.mesh),
-                    "phi2_deg": list(args.phi2),
-                    "frequencies_hz": freqs.tolist(),
-                }
-            )
-        )
+        print(json.dumps(out))
         return 0
-    print(f"{system.describe()}; element {args.element}")
+    print(title)
     header = "mode " + "".join(f"{f'phi2 = {p:g} deg':>18}" for p in args.phi2)
     print(header)
     for j in range(freqs.shape[1]):
@@ -413,25 +483,51 @@ def cmd_critical_speeds(args) -> int:
     return 0
 
 
-def cmd_growth(args) -> int:
-    from fem_core.modal import modal_model
-    from fem_core.stability import Floquet, PeriodicSystem
-    from fem_core.stability.nodal import NodalFloquet
-
-    mech, system = _stability_inputs(args)
-    if args.speeds is not None:
+def _speeds(args) -> np.ndarray:
+    if getattr(args, "speeds", None) is not None:
         speeds = np.asarray(args.speeds, dtype=float)
         bad = speeds[~(np.isfinite(speeds) & (speeds > 0))]
         if bad.size:
             raise FourbarInputError(f"speeds = {float(bad[0])!r}: crank speeds must be positive")
-    else:
-        lo, hi, count = parse_range(args.speed_range, with_count=True)
-        speeds = np.linspace(lo, hi, count)
+        return speeds
+    lo, hi, count = parse_range(args.speed_range, with_count=True)
+    return np.linspace(lo, hi, count)
+
+
+def _exudyn_sweep(args, mech: Mechanism, speeds, model: str, label: str) -> list[dict]:
+    from compare.sweep import make_executor, run_sweep
+    from exudyn_models.growth import RunSettings
+    from exudyn_models.tasks import SpeedTask, run_task, task_key
+
+    settings = RunSettings(
+        elements_per_link=args.elements_per_link,
+        linear_stability=model == "linear-stability",
+        damping=args.damping,
+        revolutions=args.revolutions,
+        max_revolutions=max(40, args.revolutions),
+    )
+    tasks = [SpeedTask(mech, float(w), settings) for w in speeds]
+    executor = make_executor(args.workers, args.scheduler)
+    try:
+        return run_sweep(run_task, tasks, task_key, args.results, executor, progress=label)
+    finally:
+        executor.close()
+
+
+def cmd_growth(args) -> int:
+    from fem_core.modal import modal_model
+    from fem_core.stability import Floquet
+    from fem_core.stability.nodal import NodalFloquet
+
+    mech, system = _stability_inputs(args)
+    speeds = _speeds(args)
+    if args.method == "exudyn":
+        return _growth_exudyn(args, mech, speeds)
     if args.method == "floquet-modal":
         modal = modal_model(system, args.modes, args.nfft, args.derivative, args.axial_force_scale)
-        result = Floquet().stability(PeriodicSystem(modal.lam, modal.c, modal.p, args.coef_harmonics), speeds)
+        result = Floquet().stability(modal.periodic_system(args.coef_harmonics), speeds, damping=args.damping)
     else:
-        result = NodalFloquet(system, args.axial_force_scale).stability(speeds)
+        result = NodalFloquet(system, args.axial_force_scale, damping=args.damping).stability(speeds)
     out = {
         "case": mech.name,
         "method": args.method,
@@ -455,6 +551,96 @@ def cmd_growth(args) -> int:
         strict=True,
     ):
         print(f"{w:14.4f} {g:13.5g} {r:10.4g} {m:12.6g} {'stable' if st else 'UNSTABLE'}")
+    return 0
+
+
+def _growth_exudyn(args, mech: Mechanism, speeds) -> int:
+    from compare.sweep import _jsonable
+
+    records = _exudyn_sweep(args, mech, speeds, "linear-stability", f"{mech.name} Exudyn growth")
+    get = lambda key: [r.get(key) for r in records]  # noqa: E731
+    out = {
+        "case": mech.name,
+        "method": "exudyn",
+        "model": "linear-stability",
+        "elements_per_link": args.elements_per_link,
+        "damping": args.damping,
+        "speeds_rad_s": [float(w) for w in speeds],
+        "growth_rate_per_s": get("growth_rate_per_s"),
+        "growth_per_revolution": get("growth_per_revolution"),
+        # the growth factor per revolution, the Exudyn counterpart of max |mu|
+        "max_multiplier": get("multiplier_per_revolution"),
+        "verdict": get("verdict"),
+        "converged": get("converged"),
+        "peak_deflection_m": get("peak_deflection_m"),
+        "wall_time_s": get("wall_time_s"),
+        "status": get("status"),
+    }
+    if args.json:
+        print(json.dumps(_jsonable(out)))
+        return 0
+    print(f"{mech.name}: Exudyn linear-stability mode, {args.elements_per_link} ANCF elements per flexible link")
+    print(f"{'speed (rad/s)':>14} {'growth (1/s)':>13} {'per rev':>10} {'conv.':>6} {'defl. (m)':>10} verdict / status")
+    for r in records:
+        g, gs = r.get("growth_per_revolution"), r.get("growth_rate_per_s")
+        fmt = lambda v, spec: format(v, spec) if isinstance(v, float) else "-"  # noqa: E731
+        verdict = r.get("verdict", "failed")
+        status = r.get("status", "")
+        print(
+            f"{r['speed_rad_s']:14.4f} {fmt(gs, '13.5g')} {fmt(g, '10.4g')} {str(r.get('converged', '-')):>6} "
+            f"{fmt(r.get('peak_deflection_m'), '10.3g')} {verdict}{'' if status == 'ok' else ' / ' + status}"
+        )
+    return 0
+
+
+def cmd_validity(args) -> int:
+    from compare.sweep import _jsonable
+    from fem_core.assembly import ReducedSystem
+    from fem_core.modal import modal_model
+    from fem_core.stability import Floquet
+
+    mech = load_case(args)
+    lo, hi, count = parse_range(args.speed_range, with_count=True)
+    speeds = np.linspace(lo, hi, count)
+    records = _exudyn_sweep(args, mech, speeds, "full", f"{mech.name} Exudyn full model")
+    modal = modal_model(ReducedSystem(mech), REFERENCE_MODES)
+    linear = Floquet().stability(modal.periodic_system(REFERENCE_COEF_HARMONICS), speeds, damping=args.damping)
+    get = lambda key: [r.get(key) for r in records]  # noqa: E731
+    out = {
+        "case": mech.name,
+        "model": "full",
+        "elements_per_link": args.elements_per_link,
+        "speeds_rad_s": [float(w) for w in speeds],
+        "peak_deflection_m": get("peak_deflection_m"),
+        "peak_deflection_ratio": get("peak_deflection_ratio"),
+        "peak_compression_ratio": get("peak_compression_ratio"),
+        "bounded": get("bounded"),
+        "small_deflection": get("small"),
+        "growth_per_revolution": get("growth_per_revolution"),
+        "status": get("status"),
+        "fem_core": {
+            "settings": {"modes": REFERENCE_MODES, "coef_harmonics": REFERENCE_COEF_HARMONICS},
+            "growth_per_revolution": linear.growth_per_revolution.tolist(),
+            "stable": linear.stable.tolist(),
+        },
+    }
+    if args.json:
+        print(json.dumps(_jsonable(out)))
+        return 0
+    print(
+        f"{mech.name}: full Exudyn model ({args.elements_per_link} ANCF elements per flexible link) next to "
+        f"fem_core's linear verdict ({REFERENCE_MODES} modes)"
+    )
+    header = f"{'speed (rad/s)':>14} {'defl./L':>9} {'N/N_Euler':>10} {'bounded':>8} {'growth/rev':>11}"
+    print(f"{header}  fem_core   status")
+    for r, g_lin, st in zip(records, linear.growth_per_revolution, linear.stable, strict=True):
+        g = r.get("growth_per_revolution")
+        print(
+            f"{r['speed_rad_s']:14.4f} {r.get('peak_deflection_ratio', float('nan')):9.4f} "
+            f"{r.get('peak_compression_ratio', float('nan')):10.3f} {str(r.get('bounded', False)):>8} "
+            f"{(format(g, '11.4g') if isinstance(g, float) else '-'):>11}  "
+            f"{'stable' if st else f'{g_lin:.3g}/rev':>9}  {r.get('status', '')}"
+        )
     return 0
 
 

@@ -1,0 +1,223 @@
+"""Sweeps of independent tasks (one crank speed each) on one small executor interface.
+
+An executor runs a picklable function over items and yields ``(item, result)`` as each task
+finishes: :class:`SerialExecutor` in this process, :class:`ProcessExecutor` on a local process
+pool (the default), :class:`DaskExecutor` on a Dask cluster (``tcp://HOST:PORT``, or ``local``
+for a ``distributed.LocalCluster`` started here). :func:`run_sweep` writes each result as one
+JSON line the moment it is known, skips the items a results file already holds (so an
+interrupted sweep resumes), and turns an exception in a task into a recorded failure: the sweep
+goes on and loses nothing already computed.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import traceback
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+from typing import Protocol
+
+from fem_core.errors import FourbarInputError
+
+
+class Executor(Protocol):
+    """Runs ``fn`` over ``items``; yields (item, result) in completion order."""
+
+    workers: int
+
+    def map_unordered(self, fn: Callable, items: list) -> Iterator[tuple[object, object]]: ...
+
+    def close(self) -> None: ...
+
+
+class SerialExecutor:
+    """Everything in this process, in order."""
+
+    workers = 1
+
+    def map_unordered(self, fn, items):
+        for item in items:
+            yield item, fn(item)
+
+    def close(self) -> None:
+        pass
+
+
+class ProcessExecutor:
+    """A local pool of worker processes (one task per process at a time)."""
+
+    def __init__(self, workers: int | None = None):
+        self.workers = int(workers or os.cpu_count() or 1)
+        self._pool = None
+
+    def map_unordered(self, fn, items):
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(max_workers=self.workers)
+        futures = {self._pool.submit(fn, item): item for item in items}
+        for future in as_completed(futures):
+            yield futures[future], future.result()
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(cancel_futures=True)
+            self._pool = None
+
+
+class DaskExecutor:
+    """A Dask cluster: ``address`` is a scheduler (``tcp://HOST:PORT``) or ``local``, which
+    starts a ``distributed.LocalCluster`` of ``workers`` single-threaded worker processes."""
+
+    def __init__(self, address: str, workers: int | None = None):
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError:  # pragma: no cover - depends on the installation
+            raise FourbarInputError(
+                f"scheduler = {address!r}: needs the 'distributed' package (pip install 'flexible-fourbar[dask]')"
+            ) from None
+        self._cluster = None
+        if address == "local":
+            n = int(workers or os.cpu_count() or 1)
+            self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
+            self._client = Client(self._cluster)
+        else:
+            try:
+                self._client = Client(address, timeout=10)
+            except OSError as exc:
+                raise FourbarInputError(f"scheduler = {address!r}: cannot connect ({exc})") from None
+        self.workers = max(1, sum(w.get("nthreads", 1) for w in self._client.scheduler_info()["workers"].values()))
+
+    def map_unordered(self, fn, items):
+        from distributed import as_completed as dask_completed
+
+        futures = {self._client.submit(fn, item, pure=False): i for i, item in enumerate(items)}
+        for future in dask_completed(list(futures)):
+            yield items[futures[future]], future.result()
+
+    def close(self) -> None:
+        self._client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+
+
+def make_executor(workers: int | None = None, scheduler: str | None = None) -> Executor:
+    """The executor for ``--workers`` / ``--scheduler``: Dask if a scheduler is given, else a
+    process pool (serial for one worker)."""
+    if workers is not None and workers < 1:
+        raise FourbarInputError(f"workers = {workers}: must be at least 1")
+    if scheduler:
+        return DaskExecutor(scheduler, workers)
+    if workers == 1:
+        return SerialExecutor()
+    return ProcessExecutor(workers)
+
+
+class _Guarded:
+    """``fn`` with any exception turned into a failure record (picklable for the workers)."""
+
+    def __init__(self, fn: Callable, key: Callable):
+        self.fn, self.key = fn, key
+
+    def __call__(self, item):
+        try:
+            return self.fn(item)
+        except Exception as exc:  # noqa: BLE001 - one failed task must not end the sweep
+            last = traceback.extract_tb(exc.__traceback__)[-1] if exc.__traceback__ else None
+            where = f" ({Path(last.filename).name}:{last.lineno})" if last else ""
+            return {**self.key(item), "status": f"error: {type(exc).__name__}: {exc}{where}"}
+
+
+def read_results(path: Path | None) -> list[dict]:
+    """The records of a JSONL results file (a truncated last line, from an interrupted write,
+    is ignored)."""
+    if path is None or not Path(path).exists():
+        return []
+    out = []
+    for line in Path(path).read_text().splitlines():
+        line = line.strip()
+        if not line:
+            continue
+        try:
+            out.append(json.loads(line))
+        except json.JSONDecodeError:
+            continue
+    return out
+
+
+def run_sweep(
+    fn: Callable[[object], dict],
+    items: Iterable,
+    key: Callable[[object], dict],
+    results: Path | None = None,
+    executor: Executor | None = None,
+    progress: str | None = None,
+) -> list[dict]:
+    """Run ``fn`` over ``items`` and return one record per item, in the items' order.
+
+    Parameters
+    ----------
+    fn : picklable; returns a JSON-serialisable dict per item
+    key : the identifying fields of an item as a dict (e.g. {"case": ..., "speed_rad_s": ...});
+        a record whose key fields equal an item's is that item's result
+    results : JSONL file: records already in it are reused, new ones appended as they finish
+    executor : default :class:`SerialExecutor`
+    progress : label of a progress bar on stderr (None: no bar)
+    """
+    items = list(items)
+    executor = executor or SerialExecutor()
+    done = {}
+    for record in read_results(results):
+        done[_key_text(record, key(items[0]).keys()) if items else ""] = record
+    keys = [_key_text(key(item)) for item in items]
+    todo = [item for item, k in zip(items, keys, strict=True) if k not in done]
+    bar = _progress(progress, len(items), len(items) - len(todo))
+    handle = None
+    if results is not None:
+        Path(results).parent.mkdir(parents=True, exist_ok=True)
+        handle = open(results, "a+")  # noqa: SIM115 - kept open for the whole sweep
+        if handle.tell() > 0:  # an interrupted write leaves a partial last line: end it
+            handle.seek(handle.tell() - 1)
+            if handle.read(1) != "\n":
+                handle.write("\n")
+    try:
+        for item, record in executor.map_unordered(_Guarded(fn, key), todo):
+            record = {**key(item), **record}
+            done[_key_text(key(item))] = record
+            if handle is not None:
+                handle.write(json.dumps(_jsonable(record)) + "\n")
+                handle.flush()
+                os.fsync(handle.fileno())
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if handle is not None:
+            handle.close()
+        if bar is not None:
+            bar.close()
+    return [done[k] for k in keys]
+
+
+def _key_text(record: dict, fields=None) -> str:
+    fields = list(record) if fields is None else list(fields)
+    return json.dumps({f: _jsonable(record.get(f)) for f in sorted(fields)}, sort_keys=True)
+
+
+def _jsonable(value):
+    """NaN and infinities as null (JSON has neither), containers recursively."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    return value
+
+
+def _progress(label: str | None, total: int, initial: int):
+    if label is None:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, desc=label, unit="task", leave=False, dynamic_ncols=True)

@@ -1,0 +1,45 @@
+"""Constrained natural frequencies of the Exudyn model at any crank angle.
+
+``ComputeODE2Eigenvalues`` with the algebraic constraints taken into account: Exudyn projects
+its mass and stiffness matrices onto the null space of the constraint Jacobian (dense SVD), so
+the joints and the clamp act exactly as in the mechanism, not as penalty springs. The model is
+straight and unstressed at the rigid-body configuration, so these are the frozen-configuration
+frequencies of the paper's eq. (24), the same quantity as ``fem_core.eigen``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fem_core.mechanism import Mechanism
+
+from .builder import build_fourbar
+
+
+def exudyn_frequencies(mech: Mechanism, phi2, n_modes: int = 10, elements_per_link: int = 8) -> np.ndarray:
+    """Natural frequencies (Hz), shape (len(phi2), n_modes), of the constrained Exudyn model
+    straight at the rigid-body configuration of each crank angle phi2 (rad)."""
+    if n_modes < 1:
+        raise ValueError(f"n_modes = {n_modes}: must be at least 1")
+    phi2 = np.atleast_1d(np.asarray(phi2, dtype=float))
+    out = np.empty((phi2.size, n_modes))
+    for i, angle in enumerate(phi2):
+        model = build_fourbar(mech, float(angle), elements_per_link)
+        values, _ = model.mbs.ComputeODE2Eigenvalues(ignoreAlgebraicEquations=False, useAbsoluteValues=False)
+        values = np.sort(np.asarray(values))
+        if values[0] <= 0.0:
+            raise RuntimeError(
+                f"Exudyn model has a non-positive eigenvalue {values[0]:.3g} at phi2 = {angle:.4g}: "
+                "a mechanism DOF is not constrained"
+            )
+        if values.size < n_modes:
+            raise ValueError(f"n_modes = {n_modes}: the model has only {values.size} modes")
+        out[i] = np.sqrt(values[:n_modes]) / (2.0 * np.pi)
+    return out
+
+
+def mesh_convergence(
+    mech: Mechanism, phi2: float = 0.0, n_modes: int = 10, elements=(2, 4, 8, 16)
+) -> dict[int, np.ndarray]:
+    """Frequencies (Hz) at one crank angle for several element counts per link: {count: row}."""
+    return {int(n): exudyn_frequencies(mech, [phi2], n_modes, int(n))[0] for n in elements}

@@ -1,0 +1,90 @@
+"""One crank speed as a self-contained, picklable task returning a JSON record: what a sweep
+(:func:`compare.sweep.run_sweep`) hands to its worker processes or Dask workers."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from fem_core.mechanism import Mechanism
+
+from .growth import RunSettings, growth_rate
+from .validity import validity_point
+
+
+@dataclass(frozen=True)
+class SpeedTask:
+    """A mechanism, a crank speed (rad/s) and how to run it: ``settings.linear_stability``
+    chooses the linear-stability growth rate (with its convergence study unless
+    ``check_convergence`` is False) or the full model's validity point."""
+
+    mechanism: Mechanism
+    speed: float
+    settings: RunSettings = field(default_factory=RunSettings)
+    check_convergence: bool = True
+
+    @property
+    def model(self) -> str:
+        return "linear-stability" if self.settings.linear_stability else "full"
+
+    def key(self) -> dict:
+        """The fields that identify a result in a results file."""
+        return {
+            "case": self.mechanism.name,
+            "model": self.model,
+            "speed_rad_s": float(self.speed),
+            "elements_per_link": int(self.settings.elements_per_link),
+            "damping": float(self.settings.damping),
+        }
+
+
+def task_key(task: SpeedTask) -> dict:
+    return task.key()
+
+
+def run_task(task: SpeedTask) -> dict:
+    """The record of one speed. Solver failures are results, reported in ``status``."""
+    if not task.settings.linear_stability:
+        point = validity_point(task.mechanism, task.speed, task.settings)
+        return {
+            "peak_deflection_m": point.peak_deflection,
+            "peak_deflection_ratio": point.peak_deflection_ratio,
+            "peak_compression_ratio": point.peak_compression_ratio,
+            "bounded": point.bounded,
+            "small": point.small,
+            "growth_per_revolution": point.growth_per_revolution,
+            "growth_uncertainty": point.growth_uncertainty,
+            "revolutions": point.revolutions,
+            "steps_per_revolution": point.steps_per_revolution,
+            "status": point.status,
+            "wall_time_s": point.wall_time,
+        }
+    result = growth_rate(task.mechanism, task.speed, task.settings, check_convergence=task.check_convergence)
+    g = result.growth_per_revolution
+    return {
+        "growth_rate_per_s": result.growth_rate_per_s,
+        "growth_per_revolution": g,
+        "growth_uncertainty": result.growth_uncertainty,
+        "multiplier_per_revolution": math.exp(g) if math.isfinite(g) else float("nan"),
+        "verdict": result.verdict,
+        "converged": result.converged,
+        "spread": result.spread,
+        "peak_deflection_m": result.peak_deflection,
+        "peak_deflection_ratio": result.peak_deflection_ratio,
+        "peak_compression_ratio": result.peak_compression_ratio,
+        "axial_force_deviation": result.axial_force_deviation,
+        "runs": {
+            name: {
+                "steps_per_revolution": run.steps_per_revolution,
+                "perturbation_m": run.perturbation,
+                "revolutions": run.revolutions,
+                "growth_per_revolution": run.growth_per_revolution,
+                "growth_uncertainty": run.growth_uncertainty,
+                "status": run.status,
+                "wall_time_s": run.wall_time,
+            }
+            for name, run in result.runs.items()
+        },
+        "status": result.status,
+        "wall_time_s": result.wall_time,
+    }

@@ -1,0 +1,193 @@
+"""exudyn_models, the independent referee: its rigid-body loads, frequencies, cancellation loads,
+growth rates (with and without material damping) against fem_core, and the sweep machinery
+(failures recorded, resume from a partial results file, Dask identical to serial)."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from compare.sweep import SerialExecutor, read_results, run_sweep
+from exudyn_models import build_fourbar, exudyn_frequencies, growth_rate, run_growth
+from exudyn_models.growth import RunSettings
+from exudyn_models.rigid import normal_acceleration, rigid_state
+from exudyn_models.tasks import SpeedTask, run_task, task_key
+from fem_core.assembly import ReducedSystem
+from fem_core.eigen import natural_frequencies
+from fem_core.forces import force_analysis
+from fem_core.kinematics import kinematics
+from fem_core.mechanism import BUILTIN_CASES, load_mechanism
+from fem_core.modal import modal_model
+from fem_core.stability import Floquet
+
+PHI = np.linspace(0.0, 2 * np.pi, 13, endpoint=False) + 0.1
+
+
+@pytest.fixture(scope="module")
+def case4():
+    return load_mechanism("case4")
+
+
+@pytest.fixture(scope="module")
+def case4_reference(case4):
+    """fem_core's converged linear reference: 8 modes, 64 coefficient harmonics."""
+    return modal_model(ReducedSystem(case4), 8).periodic_system(64)
+
+
+@pytest.mark.parametrize("name", BUILTIN_CASES)
+def test_rigid_body_loads_agree_with_fem_core_force_analysis(name):
+    # exudyn_models derives the joint forces by single-link moment balances and the energy-rate
+    # torque; fem_core solves the 13 x 13 Newton-Euler system: two derivations, round-off apart.
+    mech = load_mechanism(name)
+    fa = force_analysis(mech, PHI)
+    kin = kinematics(mech, PHI)
+    for k, phi in enumerate(PHI):
+        state = rigid_state(mech, float(phi))
+        for link in ("crank", "coupler", "rocker"):
+            scale = max(np.max(np.abs(fa.axial_force[link])), 1e-12)
+            assert abs(state.axial_force[link] - fa.axial_force[link][k]) <= 1e-10 * scale
+        normal = {"crank": kin.phi2, "coupler": kin.phi3, "rocker": kin.phi4}
+        pairs = {
+            ("crank", "O23"): "O23 crank",
+            ("coupler", "O23"): "O23 coupler",
+            ("coupler", "O34"): "O34 coupler",
+            ("rocker", "O34"): "O34 rocker",
+            ("rocker", "O41"): "O41",
+        }
+        for (link, joint), label in pairs.items():
+            angle = normal[link][k]
+            n = np.array([-math.sin(angle), math.cos(angle)])
+            expected = float(fa.joint_forces[label][k] @ n)
+            scale = max(np.max(np.abs(fa.joint_forces[label])), 1e-12)
+            assert abs(state.normal_force[(link, joint)] - expected) <= 1e-10 * scale
+        # the coupler's normal acceleration a.n = c0 + c1 x: at x = 0 it is the crank tip's
+        c0, c1 = normal_acceleration(mech, state, "coupler")
+        tip = -mech.crank.length * np.array([math.cos(phi), math.sin(phi)])  # centripetal, per w2^2
+        n3 = np.array([-math.sin(kin.phi3[k]), math.cos(kin.phi3[k])])
+        assert c0 == pytest.approx(float(tip @ n3), abs=1e-12)
+        assert c1 == pytest.approx(float(kin.g3[k]), abs=1e-12)
+
+
+def test_constrained_frequencies_match_fem_core_for_case1_at_two_angles(case1):
+    # 8 ANCF elements per link against the mesh-converged paper element (8 elements per link,
+    # converged to 1e-6): the issue's goal is 0.1 % for modes 1-5; measured 3e-4 at most.
+    angles = np.radians([0.0, 90.0])
+    exu = exudyn_frequencies(case1, angles, 5, elements_per_link=8)
+    omega, _ = natural_frequencies(ReducedSystem(case1.with_mesh((8, 8, 8))), angles, 5)
+    ref = omega / (2 * np.pi)
+    np.testing.assert_allclose(exu, ref, rtol=1e-3)
+    assert np.max(np.abs(exu / ref - 1)) > 1e-7  # two discretisations: not the same numbers
+
+
+def test_builder_rejects_a_mesh_of_zero_elements(case1):
+    with pytest.raises(ValueError, match="elements_per_link = 0"):
+        build_fourbar(case1, 0.0, elements_per_link=0)
+
+
+def test_cancellation_loads_keep_the_mechanism_straight_at_a_stable_speed(case4):
+    # case 4 at 70 rad/s is stable (fem_core: |mu| = 1). With the cancellation loads the
+    # straight, rigidly moving coupler is an exact solution: the nominal copy stays within a
+    # few micrometres (measured 3.9 um on the 0.5 m coupler; the full model deflects 57 mm at
+    # 40 rad/s) and Exudyn's axial force follows the rigid-body analysis (measured 0.3 %).
+    run = run_growth(case4, 70.0, revolutions=3, max_revolutions=3, transient=0)
+    assert run.status == "ok"
+    assert run.peak_deflection < 2e-5
+    assert run.axial_force_deviation < 0.01
+    assert run.peak_compression_ratio > 0.5  # the coupler does carry a large compressive force
+
+
+def test_growth_rate_at_120_rad_s_matches_floquet(case4, case4_reference):
+    # Unstable: fem_core 2.0887 per revolution; Exudyn measured 2.0895 (0.04 %). Tolerance 1 %,
+    # the size of the ANCF-against-paper-element frequency differences' effect here.
+    result = growth_rate(case4, 120.0)
+    reference = Floquet().stability(case4_reference, [120.0]).growth_per_revolution[0]
+    assert result.verdict == "unstable" and result.converged
+    assert result.growth_per_revolution == pytest.approx(reference, rel=1e-2)
+    assert result.growth_rate_per_s == pytest.approx(result.growth_per_revolution * 120.0 / (2 * np.pi))
+
+
+def test_growth_rate_at_95_rad_s_is_stable_like_floquet(case4, case4_reference):
+    # Stable (fem_core |mu| = 1 to 1e-9): the measured growth must stay within the resolution
+    # of a run of at most 24 revolutions (quasi-periodic separation, measured -0.006 +- 0.007).
+    result = growth_rate(case4, 95.0, max_revolutions=24)
+    assert Floquet().stability(case4_reference, [95.0]).stable[0]
+    assert result.verdict == "stable"
+    assert abs(result.growth_per_revolution) < 0.03
+
+
+def test_material_damping_lowers_growth_as_in_floquet(case4, case4_reference):
+    # D = beta K in fem_core against bendingDamping = beta EI, axialDamping = beta EA in Exudyn:
+    # at 120 rad/s with beta = 2e-4 s both lower the growth by 0.0532 per revolution (measured
+    # 0.05321 and 0.05323); tolerance 3 % of the reduction.
+    beta = 2e-4
+    floquet = Floquet()
+    drop_fem = (
+        floquet.stability(case4_reference, [120.0]).growth_per_revolution[0]
+        - floquet.stability(case4_reference, [120.0], damping=beta).growth_per_revolution[0]
+    )
+    undamped = run_growth(case4, 120.0, revolutions=6, max_revolutions=6)
+    damped = run_growth(case4, 120.0, revolutions=6, max_revolutions=6, damping=beta)
+    drop_exu = undamped.growth_per_revolution - damped.growth_per_revolution
+    assert drop_fem > 0.04
+    assert drop_exu == pytest.approx(drop_fem, rel=0.03)
+
+
+def test_a_sweep_records_solver_and_task_failures_and_goes_on(case4, monkeypatch, tmp_path):
+    # Three speeds: 40 rad/s runs, 120 rad/s is the full model whose ramp-up fails in Newton
+    # (the coupler deflects by centimetres), and 77 rad/s raises inside the task.
+    import exudyn_models.tasks as tasks
+
+    real = tasks.validity_point
+
+    def flaky(mech, speed, settings):
+        if speed == 77.0:
+            raise RuntimeError("injected failure")
+        return real(mech, speed, settings)
+
+    monkeypatch.setattr(tasks, "validity_point", flaky)
+    full = RunSettings(linear_stability=False, revolutions=3)
+    items = [SpeedTask(case4, w, full) for w in (40.0, 77.0, 120.0)]
+    path = tmp_path / "sweep.jsonl"
+    records = run_sweep(tasks.run_task, items, task_key, path, SerialExecutor())
+    assert [r["speed_rad_s"] for r in records] == [40.0, 77.0, 120.0]
+    assert records[0]["status"] == "ok" and records[0]["bounded"]
+    assert records[1]["status"].startswith("error: RuntimeError: injected failure")
+    assert records[2]["status"].startswith("solver failure") and not records[2]["bounded"]
+    assert records[2]["peak_deflection_ratio"] > 0.01  # the deflection seen before the failure
+    assert len(read_results(path)) == 3
+
+
+def test_a_sweep_resumes_from_a_partial_results_file(case4, tmp_path):
+    items = [SpeedTask(case4, w) for w in (50.0, 60.0, 70.0)]
+    path = tmp_path / "partial.jsonl"
+    done = {**items[1].key(), "status": "ok", "growth_per_revolution": 0.125}
+    path.write_text(json.dumps(done) + "\n" + '{"case": "case4", "speed_ra')  # interrupted mid-line
+    calls = []
+
+    def fake(task):
+        calls.append(task.speed)
+        return {"status": "ok", "growth_per_revolution": task.speed / 1000.0}
+
+    records = run_sweep(fake, items, task_key, path, SerialExecutor())
+    assert sorted(calls) == [50.0, 70.0]  # 60 rad/s came from the file
+    assert [r["growth_per_revolution"] for r in records] == [0.05, 0.125, 0.07]
+    assert len(read_results(path)) == 3
+
+
+def test_a_dask_local_cluster_of_two_workers_gives_the_serial_results(case4):
+    pytest.importorskip("distributed")
+    from compare.sweep import DaskExecutor
+
+    short = RunSettings(revolutions=2, max_revolutions=2)
+    items = [SpeedTask(case4, w, short, check_convergence=False) for w in (110.0, 120.0)]
+    serial = run_sweep(run_task, items, task_key)
+    executor = DaskExecutor("local", workers=2)
+    try:
+        assert executor.workers == 2
+        parallel = run_sweep(run_task, items, task_key, executor=executor)
+    finally:
+        executor.close()
+    for a, b in zip(serial, parallel, strict=True):
+        assert a["growth_per_revolution"] == b["growth_per_revolution"]  # bitwise: same runs
+        assert a["runs"]["base"]["steps_per_revolution"] == b["runs"]["base"]["steps_per_revolution"]
