@@ -54,6 +54,10 @@ from .rigid import axial_force, rigid_state
 #: so smaller growth is not resolved in a run of tens of revolutions.
 STABLE_GROWTH = 0.01
 
+#: Largest drift of the nominal copy from the straight solution (over link length) tolerated in
+#: linear-stability mode before the renormalisations per revolution are doubled.
+NOMINAL_DRIFT = 1e-4
+
 #: Numerical damping of the time integration (generalized-alpha spectral radius; 1 = none).
 SPECTRAL_RADIUS = 0.95
 
@@ -346,6 +350,8 @@ class RunSettings:
     ramp_revolutions, settle_revolutions : full model only
     phi2 : crank angle at t = 0 (rad)
     samples : samples per revolution of the nominal copy's deflection and axial force
+    renormalisations : renormalisations per revolution at the start (raised automatically when
+        the growth per revolution exceeds ln 10 per renormalisation)
     """
 
     elements_per_link: int = 8
@@ -362,6 +368,7 @@ class RunSettings:
     settle_revolutions: float = 2.0
     phi2: float = 0.0
     samples: int = 16
+    renormalisations: int = 4
 
     def __post_init__(self):
         if self.elements_per_link < 1:
@@ -435,7 +442,7 @@ def run_growth(mech: Mechanism, speed: float, settings: RunSettings | None = Non
     t_begin, step = t, 0  # time = t_begin + step * h, exact in steps
     # renormalisations per revolution, raised for strongly unstable motion: between two of them
     # the separation, and in linear-stability mode the nominal's own drift, grow by e^g / pieces
-    pieces = 4
+    pieces = cfg.renormalisations
     for k in range(cfg.max_revolutions):
         if k >= cfg.revolutions:
             g, se = run.growth_per_revolution, run.growth_uncertainty
@@ -472,8 +479,15 @@ def run_growth(mech: Mechanism, speed: float, settings: RunSettings | None = Non
         step += steps
         run.log_growth.append(log_growth)
         run.deflection_per_revolution.append(peak)
-        # keep the separation within a factor of about 10 between renormalisations
-        pieces = max(pieces, min(steps // 16, math.ceil(log_growth / math.log(10.0))))
+        # Keep the separation within a factor of e between renormalisations and, in
+        # linear-stability mode, the nominal copy within NOMINAL_DRIFT of its link's length of the
+        # straight solution: its own small forced drift (the cancellation is exact to the order of
+        # the axial strain) grows at the unstable rate too, and a nominal bent by millimetres moves
+        # the growth by several per cent (case 1, 331.7 rad/s: 5.01 with 2 mm, 4.75 with 0.1 mm).
+        wanted = math.ceil(log_growth)
+        if cfg.linear_stability and peak > NOMINAL_DRIFT:
+            wanted = max(wanted, 2 * pieces)
+        pieces = max(pieces, min(steps // 8, wanted))
     run.wall_time = time.perf_counter() - t_start
     return run
 

@@ -23,7 +23,7 @@ from scipy.optimize import linear_sum_assignment
 
 from . import fourier
 from .assembly import ReducedSystem
-from .errors import FourbarInputError
+from .errors import FourbarInputError, ModeTrackingError
 
 METHODS = ("substructure", "dense")
 
@@ -127,7 +127,7 @@ def eigen_sweep(
     link coordinates, psi_k^T M psi_(k-1) with psi = T(phi2) X (the mass-weighted overlap of the
     mechanism's deformed shapes; M is the constant block-diagonal link mass matrix).
 
-    Raises ``RuntimeError`` if the tracked set does not close on itself after a full turn (the
+    Raises ``ModeTrackingError`` if the tracked set does not close on itself after a full turn (the
     modes would not be 2 pi-periodic).
     """
     if isinstance(n_fft, bool) or not isinstance(n_fft, (int, np.integer)) or n_fft < 8:
@@ -172,15 +172,17 @@ def eigen_sweep(
     min_overlap = float(np.min(np.abs(link[:, :n_modes]))) if n_fft > 1 else 1.0
     closing_raw = step_order[0][raw[-1]]
     if np.any(closing_raw[:n_modes] != labels[:n_modes]):
-        raise RuntimeError(
-            "mode tracking does not close after one crank turn: modes swap labels "
-            "(increase n_fft or the number of modes)"
+        raise ModeTrackingError(
+            f"modes = {n_modes}: mode tracking does not close after one crank turn, modes swap labels "
+            "(increase nfft, or use fewer modes)"
         )
     closing = overlap[0][labels, raw[-1]] * sign[-1]
-    if np.any(closing[:n_modes] < 0.0):
-        raise RuntimeError(
-            "a tracked mode returns with its sign flipped after one crank turn "
-            "(it is 4 pi-periodic); the 2 pi modal reduction does not apply"
+    flipped = np.nonzero(closing[:n_modes] < 0.0)[0]
+    if flipped.size:
+        raise ModeTrackingError(
+            f"modes = {n_modes}: tracked mode {int(flipped[0]) + 1} returns with its sign flipped after one "
+            "crank turn (it is 4 pi-periodic, veering with a neighbour); the 2 pi modal reduction needs "
+            "fewer modes"
         )
     min_overlap = min(min_overlap, float(np.min(np.abs(closing[:n_modes]))))
     omega = omega[rows, raw]

@@ -12,3 +12,9 @@ class FourbarInputError(ValueError):
 
 class MechanismError(FourbarInputError):
     """An invalid mechanism description (TOML file or dataclass arguments)."""
+
+
+class ModeTrackingError(FourbarInputError):
+    """The requested modes cannot be tracked as 2 pi-periodic functions over the crank cycle
+    (a mode swaps label or returns with its sign flipped): a limit of the modal reduction that
+    the user's choice of the number of modes runs into."""
