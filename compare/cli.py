@@ -109,12 +109,6 @@ def _add_model(p, element=True):
 GROWTH_METHODS = ("floquet-modal", "floquet-nodal", "exudyn")
 RPM_PER_RAD_S = 60.0 / (2.0 * np.pi)
 
-#: fem_core settings of the converged linear reference for the Exudyn cross-checks: more modes
-#: and coefficient harmonics than the paper's 2 and 16 (case 1 at 250 rad/s: 2.12 per revolution
-#: with the paper's, 4.19 with these, 4.19 by the nodal Floquet method without modal reduction)
-REFERENCE_MODES = 8
-REFERENCE_COEF_HARMONICS = 64
-
 
 def _add_stability_model(p):
     _add_model(p)
@@ -594,17 +588,14 @@ def _growth_exudyn(args, mech: Mechanism, speeds) -> int:
 
 
 def cmd_validity(args) -> int:
+    from compare.crosscheck import REFERENCE_COEF_HARMONICS, REFERENCE_MODES, reference_growth
     from compare.sweep import _jsonable
-    from fem_core.assembly import ReducedSystem
-    from fem_core.modal import modal_model
-    from fem_core.stability import Floquet
 
     mech = load_case(args)
     lo, hi, count = parse_range(args.speed_range, with_count=True)
     speeds = np.linspace(lo, hi, count)
     records = _exudyn_sweep(args, mech, speeds, "full", f"{mech.name} Exudyn full model")
-    modal = modal_model(ReducedSystem(mech), REFERENCE_MODES)
-    linear = Floquet().stability(modal.periodic_system(REFERENCE_COEF_HARMONICS), speeds, damping=args.damping)
+    linear = reference_growth(mech, speeds, args.damping)
     get = lambda key: [r.get(key) for r in records]  # noqa: E731
     out = {
         "case": mech.name,

@@ -1,0 +1,212 @@
+"""fem_core against Exudyn: frequencies over the crank cycle, growth rates at crank speeds chosen
+from fem_core's own stability analysis, and the full model's validity map.
+
+The linear reference for growth rates is fem_core's modal Floquet method with more modes and
+coefficient harmonics than the paper's 2 and 16 (:data:`REFERENCE_MODES`,
+:data:`REFERENCE_COEF_HARMONICS`): Exudyn integrates every mode of the mechanism, so it has to
+be compared with a converged linear result. The paper's setting is reported next to it, which
+shows what the modal truncation costs (case 1 at 241.6 rad/s: 2.12 per revolution with 2 modes and
+16 harmonics, 4.19 with the reference, 4.20 by the nodal route without modal reduction).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from exudyn_models.growth import STABLE_GROWTH, RunSettings
+from exudyn_models.tasks import SpeedTask, run_task, task_key
+from fem_core.assembly import ReducedSystem
+from fem_core.eigen import eigen_sweep, natural_frequencies
+from fem_core.mechanism import Mechanism
+from fem_core.modal import modal_model
+from fem_core.stability import Floquet
+from fem_core.stability.analysis import StabilityAnalysis
+
+from .sweep import Executor, run_sweep
+
+#: 10 modes: case 1 at 331.7 rad/s gives 4.48 per revolution with 8 modes, 4.62 with 10, 4.69 with
+#: 20; cases 3 and 4 cannot track 12 modes 2 pi-periodically (a veering pair flips sign).
+REFERENCE_MODES = 10
+REFERENCE_COEF_HARMONICS = 64
+#: Mesh of the mesh-converged fem_core frequencies (8 paper elements per link: converged to 1e-6).
+REFERENCE_MESH = (8, 8, 8)
+
+#: Growth-rate agreement goal where the reference multiplier exceeds 1.1 (the issue's goal).
+GROWTH_TOLERANCE = 0.15
+#: Frequency agreement goal of Exudyn with 8 elements per link (the issue's goal).
+FREQUENCY_TOLERANCE = 1e-3
+
+
+@functools.lru_cache(maxsize=8)
+def reference_system(mech: Mechanism):
+    """fem_core's converged linear reference (modes, coefficient harmonics) as a PeriodicSystem."""
+    return modal_model(ReducedSystem(mech), REFERENCE_MODES).periodic_system(REFERENCE_COEF_HARMONICS)
+
+
+def reference_growth(mech: Mechanism, speeds, damping: float = 0.0):
+    """Floquet growth of the converged reference at ``speeds`` (rad/s): a StabilityResult."""
+    return Floquet().stability(reference_system(mech), np.asarray(speeds, dtype=float), damping=damping)
+
+
+# ---------------------------------------------------------------------------- frequencies
+def frequency_crosscheck(
+    mech: Mechanism, angles_deg=(0.0, 90.0, 180.0, 270.0), n_modes: int = 5, elements=(8, 16)
+) -> dict:
+    """Constrained natural frequencies (Hz) at crank angles: fem_core on the converged mesh and
+    Exudyn with each element count per link, with relative differences."""
+    from exudyn_models.frequencies import exudyn_frequencies
+
+    angles = np.radians(np.asarray(angles_deg, dtype=float))
+    omega, _ = natural_frequencies(ReducedSystem(mech.with_mesh(REFERENCE_MESH)), angles, n_modes)
+    fem = omega / (2.0 * np.pi)
+    out = {"case": mech.name, "phi2_deg": list(map(float, angles_deg)), "fem_core_hz": fem.tolist(), "exudyn": {}}
+    for n in elements:
+        exu = exudyn_frequencies(mech, angles, n_modes, n)
+        out["exudyn"][str(n)] = {"hz": exu.tolist(), "relative_difference": (exu / fem - 1.0).tolist()}
+    return out
+
+
+def frequency_curves(mech: Mechanism, n_modes: int = 4, n_fft: int = 128, marker_angles: int = 12) -> dict:
+    """fem_core's frequencies over the whole cycle (a line) and Exudyn's at ``marker_angles``
+    crank angles (markers), for a plot."""
+    from exudyn_models.frequencies import exudyn_frequencies
+
+    sweep = eigen_sweep(ReducedSystem(mech.with_mesh(REFERENCE_MESH)), n_fft, n_modes)
+    marks = np.linspace(0.0, 2.0 * np.pi, marker_angles, endpoint=False)
+    return {
+        "phi2_deg": np.degrees(sweep.phi2).tolist(),
+        "fem_core_hz": sweep.frequencies_hz.tolist(),
+        "exudyn_phi2_deg": np.degrees(marks).tolist(),
+        "exudyn_hz": exudyn_frequencies(mech, marks, n_modes, 8).tolist(),
+    }
+
+
+# ---------------------------------------------------------------------------- growth rates
+@dataclass
+class SelectedSpeed:
+    speed: float  # rad/s
+    kind: str  # "unstable range" or "stable gap" (of the paper-method analysis)
+    lower: float
+    upper: float | None
+    order: int
+    paper_method_multiplier: float
+
+
+def select_speeds(
+    analysis: StabilityAnalysis, n_unstable: int = 5, n_stable: int = 3, lowest: float | None = None
+) -> list[SelectedSpeed]:
+    """Crank speeds for the Exudyn cross-check, from fem_core's own stability analysis: the
+    midpoints of the widest unstable ranges whose midpoint multiplier exceeds 1.1 (growth large
+    enough to resolve) and of the widest stable gaps, all above ``lowest`` (default: a sixth of
+    the mean first natural frequency; lower speeds need many steps per revolution in Exudyn).
+    An unbounded range is sampled 10 % above its lower bound."""
+    if lowest is None:
+        lowest = float(np.mean(np.sqrt(analysis.modal.lam[:, 0, 0]))) / 6.0
+    chosen = []
+    unstable = [iv for iv in analysis.unstable_ranges if iv.midpoint_multiplier >= 1.1 and iv.lower >= lowest]
+    unstable.sort(key=lambda iv: -(iv.width if iv.width is not None else 0.1 * iv.lower))
+    stable = [iv for iv in analysis.stable_gaps if iv.upper is not None and iv.lower >= lowest]
+    stable.sort(key=lambda iv: -iv.width)
+    for kind, pool, count in (("unstable range", unstable, n_unstable), ("stable gap", stable, n_stable)):
+        for iv in pool[:count]:
+            speed = iv.midpoint if iv.upper is not None else 1.1 * iv.lower
+            chosen.append(SelectedSpeed(float(speed), kind, iv.lower, iv.upper, iv.order, iv.midpoint_multiplier))
+    return sorted(chosen, key=lambda s: s.speed)
+
+
+@dataclass
+class GrowthComparison:
+    speed: float
+    kind: str
+    reference_growth: float  # per revolution, fem_core converged reference
+    paper_method_growth: float  # per revolution, fem_core with the paper's 2 modes, N1 = 16
+    exudyn_growth: float
+    exudyn_uncertainty: float
+    exudyn_spread: float
+    exudyn_verdict: str
+    exudyn_converged: bool
+    reference_verdict: str
+    verdicts_agree: bool
+    relative_difference: float | None  # where the reference multiplier exceeds 1.1
+    within_goal: bool | None
+    peak_deflection: float
+    status: str
+    wall_time: float
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def growth_crosscheck(
+    mech: Mechanism,
+    analysis: StabilityAnalysis,
+    speeds: list[SelectedSpeed],
+    executor: Executor | None = None,
+    results=None,
+    settings: RunSettings | None = None,
+    progress: str | None = None,
+) -> list[GrowthComparison]:
+    """Exudyn's linear-stability growth rates at ``speeds`` against fem_core's Floquet
+    (converged reference and the paper's setting)."""
+    settings = settings or RunSettings()
+    values = [s.speed for s in speeds]
+    tasks = [SpeedTask(mech, w, settings) for w in values]
+    records = run_sweep(run_task, tasks, task_key, results, executor, progress)
+    ref = reference_growth(mech, values, settings.damping)
+    paper = Floquet().stability(analysis.system, values, damping=0.0).growth_per_revolution
+    out = []
+    for sel, rec, g_ref, g_paper in zip(speeds, records, ref.growth_per_revolution, paper, strict=True):
+        g = rec.get("growth_per_revolution")
+        g = float("nan") if g is None else float(g)
+        ref_verdict = "unstable" if g_ref > STABLE_GROWTH else "stable"
+        verdict = rec.get("verdict", "failed")
+        resolved = g_ref > math.log(1.1)
+        rel = (g / g_ref - 1.0) if resolved and math.isfinite(g) else None
+        out.append(
+            GrowthComparison(
+                speed=sel.speed,
+                kind=sel.kind,
+                reference_growth=float(g_ref),
+                paper_method_growth=float(g_paper),
+                exudyn_growth=g,
+                exudyn_uncertainty=_float(rec.get("growth_uncertainty")),
+                exudyn_spread=_float(rec.get("spread")),
+                exudyn_verdict=verdict,
+                exudyn_converged=bool(rec.get("converged", False)),
+                reference_verdict=ref_verdict,
+                verdicts_agree=verdict == ref_verdict,
+                relative_difference=rel,
+                within_goal=None if rel is None else abs(rel) <= GROWTH_TOLERANCE,
+                peak_deflection=_float(rec.get("peak_deflection_m")),
+                status=str(rec.get("status", "")),
+                wall_time=_float(rec.get("wall_time_s")),
+            )
+        )
+    return out
+
+
+def validity_map(
+    mech: Mechanism,
+    speeds,
+    executor: Executor | None = None,
+    results=None,
+    settings: RunSettings | None = None,
+    progress: str | None = None,
+) -> list[dict]:
+    """The full Exudyn model at ``speeds`` next to the reference's linear verdict."""
+    settings = settings or RunSettings(linear_stability=False, revolutions=8, max_revolutions=8, transient=2)
+    tasks = [SpeedTask(mech, float(w), settings) for w in speeds]
+    records = run_sweep(run_task, tasks, task_key, results, executor, progress)
+    ref = reference_growth(mech, [float(w) for w in speeds])
+    for rec, g_ref in zip(records, ref.growth_per_revolution, strict=True):
+        rec["reference_growth_per_revolution"] = float(g_ref)
+        rec["reference_verdict"] = "unstable" if g_ref > STABLE_GROWTH else "stable"
+    return records
+
+
+def _float(value) -> float:
+    return float("nan") if value is None else float(value)
