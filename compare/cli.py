@@ -253,6 +253,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("bench", help="timings (median of repeats) as figures")
     p.add_argument("--repeats", type=_positive_int("repeats"), default=5)
+    p.add_argument("--no-exudyn", action="store_true", help="leave out the Exudyn figures (about a minute)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_bench)
     return parser
@@ -682,7 +683,7 @@ def _write_csv(path: Path, header, rows):
 def cmd_bench(args) -> int:
     from compare.bench import run_benchmarks
 
-    figures = run_benchmarks(repeats=args.repeats)
+    figures = run_benchmarks(repeats=args.repeats, exudyn=not args.no_exudyn)
     if args.json:
         print(json.dumps(figures))
     else:
