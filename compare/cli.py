@@ -16,7 +16,7 @@ import numpy as np
 
 from fem_core.elements import DEFAULT_ELEMENT, get_element
 from fem_core.errors import FourbarInputError
-from fem_core.mechanism import Mechanism, load_mechanism
+from fem_core.mechanism import BUILTIN_CASES, Mechanism, load_mechanism
 
 
 class _Parser(argparse.ArgumentParser):
@@ -250,6 +250,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, help="output folder (default results/CASE)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_chart)
+
+    p = sub.add_parser("report", help="the validation report: paper reproduction and Exudyn cross-check")
+    p.add_argument("--out", type=Path, default=Path("results"), help="output folder (default results/)")
+    group = p.add_mutually_exclusive_group()
+    group.add_argument("--quick", action="store_true", help="coarser sweeps, fewer Exudyn speeds (minutes)")
+    group.add_argument("--full", action="store_true", help="publication-quality figures (longer)")
+    p.add_argument("--cases", default=",".join(BUILTIN_CASES), help="comma-separated (default all four)")
+    p.add_argument("--workers", type=_positive_int("workers"), help="worker processes (default: number of cores)")
+    p.add_argument(
+        "--scheduler", metavar="ADDRESS", help="run the sweeps on a Dask cluster: tcp://HOST:PORT, or 'local'"
+    )
+    p.add_argument("--fresh", action="store_true", help="ignore results of an earlier run in --out")
+    p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("bench", help="timings (median of repeats) as figures")
     p.add_argument("--repeats", type=_positive_int("repeats"), default=5)
@@ -634,6 +647,28 @@ def cmd_validity(args) -> int:
             f"{'stable' if st else f'{g_lin:.3g}/rev':>9}  {r.get('status', '')}"
         )
     return 0
+
+
+def cmd_report(args) -> int:
+    from compare.report import run_report
+    from compare.sweep import make_executor
+
+    cases = tuple(c.strip() for c in args.cases.split(",") if c.strip())
+    unknown = [c for c in cases if c not in BUILTIN_CASES]
+    if unknown or not cases:
+        raise FourbarInputError(f"cases = {args.cases!r}: choose from {', '.join(BUILTIN_CASES)}")
+    profile = "quick" if args.quick else "full" if args.full else "default"
+    executor = make_executor(args.workers, args.scheduler)
+    try:
+        report = run_report(args.out, profile, cases, executor, fresh=args.fresh)
+    finally:
+        executor.close()
+    failed = [c for c in report.checks if c.passed is False]
+    passed = sum(c.passed is True for c in report.checks)
+    print(f"wrote {args.out / 'report.md'}: {passed} checks pass, {len(failed)} fail")
+    for c in failed:
+        print(f"  FAIL {c.name}: measured {c.measured}, tolerance {c.tolerance}")
+    return 1 if failed else 0
 
 
 def cmd_chart(args) -> int:

@@ -84,3 +84,102 @@ def stability_chart(chart, path: Path, title: str) -> Path:
     fig.savefig(path, dpi=130)
     plt.close(fig)
     return path
+
+
+def mode_shapes(shapes, frequencies_hz, path: Path, title: str) -> Path:
+    """The paper's Fig. 7: mode shapes of the mechanism (deformed over undeformed links).
+
+    ``shapes``: one dict per mode, link -> (undeformed (P, 2), deformed (P, 2)) in metres.
+    """
+    n = len(shapes)
+    cols = min(n, 2)
+    rows = int(np.ceil(n / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.0 * rows), squeeze=False)
+    colors = {"crank": "#1f77b4", "coupler": "#d62728", "rocker": "#2ca02c"}
+    for k, (shape, ax) in enumerate(zip(shapes, axes.flat, strict=False)):
+        for name, (base, deformed) in shape.items():
+            ax.plot(base[:, 0], base[:, 1], color="0.6", lw=1.0, ls="--")
+            ax.plot(deformed[:, 0], deformed[:, 1], color=colors.get(name, "k"), lw=1.8, label=name)
+        ax.plot([0.0], [0.0], "k^", ms=6)
+        ground = shape["rocker"][0][0]
+        ax.plot([ground[0]], [ground[1]], "k^", ms=6)
+        ax.set_aspect("equal")
+        ax.set_title(f"mode {k + 1}: {frequencies_hz[k]:.2f} Hz", fontsize=9)
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3)
+        if k == 0:
+            ax.legend(fontsize=7, loc="best")
+    for ax in list(axes.flat)[n:]:
+        ax.set_visible(False)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+def growth_and_validity(data: dict, path: Path, title: str) -> Path:
+    """Growth per revolution against crank speed: fem_core's Floquet curves (converged reference
+    and the paper's 2 modes), its harmonic-balance unstable ranges shaded, Exudyn's
+    linear-stability points with their convergence bars; below, the full Exudyn model's validity
+    map (peak deflection over link length, axial compression over Euler load, bounded or not).
+
+    ``data`` keys: speeds, reference, paper_method, ranges [(lo, hi)], exudyn [(w, g, spread)],
+    validity [(w, deflection_ratio, compression_ratio, bounded)], reference_label.
+    """
+    fig, (ax, bx) = plt.subplots(2, 1, figsize=(7.0, 6.4), sharex=True, gridspec_kw={"height_ratios": [3, 2]})
+    lo, hi = min(data["speeds"]), max(data["speeds"])
+    for a, b in data["ranges"]:
+        a, b = max(a, lo), min(b if b is not None else hi, hi)
+        if b > a:
+            ax.axvspan(a, b, color="#f4b6b6", alpha=0.5, lw=0)
+    ax.axvspan(np.nan, np.nan, color="#f4b6b6", alpha=0.5, label="unstable ranges (harmonic balance, 2 modes)")
+    ax.plot(data["speeds"], data["reference"], color="k", lw=1.4, label=data["reference_label"])
+    ax.plot(
+        data["speeds"], data["paper_method"], color="0.5", lw=1.0, ls="--", label="fem_core Floquet, 2 modes, N1 = 16"
+    )
+    if data["exudyn"]:
+        w, g, spread = (np.array(c, dtype=float) for c in zip(*data["exudyn"], strict=True))
+        ax.errorbar(
+            w,
+            g,
+            yerr=np.nan_to_num(spread),
+            fmt="o",
+            color="#1f77b4",
+            ms=5,
+            capsize=3,
+            label="Exudyn, linear-stability mode (bar: convergence spread)",
+        )
+    ax.set_ylabel("growth per revolution, ln max|mu|")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left")
+    ax.set_title(title, fontsize=10)
+    if data["validity"]:
+        w, defl, comp, bounded = (np.array(c, dtype=float) for c in zip(*data["validity"], strict=True))
+        ok = bounded > 0.5
+        bx.semilogy(w, np.maximum(defl, 1e-9), "-", color="#d62728", lw=1.0)
+        bx.semilogy(w[ok], np.maximum(defl[ok], 1e-9), "o", color="#d62728", ms=5, label="peak deflection / L, bounded")
+        bx.semilogy(
+            w[~ok],
+            np.maximum(defl[~ok], 1e-9),
+            "x",
+            color="#d62728",
+            ms=7,
+            mew=2,
+            label="peak deflection / L, unbounded or failed",
+        )
+        bx.semilogy(
+            w, np.maximum(comp, 1e-9), "s-", color="#9467bd", ms=4, lw=1.0, label="peak compression / Euler load"
+        )
+        bx.axhline(0.01, color="0.4", lw=0.8, ls=":")
+        bx.text(lo, 0.011, " 1 % of link length", fontsize=7, color="0.3", va="bottom")
+        bx.axhline(1.0, color="0.4", lw=0.8, ls="-.")
+    bx.set_xlabel("crank speed w2 (rad/s)")
+    bx.set_ylabel("full Exudyn model")
+    bx.grid(alpha=0.3, which="both")
+    bx.legend(fontsize=7, loc="lower right")
+    bx.set_xlim(lo, hi)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path

@@ -17,6 +17,8 @@ import os
 import traceback
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
 
@@ -47,23 +49,67 @@ class SerialExecutor:
 
 
 class ProcessExecutor:
-    """A local pool of worker processes (one task per process at a time)."""
+    """A local pool of worker processes (one task per process at a time, single-threaded BLAS in
+    each: K workers on K cores rather than K times the cores' threads spinning against each
+    other). A worker that dies (a crash inside a C++ extension) breaks the pool: the tasks that
+    were pending then are retried one by one in fresh pools, and the one that kills its worker
+    again is reported as failed."""
 
     def __init__(self, workers: int | None = None):
         self.workers = int(workers or os.cpu_count() or 1)
         self._pool = None
 
-    def map_unordered(self, fn, items):
+    def _ensure_pool(self):
         if self._pool is None:
-            self._pool = ProcessPoolExecutor(max_workers=self.workers)
-        futures = {self._pool.submit(fn, item): item for item in items}
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, initializer=_single_threaded_blas)
+        return self._pool
+
+    def map_unordered(self, fn, items):
+        suspects = []  # items that were running when a worker died
+        futures = {self._ensure_pool().submit(fn, item): item for item in items}
         for future in as_completed(futures):
-            yield futures[future], future.result()
+            try:
+                result = future.result()
+            except BrokenProcessPool:
+                suspects.append(futures[future])
+                continue
+            except Exception as exc:  # noqa: BLE001 - reported for this item, the sweep goes on
+                result = TaskError(f"{type(exc).__name__}: {exc}")
+            yield futures[future], result
+        # Retry each suspect alone in a fresh pool: the one that kills its worker again is the
+        # culprit, the others were its innocent neighbours.
+        for item in suspects:
+            self._restart()
+            try:
+                result = self._ensure_pool().submit(fn, item).result()
+            except BrokenProcessPool as exc:
+                result = TaskError(f"worker process died ({exc})")
+            except Exception as exc:  # noqa: BLE001
+                result = TaskError(f"{type(exc).__name__}: {exc}")
+            yield item, result
+
+    def _restart(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = None
 
     def close(self) -> None:
         if self._pool is not None:
             self._pool.shutdown(cancel_futures=True)
             self._pool = None
+
+
+def _single_threaded_blas() -> None:
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1)
+
+
+@dataclass(frozen=True)
+class TaskError:
+    """A task that produced no result (its worker died, or the executor failed)."""
+
+    message: str
 
 
 class DaskExecutor:
@@ -94,7 +140,11 @@ class DaskExecutor:
 
         futures = {self._client.submit(fn, item, pure=False): i for i, item in enumerate(items)}
         for future in dask_completed(list(futures)):
-            yield items[futures[future]], future.result()
+            try:
+                result = future.result()
+            except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: reported for this item
+                result = TaskError(f"{type(exc).__name__}: {exc}")
+            yield items[futures[future]], result
 
     def close(self) -> None:
         self._client.close()
@@ -160,16 +210,15 @@ def run_sweep(
     ----------
     fn : picklable; returns a JSON-serialisable dict per item
     key : the identifying fields of an item as a dict (e.g. {"case": ..., "speed_rad_s": ...});
-        a record whose key fields equal an item's is that item's result
+        each record carries them, and their canonical JSON text as ``task``, by which a rerun
+        recognises the items already done
     results : JSONL file: records already in it are reused, new ones appended as they finish
     executor : default :class:`SerialExecutor`
     progress : label of a progress bar on stderr (None: no bar)
     """
     items = list(items)
     executor = executor or SerialExecutor()
-    done = {}
-    for record in read_results(results):
-        done[_key_text(record, key(items[0]).keys()) if items else ""] = record
+    done = {record["task"]: record for record in read_results(results) if isinstance(record.get("task"), str)}
     keys = [_key_text(key(item)) for item in items]
     todo = [item for item, k in zip(items, keys, strict=True) if k not in done]
     bar = _progress(progress, len(items), len(items) - len(todo))
@@ -183,8 +232,10 @@ def run_sweep(
                 handle.write("\n")
     try:
         for item, record in executor.map_unordered(_Guarded(fn, key), todo):
-            record = {**key(item), **record}
-            done[_key_text(key(item))] = record
+            if isinstance(record, TaskError):
+                record = {"status": f"error: {record.message}"}
+            record = {**key(item), **record, "task": _key_text(key(item))}
+            done[record["task"]] = record
             if handle is not None:
                 handle.write(json.dumps(_jsonable(record)) + "\n")
                 handle.flush()
@@ -199,9 +250,8 @@ def run_sweep(
     return [done[k] for k in keys]
 
 
-def _key_text(record: dict, fields=None) -> str:
-    fields = list(record) if fields is None else list(fields)
-    return json.dumps({f: _jsonable(record.get(f)) for f in sorted(fields)}, sort_keys=True)
+def _key_text(fields: dict) -> str:
+    return json.dumps(_jsonable(fields), sort_keys=True)
 
 
 def _jsonable(value):

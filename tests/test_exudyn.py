@@ -161,7 +161,7 @@ def test_a_sweep_records_solver_and_task_failures_and_goes_on(case4, monkeypatch
 def test_a_sweep_resumes_from_a_partial_results_file(case4, tmp_path):
     items = [SpeedTask(case4, w) for w in (50.0, 60.0, 70.0)]
     path = tmp_path / "partial.jsonl"
-    done = {**items[1].key(), "status": "ok", "growth_per_revolution": 0.125}
+    done = {**items[1].key(), "status": "ok", "growth_per_revolution": 0.125, "task": json.dumps(items[1].key(), sort_keys=True)}
     path.write_text(json.dumps(done) + "\n" + '{"case": "case4", "speed_ra')  # interrupted mid-line
     calls = []
 
@@ -191,3 +191,25 @@ def test_a_dask_local_cluster_of_two_workers_gives_the_serial_results(case4):
     for a, b in zip(serial, parallel, strict=True):
         assert a["growth_per_revolution"] == b["growth_per_revolution"]  # bitwise: same runs
         assert a["runs"]["base"]["steps_per_revolution"] == b["runs"]["base"]["steps_per_revolution"]
+
+
+def _crash_on_77(task):
+    import os
+
+    if task.speed == 77.0:
+        os._exit(3)  # what a segfault in a C++ extension does to a worker
+    return {"status": "ok", "growth_per_revolution": task.speed / 1000.0}
+
+
+def test_a_worker_that_dies_is_reported_and_the_sweep_goes_on(case4):
+    from compare.sweep import ProcessExecutor
+
+    items = [SpeedTask(case4, w) for w in (50.0, 77.0, 90.0)]
+    executor = ProcessExecutor(2)
+    try:
+        records = run_sweep(_crash_on_77, items, task_key, executor=executor)
+    finally:
+        executor.close()
+    assert [r["status"] for r in records[::2]] == ["ok", "ok"]
+    assert records[1]["status"].startswith("error: worker process died")
+    assert records[2]["growth_per_revolution"] == 0.09

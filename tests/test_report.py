@@ -1,0 +1,55 @@
+"""`fourbar report --quick` end to end (about three minutes on two cores): every file it refers
+to exists, every check passes, and the numbers in the summary are the ones computed."""
+
+import json
+import re
+
+import pytest
+
+from compare.cli import main
+
+
+@pytest.fixture(scope="module")
+def quick_report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report")
+    rc = main(["report", "--quick", "--out", str(out), "--workers", "2"])
+    return rc, out
+
+
+def test_quick_report_runs_and_every_check_passes(quick_report):
+    rc, out = quick_report
+    summary = json.loads((out / "summary.json").read_text())
+    failed = [c for c in summary["checks"] if c["passed"] is False]
+    assert rc == 0 and not failed, failed
+    names = " ".join(c["name"] for c in summary["checks"])
+    for topic in ("Table 3", "Table 4", "Table 5", "Table 7", "Exudyn growth", "Material damping", "Full model"):
+        assert topic in names
+    # the explained differences from the paper are reported, not hidden
+    assert any(c["status"].startswith("differs from the paper") for c in summary["checks"])
+
+
+def test_quick_report_refers_only_to_files_it_wrote(quick_report):
+    _, out = quick_report
+    text = (out / "report.md").read_text()
+    for name in re.findall(r"\]\(([^)]+\.png)\)", text) + re.findall(r"`([\w.]+\.(?:csv|json))`", text):
+        assert (out / name).exists(), name
+    for fig in ("fig5_case1.png", "fig6_case2_chart.png", "fig7_case3_modes.png", "growth_case4.png"):
+        assert (out / fig).stat().st_size > 10_000
+
+
+def test_quick_report_growth_table_agrees_with_its_summary(quick_report):
+    _, out = quick_report
+    rows = (out / "growth_crosscheck.csv").read_text().splitlines()[1:]
+    assert len(rows) == 9  # 3 speeds (2 unstable, 1 stable) for each of cases 1, 3 and 4
+    verdicts = [r.split(",")[8:10] for r in rows]
+    assert all(a == b for a, b in verdicts)
+    for r in rows:
+        fields = r.split(",")
+        if fields[11]:
+            assert abs(float(fields[11])) <= 15.0
+
+
+def test_report_rejects_an_unknown_case(capsys):
+    rc = main(["report", "--quick", "--cases", "case1,case7"])
+    assert rc == 2
+    assert "case7" in capsys.readouterr().err
