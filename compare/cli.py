@@ -264,6 +264,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fresh", action="store_true", help="ignore results of an earlier run in --out")
     p.set_defaults(func=cmd_report)
 
+    p = sub.add_parser("baseline", help="regression baselines for element formulations")
+    bsub = p.add_subparsers(dest="baseline_command", required=True, parser_class=_Parser)
+    q = bsub.add_parser("save", help="compute and store the baseline numbers of an element")
+    q.add_argument("--element", default=DEFAULT_ELEMENT, help=f"element formulation (default {DEFAULT_ELEMENT})")
+    q.add_argument("--out", type=Path, default=Path("results") / "baseline", help="folder (default results/baseline)")
+    q.set_defaults(func=cmd_baseline_save)
+
+    p = sub.add_parser("regress", help="recompute the baseline numbers and report what moved")
+    p.add_argument("--element", default=DEFAULT_ELEMENT, help=f"element formulation (default {DEFAULT_ELEMENT})")
+    p.add_argument("--baseline", type=Path, default=Path("results") / "baseline", help="baseline folder")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_regress)
+
     p = sub.add_parser("bench", help="timings (median of repeats) as figures")
     p.add_argument("--repeats", type=_positive_int("repeats"), default=5)
     p.add_argument("--no-exudyn", action="store_true", help="leave out the Exudyn figures (about a minute)")
@@ -669,6 +682,58 @@ def cmd_report(args) -> int:
     for c in failed:
         print(f"  FAIL {c.name}: measured {c.measured}, tolerance {c.tolerance}")
     return 1 if failed else 0
+
+
+def cmd_baseline_save(args) -> int:
+    from compare.baseline import save_baseline
+
+    get_element(args.element)
+    path = save_baseline(args.element, args.out)
+    print(f"wrote {path}")
+    return 0
+
+
+def cmd_regress(args) -> int:
+    from compare.baseline import regress
+
+    get_element(args.element)
+    result = regress(args.element, args.baseline)
+    diffs = result["differences"]
+    if args.json:
+        out = {k: v for k, v in result.items() if k != "differences"}
+        out["differences"] = [
+            {
+                "quantity": d.quantity,
+                "label": d.label,
+                "index": d.index,
+                "baseline": d.baseline,
+                "now": d.now,
+                "difference": None if d.difference == float("inf") else d.difference,
+                "allowed": d.allowed,
+                "passed": d.passed,
+            }
+            for d in diffs
+        ]
+        print(json.dumps(out))
+        return 1 if result["regressions"] else 0
+    print(
+        f"element {result['element']} against {result['baseline']} (computed with {result['baseline_element']}; "
+        f"tolerances '{result['tolerance_set']}')"
+    )
+    print(f"{'quantity':>16} {'largest difference':>19} {'at':<34} {'allowed there':>13} values  regressions")
+    for quantity in result["tolerances"]:
+        group = [d for d in diffs if d.quantity == quantity]
+        if not group:
+            continue
+        worst = max(group, key=lambda d: d.difference / d.allowed if d.allowed else float("inf"))
+        bad = sum(not d.passed for d in group)
+        where = f"{worst.label} [{worst.index}]"
+        print(f"{quantity:>16} {worst.difference:19.3g} {where:<34} {worst.allowed:13.3g} {len(group):6d}  {bad}")
+    for d in diffs:
+        if not d.passed:
+            print(f"  MOVED {d.quantity} {d.label} [{d.index}]: {d.baseline} -> {d.now} (allowed {d.allowed:.3g})")
+    print("no regressions" if not result["regressions"] else f"{result['regressions']} regressions")
+    return 1 if result["regressions"] else 0
 
 
 def cmd_chart(args) -> int:

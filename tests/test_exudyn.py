@@ -161,7 +161,12 @@ def test_a_sweep_records_solver_and_task_failures_and_goes_on(case4, monkeypatch
 def test_a_sweep_resumes_from_a_partial_results_file(case4, tmp_path):
     items = [SpeedTask(case4, w) for w in (50.0, 60.0, 70.0)]
     path = tmp_path / "partial.jsonl"
-    done = {**items[1].key(), "status": "ok", "growth_per_revolution": 0.125, "task": json.dumps(items[1].key(), sort_keys=True)}
+    done = {
+        **items[1].key(),
+        "status": "ok",
+        "growth_per_revolution": 0.125,
+        "task": json.dumps(items[1].key(), sort_keys=True),
+    }
     path.write_text(json.dumps(done) + "\n" + '{"case": "case4", "speed_ra')  # interrupted mid-line
     calls = []
 
