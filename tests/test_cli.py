@@ -41,3 +41,23 @@ def test_sweep_writes_csvs_and_figure(tmp_path, capsys):
     assert png.startswith(b"\x89PNG")
     # mean of the first frequency with 64 configurations is already the 1024 value to 0.01 Hz
     assert abs(summary["mean_hz"][0] - 33.621) < 0.01
+
+
+def test_output_piped_into_a_reader_that_stops_early_is_not_an_error():
+    # `fourbar frequencies ... | head -1`: the reader closes the pipe after one line. The table
+    # (2000 angles, about 150 kB) is larger than a pipe buffer, so the write must hit EPIPE.
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from compare.cli import main; "
+        "sys.exit(main(['frequencies', 'case1', '--modes', '2', '--phi2', *map(str, range(2000))]))"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    first = proc.stdout.readline()
+    proc.stdout.close()
+    rc = proc.wait(timeout=120)
+    stderr = proc.stderr.read().decode()
+    assert first.startswith(b"case1")
+    assert rc == 0, stderr
+    assert "Traceback" not in stderr
