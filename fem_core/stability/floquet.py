@@ -43,6 +43,16 @@ from .results import CriticalSpeeds, StabilityResult, stability_tolerance
 
 _GAUSS3 = (0.5 - np.sqrt(15.0) / 10.0, 0.5, 0.5 + np.sqrt(15.0) / 10.0)
 
+#: Numbers (float64) in one batch of step arrays: 16 MB.
+_BATCH_NUMBERS = 2e6
+#: Step arrays of a whole revolution up to this size (64 MB) are computed once and cached.
+_CACHE_NUMBERS = 8e6
+
+
+def _power_of_two_below(limit: float, cap: int) -> int:
+    """Largest power of two not above ``limit`` (at least 1, at most ``cap``)."""
+    return int(min(cap, 2 ** max(0, int(np.floor(np.log2(max(limit, 1.0)))))))
+
 
 def _check_damping(system: PeriodicSystem, damping) -> float:
     damping = float(damping)
@@ -146,39 +156,56 @@ class Floquet:
         return out
 
     def _batched(self, system, speeds, e, n_steps, damping=0.0):
-        out = np.empty((speeds.size, 2 * system.n, 2 * system.n))
+        """Monodromy matrices at ``speeds`` with a fixed step count.
+
+        The revolution is integrated in blocks of steps, each block's product over all speeds
+        at once: the step arrays of a block are a bounded batch (:data:`_BATCH_NUMBERS`), so
+        memory does not grow with the step count (10 modes at 32768 steps would otherwise need
+        several GB).
+        """
+        n2 = 2 * system.n
+        damped = damping > 0.0
         e = np.broadcast_to(np.asarray(e, dtype=float), speeds.shape)
-        for chunk in self._chunks(speeds.size, n_steps, system.n):
-            out[chunk] = self._monodromy(system, speeds[chunk], e[chunk], n_steps, damping)
+        n_parts = 5 if damped else 4
+        whole = n_parts * 3 * n_steps * n2 * n2 <= _CACHE_NUMBERS
+        block = n_steps if whole else _power_of_two_below(_BATCH_NUMBERS / (n_parts * 3 * n2 * n2), n_steps)
+        out = np.empty((speeds.size, n2, n2))
+        for start in range(0, n_steps, block):
+            combos = self._step_parts(system, n_steps, damped, start, block, cache=whole)
+            for chunk in self._chunks(speeds.size, block, system.n):
+                product = self._block_product(combos, speeds[chunk], e[chunk], damping)
+                out[chunk] = product if start == 0 else product @ out[chunk]
         return out
 
     @staticmethod
     def _chunks(n_speeds, n_steps, n):
         # Batches of about 2e6 numbers (16 MB) per step array stay cache- and memory-friendly.
-        per = max(1, int(2e6 // (n_steps * (2 * n) ** 2)))
+        per = max(1, int(_BATCH_NUMBERS // (n_steps * (2 * n) ** 2)))
         return [slice(i, min(i + per, n_speeds)) for i in range(0, n_speeds, per)]
 
-    def _step_parts(self, system, n_steps, damped=False):
-        """Speed- and e-independent parts of the Magnus quantities a1, a2, a3 of every step.
+    def _step_parts(self, system, n_steps, damped=False, start=0, count=None, cache=True):
+        """Speed- and e-independent parts of the Magnus quantities a1, a2, a3 of the steps
+        ``start`` .. ``start + count - 1`` of a revolution of ``n_steps``.
 
         A = A0 + e A1 + e^2 A2 + (1/w^2) A3 + (beta/w) A4 (canonical form: A0 = [[0, I], [0, 0]],
         A1 = [[-S, 0], [-sym(p), -S]] with S = c/2, A2 = [[0, 0], [S^2, 0]], A3 = [[0, 0],
         [-lam, 0]], A4 = 0; otherwise A1 = [[0, 0], [-p, -c]], A2 = 0, A4 = [[0, 0],
         [-damping_p, -damping_c]]). a1, a2, a3 are linear in A, so each is the same combination of
-        five fixed arrays: (5, 3, n_steps, 2n, 2n), cached.
+        five fixed arrays: (5, 3, count, 2n, 2n), cached (``cache``) for the last step count.
         """
         canonical = system.is_lagrangian if self.canonical is None else (self.canonical and system.is_lagrangian)
         canonical = canonical and not damped
-        key = ("parts", n_steps, canonical, damped)
-        cache = system.__dict__.setdefault("_floquet_cache", {})
-        if key in cache:
-            return cache[key]
+        count = n_steps if count is None else min(count, n_steps - start)
+        key = ("parts", n_steps, canonical, damped, start, count)
+        store = system.__dict__.setdefault("_floquet_cache", {})
+        if cache and key in store:
+            return store[key]
         n = system.n
         h = 2.0 * np.pi / n_steps
-        starts = np.arange(n_steps) * h
+        starts = (start + np.arange(count)) * h
         phi = np.concatenate([starts + c * h for c in _GAUSS3])
         lam, c, p = system.evaluate(phi)
-        parts = np.zeros((5 if damped else 4, 3 * n_steps, 2 * n, 2 * n))
+        parts = np.zeros((5 if damped else 4, 3 * count, 2 * n, 2 * n))
         if damped:
             dc, dp = system.evaluate(phi, ("damping_c", "damping_p"))
             parts[4, :, n:, :n] = -dp
@@ -194,23 +221,23 @@ class Floquet:
         else:
             parts[1, :, n:, :n] = -p
             parts[1, :, n:, n:] = -c
-        g1, g2, g3 = parts[:, :n_steps], parts[:, n_steps : 2 * n_steps], parts[:, 2 * n_steps :]
+        g1, g2, g3 = parts[:, :count], parts[:, count : 2 * count], parts[:, 2 * count :]
         combos = np.stack(
             [h * g2, (np.sqrt(15.0) * h / 3.0) * (g3 - g1), (10.0 * h / 3.0) * (g3 - 2.0 * g2 + g1)], axis=1
-        )  # (4 or 5, 3, n_steps, 2n, 2n)
-        cache.clear()  # one step count at a time keeps memory bounded
-        cache[key] = combos
+        )  # (4 or 5, 3, count, 2n, 2n)
+        if cache:
+            store.clear()  # one step count at a time keeps memory bounded
+            store[key] = combos
         return combos
 
-    def _monodromy(self, system, speeds, e, n_steps, damping=0.0):
-        n2 = 2 * system.n
-        damped = damping > 0.0
-        combos = self._step_parts(system, n_steps, damped)
+    @staticmethod
+    def _block_product(combos, speeds, e, damping=0.0):
+        """Product E_(k-1) ... E_1 E_0 of the (3,3) Pade / sixth-order Magnus steps of a block."""
+        n_parts, _, n_steps, n2, _ = combos.shape
         s = speeds.size
-        e = np.broadcast_to(np.asarray(e, dtype=float), (s,))
-        columns = [np.ones(s), e, e**2, 1.0 / speeds**2] + ([damping / speeds] if damped else [])
+        columns = [np.ones(s), e, e**2, 1.0 / speeds**2] + ([damping / speeds] if n_parts == 5 else [])
         coef = np.column_stack(columns)  # (S, 4 or 5)
-        alphas = (coef @ combos.reshape(len(columns), -1)).reshape(s, 3, n_steps, n2, n2)
+        alphas = (coef @ combos.reshape(n_parts, -1)).reshape(s, 3, n_steps, n2, n2)
         a1, a2, a3 = alphas[:, 0], alphas[:, 1], alphas[:, 2]
         c12 = _commutator(a1, a2)
         omega = a1 + a3 / 12.0 + _commutator(-20.0 * a1 - a3 + c12, a2 - _commutator(a1, 2.0 * a3 + c12) / 60.0) / 240.0
@@ -221,7 +248,7 @@ class Floquet:
         odd /= 120.0
         odd += 0.5 * omega
         steps = np.linalg.solve(even - odd, even + odd)
-        # Product E_(n-1) ... E_1 E_0 as a balanced tree of batched products.
+        # Product as a balanced tree of batched products.
         eye = np.eye(n2)
         while steps.shape[1] > 1:
             if steps.shape[1] % 2:
