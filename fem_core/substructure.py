@@ -412,7 +412,12 @@ class SubstructureSolver:
         # rest (the residual check confirms); the tiny shift keeps an exactly singular D solvable.
         shifted = d + (1e-13 * scale)[..., None, None] * np.eye(p)
         start = np.broadcast_to(np.linspace(1.0, 2.0, p)[:, None], (n, m, p, 1))
-        z = np.linalg.solve(shifted, start)[..., 0]
+        try:
+            z = np.linalg.solve(shifted, start)[..., 0]
+        except np.linalg.LinAlgError:
+            # An exactly singular D even after the shift (a root that is also a pole, say): take
+            # every null vector from the SVD instead (slower, same vectors where both work).
+            z = np.linalg.svd(d)[2][..., -1, :]
         z /= np.linalg.norm(z, axis=-1, keepdims=True)
         resid = np.linalg.norm(np.matmul(d, z[..., None])[..., 0], axis=-1)
         ok = finite & np.isfinite(resid) & (resid <= 1e-8 * scale)

@@ -48,3 +48,49 @@ def test_sweep_is_the_same_with_either_solver():
     slow = eigen_sweep(system, 128, 4, method="dense")
     np.testing.assert_allclose(fast.omega, slow.omega, rtol=1e-8)
     np.testing.assert_allclose(fast.modes, slow.modes, atol=1e-6 * np.abs(slow.modes).max())
+
+
+PRESS_LINKAGE = """
+name = "press-linkage"
+ground_length = 0.300
+branch = "open"
+[crank]
+length = 0.080
+youngs_modulus = 200e9
+density = 7800.0
+thickness = 6.0e-3
+width = 20.0e-3
+elements = 2
+rigid = true
+[coupler]
+length = 0.320
+youngs_modulus = 200e9
+density = 7800.0
+thickness = 2.0e-3
+width = 20.0e-3
+elements = 4
+[rocker]
+length = 0.240
+youngs_modulus = 200e9
+density = 7800.0
+thickness = 2.0e-3
+width = 20.0e-3
+elements = 4
+[pin_masses]
+coupler_rocker = 0.050
+"""
+
+
+def test_a_dynamic_stiffness_singular_to_the_last_bit_still_gives_its_null_vector(tmp_path):
+    # The README's example linkage (rigid crank, pin mass at O34): with 14 modes the inverse
+    # iteration meets a D(lambda) that is exactly singular in floating point even after its tiny
+    # shift (LinAlgError before the SVD fallback). Frequencies against dense LAPACK at every
+    # angle, to the round-off of the links' axial stiffness (1e-8 relative, as above).
+    path = tmp_path / "press.toml"
+    path.write_text(PRESS_LINKAGE)
+    system = ReducedSystem(load_mechanism(str(path)))
+    phi = sample_angles(1024)
+    solver = SubstructureSolver(system)
+    omega, _ = solver.solve(phi, 14)
+    ref, _ = dense_solve(system, phi, 14)
+    np.testing.assert_allclose(omega, ref, rtol=1e-8)
