@@ -596,7 +596,7 @@ class Report:
             "5",
         )
         self.check(
-            "Exudyn (8 ANCF per link) frequencies, modes 1-5: a single flexible link's modes 3-5 need 16",
+            "Exudyn (8 ANCF per link) frequencies, modes 1-5: higher bending modes of one link need 16",
             "informational",
             f"max {100 * worst8:.3f} %",
             None,
@@ -608,9 +608,9 @@ class Report:
             "",
             "fem_core on 8 paper elements per link (converged to 1e-6) against Exudyn's constrained eigenvalues "
             "(ComputeODE2Eigenvalues with the constraints projected out), modes 1-5 at phi2 = 0, 90, 180, 270 deg. "
-            f"With 8 ANCF elements per link the largest difference is {100 * worst8:.3f} %: the higher modes of "
-            "a single flexible link (cases 2 and 4, modes 3-5: up to five half-waves on one link) need more "
-            f"cubic elements; with 16 the largest is {100 * worst16:.3f} %.",
+            f"With 8 ANCF elements per link the largest difference is {100 * worst8:.3f} %: with a stiff crank "
+            "(cases 2 and 4) modes 3-5 are higher bending modes of the coupler or rocker, up to five "
+            f"half-waves on one link, and need more cubic elements; with 16 the largest is {100 * worst16:.3f} %.",
             "",
             "| case | phi2 | mode | fem_core (Hz) | Exudyn 8 (Hz) | Exudyn 16 (Hz) | d8 % | d16 % |",
             "|---|---:|---:|---:|---:|---:|---:|---:|",
