@@ -126,6 +126,16 @@ class SubstructureSolver:
         self.n_z = self._z_cols.size
         if set(self.boundary.tolist()) & set(np.concatenate([lk["start"] + lk["i"] for lk in self._links]).tolist()):
             raise RuntimeError("boundary and interior DOFs overlap")
+        # Recovery of the link DOFs from the boundary DOFs and the interior modal amplitudes,
+        # q_full = [x_b | eta] R^T: the identity on the boundary, psi and phi inside each link.
+        n_b = self.boundary.size
+        recovery = np.zeros((system.n_full, n_b + self.theta.size))
+        recovery[self.boundary, np.arange(n_b)] = 1.0
+        for lk in self._links:
+            rows = lk["start"] + lk["i"]
+            recovery[np.ix_(rows, lk["b_offset"] + np.arange(lk["b"].size))] = lk["psi"]
+            recovery[np.ix_(rows, n_b + lk["k_offset"] + np.arange(lk["phi"].shape[1]))] = lk["phi"]
+        self._recovery_t = np.ascontiguousarray(recovery.T)
 
     # ------------------------------------------------------------------ per-configuration data
     def _boundary_map(self, phi2) -> np.ndarray:
@@ -368,13 +378,15 @@ class SubstructureSolver:
             certified = (clo_s == jj) & (chi_s == jj + 1)
             target = lam_s + step
             newton_ok = reliable & np.isfinite(target) & (target > lo_s) & (target < hi_s)
-            # Accept the Newton target of a step below 1e-8: the error left is of order
-            # step^2 / (distance to the next root), far below the ~1e-9 relative round-off
-            # that the links' axial stiffness puts on lambda anyway (the dense solver has the
-            # same floor), which also makes smaller steps jitter.
+            # Accept the Newton target of a step below 1e-7: the error left is of order
+            # step^2 / (distance to the next root), 1e-14 lambda^2 / gap, far below the ~1e-9
+            # relative round-off that the links' axial stiffness puts on lambda anyway (the
+            # dense solver has the same floor), which also makes smaller steps jitter. (1e-8
+            # cost one more evaluation per root, 10 % of a sweep; 1e-6 made a few null
+            # vectors miss their residual check.)
             # (the step is tested before the bracket: when it is below one ulp of lambda,
             # lam + step == lam is not strictly inside a bracket that ends at lam)
-            small_step = reliable & np.isfinite(step) & (np.abs(step) <= 1e-8 * lam_s)
+            small_step = reliable & np.isfinite(step) & (np.abs(step) <= 1e-7 * lam_s)
             done = certified & (small_step | (hi_s - lo_s <= 3e-9 * hi_s))
             bisect = np.where(np.isfinite(hi_s), 0.5 * (lo_s + hi_s), 2.0 * np.maximum(lam_s, lo_s))
             new = np.where(newton_ok, target, np.where(reliable, bisect, lam_s * (1.0 + 1e-9)))
@@ -432,15 +444,7 @@ class SubstructureSolver:
             np.divide(lam[..., None], eta, out=eta)
             eta *= gz
         x_b = np.matmul(z, np.swapaxes(tb, 1, 2))  # (N, m, n_B)
-        q_full = np.zeros((n, m, system.n_full))
-        q_full[..., self.boundary] = x_b
-        for lk in self._links:
-            if lk["i"].size == 0:
-                continue
-            nb, nk = lk["b"].size, lk["phi"].shape[1]
-            xb = x_b[..., lk["b_offset"] : lk["b_offset"] + nb]
-            et = eta[..., lk["k_offset"] : lk["k_offset"] + nk]
-            q_full[..., lk["start"] + lk["i"]] = xb @ lk["psi"].T + et @ lk["phi"].T
+        q_full = np.concatenate([x_b, eta], axis=-1) @ self._recovery_t  # (N, m, n_full)
         # |q|_M^2 = z^T (T_B^T Mhat T_B) z + 2 sum_k eta_k m_k^T x_b + sum_k eta_k^2
         norm2 = np.einsum("nmi,nij,nmj->nm", z, b0, z) + np.einsum("nmk,nmk->nm", eta, 2.0 * gz + eta)
         ok &= np.isfinite(norm2) & (norm2 > 0.0)
