@@ -142,9 +142,9 @@ def eigen_sweep(
     else:
         omega, modes = natural_frequencies(system, phi2, n_solve, method)
         psi = system.full_vectors(modes, phi2)  # (N, n_full, m)
-    weighted = np.matmul(system.full_matrix("mass"), psi)
     # overlap[k] = psi_k^T M psi_(k-1): rows new (k), columns previous (k-1); [0] closes the cycle
-    overlap = np.matmul(np.swapaxes(weighted, 1, 2), np.roll(psi, 1, axis=0))
+    weighted = np.swapaxes(psi, 1, 2) @ system.full_matrix("mass")  # psi^T M (M symmetric)
+    overlap = np.matmul(weighted, np.roll(psi, 1, axis=0))
     labels = np.arange(n_solve)
     # Step k: for each raw (frequency-ordered) mode at k-1, the raw mode at k it continues as.
     # Almost everywhere that is the identity; the assignment problem is solved only elsewhere.
@@ -185,11 +185,11 @@ def eigen_sweep(
             "fewer modes"
         )
     min_overlap = min(min_overlap, float(np.min(np.abs(closing[:n_modes]))))
-    omega = omega[rows, raw]
-    modes = np.take_along_axis(modes, raw[:, None, :], axis=2) * sign[:, None, :]
-    return EigenSweep(
-        phi2=phi2, omega=omega[:, :n_modes], modes=modes[:, :, :n_modes], min_overlap=min_overlap, system=system
-    )
+    kept = raw[:, :n_modes]  # the spare modes were only there to be tracked through crossings
+    omega = omega[rows, kept]
+    modes = np.take_along_axis(modes, kept[:, None, :], axis=2)
+    modes *= sign[:, None, :n_modes]
+    return EigenSweep(phi2=phi2, omega=omega, modes=modes, min_overlap=min_overlap, system=system)
 
 
 def _assignment(overlap: np.ndarray) -> np.ndarray:

@@ -224,22 +224,28 @@ class SubstructureSolver:
         dd = -cfg.b0.reshape(n, 1, -1) - sums[:, m:] if derivative else None
         return d, dd, inv_sum, series_ok
 
-    def _counts(self, lam, cfg: _Configurations):
+    def _counts(self, lam, cfg: _Configurations, newton: bool = True):
         """Wittrick-Williams count #(eigenvalues < lam) and the Newton step for the
-        characteristic polynomial p(lam) = det(K_r - lam M_r) at lam (N, m).
+        characteristic polynomial p(lam) = det(K_r - lam M_r) at lam (N, m); with ``newton``
+        False only the count (the step is NaN), which saves dD/dlam and the trace.
 
         p(lam) = c det D(lam) prod_k (theta_k - lam) with c > 0 (block LDL^T), so
         p'/p = tr(D^-1 D') - sum_k 1 / (theta_k - lam): pole-free, unlike det D itself.
         D is scaled by a diagonal congruence per configuration (inertia and p'/p unchanged) that
         tames the stiff pin directions.
         """
-        d, dd, inv_sum, series_ok = self._dynamic_stiffness(lam, cfg)
+        d, dd, inv_sum, series_ok = self._dynamic_stiffness(lam, cfg, derivative=newton)
         d *= cfg.scale[:, None, :]
-        dd *= cfg.scale[:, None, :]
         p = self.n_z
         shape = lam.shape
-        pivots, trace = _ldlt_trace(np.moveaxis(d, -1, 0).reshape(p, p, -1), np.moveaxis(dd, -1, 0).reshape(p, p, -1))
-        pivots, trace = pivots.reshape((p,) + shape), trace.reshape(shape)
+        stack = np.moveaxis(d, -1, 0).reshape(p, p, -1)
+        if newton:
+            dd *= cfg.scale[:, None, :]
+            pivots, trace = _ldlt_trace(stack, np.moveaxis(dd, -1, 0).reshape(p, p, -1))
+            trace = trace.reshape(shape)
+        else:
+            pivots, trace = _ldlt_trace(stack, None), np.full(shape, np.nan)
+        pivots = pivots.reshape((p,) + shape)
         reliable = series_ok & np.all(np.isfinite(pivots) & (np.abs(pivots) > 1e-13), axis=0)
         count = self._below(lam) + np.count_nonzero(pivots < 0.0, axis=0)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -317,7 +323,9 @@ class SubstructureSolver:
         rows = np.nonzero(solve_vec)[0]
         vecs, vec_ok, q_full = self._mode_shapes(lam_m[rows], cfg.take(rows))
         modes[rows] = vecs
-        psi = np.empty((n, self.system.n_full, n_modes)) if link_vectors else None
+        # psi (N, n_full, m) as a view of mode-major rows (N, m, n_full): the layout the solver
+        # builds, and the one in which psi^T M is one matrix product for the caller
+        psi = np.swapaxes(np.empty((n, n_modes, self.system.n_full)), 1, 2) if link_vectors else None
         if link_vectors:
             psi[rows] = np.swapaxes(q_full, 1, 2)
         fallback[rows[~vec_ok.all(axis=1)]] = True
@@ -330,11 +338,12 @@ class SubstructureSolver:
             redo = fallback.copy()
             redo[anchor_pos] = True
             psi[redo] = self.system.full_vectors(modes[redo], phi2[order][redo])
+        out = (omega, modes, psi) if link_vectors else (omega, modes)
+        if np.array_equal(order, np.arange(n)):  # angles given in increasing order (a sweep)
+            return out
         inverse = np.empty_like(order)
         inverse[order] = np.arange(n)
-        if link_vectors:
-            return omega[inverse], modes[inverse], psi[inverse]
-        return omega[inverse], modes[inverse]
+        return tuple(a[inverse] for a in out)
 
     def _find_roots(self, lam0, cfg: _Configurations, n_wanted):
         """Eigenvalue j of every configuration: Newton's method on the characteristic
@@ -352,7 +361,7 @@ class SubstructureSolver:
         ends[:, 1:-1] = np.sqrt(lam0[:, 1:] * lam0[:, :-1])
         ends[:, 0] = 0.5 * lam0[:, 0]
         ends[:, -1] = lam0[:, -1] * (lam0[:, -1] / lam0[:, -2]) ** 0.5 if m > 1 else 2.0 * lam0[:, -1]
-        count_ends, _, ok_ends = self._counts(ends, cfg)
+        count_ends, _, ok_ends = self._counts(ends, cfg, newton=False)
         lo = np.where(ok_ends[:, :-1] & (count_ends[:, :-1] <= j), ends[:, :-1], 0.0)
         count_lo = np.where(lo > 0.0, count_ends[:, :-1], 0)
         hi = np.where(ok_ends[:, 1:] & (count_ends[:, 1:] > j), ends[:, 1:], np.inf)
@@ -439,24 +448,29 @@ class SubstructureSolver:
             nearest = np.minimum(np.abs(sorted_theta[pos] - lam), np.abs(sorted_theta[pos - 1] - lam))
             ok &= nearest > 1e-9 * lam
         gz = np.matmul(z, g)  # (N, m, K): m_k^T x_b
+        n_b = self.boundary.size
+        amplitudes = np.empty((n, m, n_b + self.theta.size))  # [x_b | eta]
+        x_b, eta = amplitudes[..., :n_b], amplitudes[..., n_b:]
+        np.matmul(z, np.swapaxes(tb, 1, 2), out=x_b)  # (N, m, n_B)
         with np.errstate(divide="ignore", invalid="ignore"):
-            eta = np.subtract(self.theta, lam[..., None])
+            np.subtract(self.theta, lam[..., None], out=eta)
             np.divide(lam[..., None], eta, out=eta)
             eta *= gz
-        x_b = np.matmul(z, np.swapaxes(tb, 1, 2))  # (N, m, n_B)
-        q_full = np.concatenate([x_b, eta], axis=-1) @ self._recovery_t  # (N, m, n_full)
         # |q|_M^2 = z^T (T_B^T Mhat T_B) z + 2 sum_k eta_k m_k^T x_b + sum_k eta_k^2
-        norm2 = np.einsum("nmi,nij,nmj->nm", z, b0, z) + np.einsum("nmk,nmk->nm", eta, 2.0 * gz + eta)
+        norm2 = np.einsum("nmi,nmi->nm", z @ b0, z) + np.einsum("nmk,nmk->nm", eta, 2.0 * gz + eta)
         ok &= np.isfinite(norm2) & (norm2 > 0.0)
         with np.errstate(invalid="ignore", divide="ignore"):
-            q_full /= np.sqrt(np.where(ok, norm2, 1.0))[..., None]
-        q_full[~ok] = 0.0
+            amplitudes /= np.sqrt(np.where(ok, norm2, 1.0))[..., None]
+        if not ok.all():
+            amplitudes[~ok] = 0.0
+        q_full = amplitudes @ self._recovery_t  # (N, m, n_full)
         modes = np.swapaxes(q_full[..., system.independent], 1, 2)
         return modes, ok, q_full
 
 
-def _ldlt_trace(a: np.ndarray, b: np.ndarray):
-    """Pivots of the LDL^T factorisation of symmetric A and tr(A^-1 B), entry-major.
+def _ldlt_trace(a: np.ndarray, b: np.ndarray | None):
+    """Pivots of the LDL^T factorisation of symmetric A and tr(A^-1 B), entry-major; with
+    ``b`` None the pivots only.
 
     ``a``, ``b``: (p, p, Q) stacks of symmetric matrices (entries first, so every operation
     is a contiguous vector operation over the Q matrices). No pivoting: by Sylvester's law of
@@ -476,6 +490,8 @@ def _ldlt_trace(a: np.ndarray, b: np.ndarray):
             for i in range(j + 1, p):
                 for k in range(j + 1, i + 1):
                     work[i, k] -= lower[i][j] * work[k, j]
+        if b is None:
+            return pivots
         # X = L^-1 (unit lower triangular), row by row.
         x = [[None] * p for _ in range(p)]
         for i in range(p):
