@@ -133,3 +133,22 @@ def test_damping_needs_damping_matrices():
     periodic = PeriodicSystem(np.ones(8), np.zeros(8), np.zeros(8))
     with pytest.raises(FourbarInputError, match="no damping matrices"):
         Floquet().stability(periodic, [1.0], damping=1e-3)
+
+
+def test_floquet_in_bounded_blocks_gives_the_whole_revolution_result(monkeypatch):
+    # Long revolutions are integrated in blocks of steps so that memory stays bounded (10 modes
+    # at 16384 steps needed 2.5 GB in one piece). Forcing blocks of 8 steps on a 6-mode system,
+    # with a step count that is not a multiple of the block, must reproduce the monodromy
+    # matrices of the one-piece integration to round-off of the product (1e-10 relative).
+    import importlib
+
+    floquet_module = importlib.import_module("fem_core.stability.floquet")  # the package exports floquet()
+
+    system = modal_model(ReducedSystem(load_mechanism("case4")), 6).periodic_system(16)
+    speeds = np.array([60.7, 120.0, 250.0])
+    whole = Floquet().monodromy(system, speeds, n_steps=1000)
+    monkeypatch.setattr(floquet_module, "_CACHE_NUMBERS", 0.0)
+    monkeypatch.setattr(floquet_module, "_BATCH_NUMBERS", 8 * 4 * 3 * 12 * 12 + 1.0)
+    blocked = Floquet().monodromy(system, speeds, n_steps=1000)
+    scale = np.max(np.abs(whole), axis=(1, 2))[:, None, None]
+    assert np.max(np.abs(blocked - whole) / scale) < 1e-10
