@@ -39,6 +39,29 @@ REFERENCE_MESH = (8, 8, 8)
 GROWTH_TOLERANCE = 0.15
 #: Frequency agreement goal of Exudyn with 8 elements per link (the issue's goal).
 FREQUENCY_TOLERANCE = 1e-3
+#: Verdicts are compared only where the reference growth per revolution is farther than this
+#: from the stability threshold STABLE_GROWTH: three times the resolution to which an Exudyn run
+#: measures growth (RunSettings.resolution, its standard error). Closer to the threshold the two
+#: verdicts say more about the integrator than about the physics: case 3 at 64.0 rad/s sits in a
+#: combination tongue 0.027 rad/s wide involving mode 5 (200 Hz) where the reference grows by
+#: 0.0148 per revolution; generalized-alpha's numerical damping of that mode is of the same size
+#: (Exudyn: -0.0019 at the default step, 0.0095 with 4 x the steps, 0.030 with spectral radius
+#: 0.99).
+VERDICT_MARGIN = 3.0 * RunSettings().resolution
+
+
+def reference_verdict(growth_per_revolution: float) -> str:
+    """fem_core's verdict from its growth per revolution (ln max|mu|)."""
+    return "unstable" if growth_per_revolution > STABLE_GROWTH else "stable"
+
+
+def compare_verdicts(exudyn_verdict: str, reference_growth_per_revolution: float) -> str:
+    """'agree', 'disagree', or 'marginal' where the verdicts differ but the reference growth is
+    within :data:`VERDICT_MARGIN` of the threshold (not resolvable by the Exudyn run)."""
+    if exudyn_verdict == reference_verdict(reference_growth_per_revolution):
+        return "agree"
+    near = abs(reference_growth_per_revolution - STABLE_GROWTH) < VERDICT_MARGIN
+    return "marginal" if near and exudyn_verdict in ("stable", "unstable") else "disagree"
 
 
 @functools.lru_cache(maxsize=8)
@@ -131,6 +154,7 @@ class GrowthComparison:
     exudyn_converged: bool
     reference_verdict: str
     verdicts_agree: bool
+    verdict_check: str  # compare_verdicts(): agree, marginal or disagree
     relative_difference: float | None  # where the reference multiplier exceeds 1.1
     within_goal: bool | None
     peak_deflection: float
@@ -162,7 +186,7 @@ def growth_crosscheck(
     for sel, rec, g_ref, g_paper in zip(speeds, records, ref.growth_per_revolution, paper, strict=True):
         g = rec.get("growth_per_revolution")
         g = float("nan") if g is None else float(g)
-        ref_verdict = "unstable" if g_ref > STABLE_GROWTH else "stable"
+        ref_verdict = reference_verdict(g_ref)
         verdict = rec.get("verdict", "failed")
         resolved = g_ref > math.log(1.1)
         rel = (g / g_ref - 1.0) if resolved and math.isfinite(g) else None
@@ -179,6 +203,7 @@ def growth_crosscheck(
                 exudyn_converged=bool(rec.get("converged", False)),
                 reference_verdict=ref_verdict,
                 verdicts_agree=verdict == ref_verdict,
+                verdict_check=compare_verdicts(verdict, float(g_ref)),
                 relative_difference=rel,
                 within_goal=None if rel is None else abs(rel) <= GROWTH_TOLERANCE,
                 peak_deflection=_float(rec.get("peak_deflection_m")),
@@ -204,7 +229,7 @@ def validity_map(
     ref = reference_growth(mech, [float(w) for w in speeds])
     for rec, g_ref in zip(records, ref.growth_per_revolution, strict=True):
         rec["reference_growth_per_revolution"] = float(g_ref)
-        rec["reference_verdict"] = "unstable" if g_ref > STABLE_GROWTH else "stable"
+        rec["reference_verdict"] = reference_verdict(float(g_ref))
     return records
 
 

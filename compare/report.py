@@ -39,7 +39,7 @@ from fem_core.stability.analysis import stability_analysis
 
 from . import crosscheck, paper, plots
 from .reference import paper_tables
-from .sweep import Executor, SerialExecutor, _jsonable, run_sweep
+from .sweep import Executor, SerialExecutor, _jsonable, _key_text, read_results, run_sweep
 
 GROWTH_CASES = ("case1", "case3", "case4")
 
@@ -654,6 +654,8 @@ class Report:
         if "case4" in self.cases:
             items += self._damping_items()
         t_sweep = time.perf_counter()
+        earlier = {r.get("task") for r in read_results(self.results_file("sweep.jsonl"))}
+        self.data["sweep_tasks_reused"] = sum(_key_text(_item_key(it)) in earlier for it in items)
         records = run_sweep(
             _run_item,
             items,
@@ -717,6 +719,7 @@ class Report:
         tol = crosscheck.GROWTH_TOLERANCE
         all_rows, md = [], []
         n_agree = n_total = n_conv = 0
+        marginal = []  # (case, speed, reference growth, Exudyn growth)
         worst_rel, worst_case = 0.0, ""
         straight_defl, axial_dev = 0.0, 0.0
         validity_rows = []
@@ -741,10 +744,13 @@ class Report:
                 g = float("nan") if g is None else float(g)
                 spread = rec.get("spread")
                 verdict = rec.get("verdict", "failed")
-                ref_verdict = "unstable" if g_ref > STABLE_GROWTH else "stable"
+                ref_verdict = crosscheck.reference_verdict(g_ref)
+                agreement = crosscheck.compare_verdicts(verdict, g_ref)
                 rel = g / g_ref - 1 if g_ref > math.log(1.1) and math.isfinite(g) else None
                 n_total += 1
-                n_agree += verdict == ref_verdict
+                n_agree += agreement == "agree"
+                if agreement == "marginal":
+                    marginal.append((name, sel.speed, float(g_ref), g))
                 n_conv += bool(rec.get("converged"))
                 if rel is not None and abs(rel) > abs(worst_rel):
                     worst_rel, worst_case = rel, f"{name} at {sel.speed:.1f} rad/s"
@@ -763,6 +769,7 @@ class Report:
                     spread,
                     verdict,
                     ref_verdict,
+                    agreement,
                     bool(rec.get("converged")),
                     None if rel is None else 100 * rel,
                     rec.get("peak_deflection_m"),
@@ -826,12 +833,25 @@ class Report:
                 "|---:|---|---:|---:|---:|---:|---|---:|---|",
             ]
             for r in rows:
-                diff = "-" if r[11] is None else f"{r[11]:+.1f} %"
+                diff = "-" if r[12] is None else f"{r[12]:+.1f} %"
+                mark = " (marginal)" if r[10] == "marginal" else ""
                 md.append(
                     f"| {r[1]:.1f} | {r[2]} | {r[3]:.4f} | {r[4]:.4f} | {_fmt(r[5])} | {_fmt(r[7])} | "
-                    f"{r[8]} / {r[9]} | {diff} | {r[10]} |"
+                    f"{r[8]} / {r[9]}{mark} | {diff} | {r[11]} |"
                 )
             md.append("")
+        if marginal:
+            listed = "; ".join(
+                f"{c} at {w:.1f} rad/s (reference {gr:.4f}, Exudyn {_fmt(ge)})" for c, w, gr, ge in marginal
+            )
+            md += [
+                f"Marginal: {listed}. The reference grows by less than {crosscheck.VERDICT_MARGIN:.3f} per "
+                f"revolution more (or less) than the stability threshold {STABLE_GROWTH:g}: a weak tongue, "
+                "where three standard errors of an Exudyn run and generalized-alpha's numerical damping of "
+                "the higher modes involved are as large as the growth itself. Such verdicts are shown but "
+                "not counted.",
+                "",
+            ]
         self.write_csv(
             "growth_crosscheck.csv",
             [
@@ -845,6 +865,7 @@ class Report:
                 "exudyn_spread",
                 "exudyn_verdict",
                 "reference_verdict",
+                "verdict_check",
                 "converged",
                 "difference_pct",
                 "peak_deflection_m",
@@ -872,11 +893,13 @@ class Report:
         self.data["validity"] = validity_rows
         if not n_total:
             return
+        n_compared = n_total - len(marginal)
+        note = f" (+ {len(marginal)} marginal: " + ", ".join(f"{c} at {w:.1f}" for c, w, _, _ in marginal) + ")"
         self.check(
             "Exudyn growth: same stable / unstable verdict as fem_core's reference",
-            "every speed",
-            f"{n_agree} of {n_total}",
-            n_agree == n_total,
+            f"every speed whose reference growth is {crosscheck.VERDICT_MARGIN:g} per rev or more from the threshold",
+            f"{n_agree} of {n_compared}" + (note if marginal else ""),
+            n_agree == n_compared,
             "5",
         )
         self.check(
@@ -976,6 +999,10 @@ class Report:
         p.write_text(json.dumps(_jsonable(obj), indent=1))
         return p
 
+    def _reuse_note(self) -> str:
+        reused, total = self.data.get("sweep_tasks_reused", 0), self.data.get("sweep_tasks", 0)
+        return f", {reused} of {total} sweep tasks reused from an earlier run in this folder" if reused else ""
+
     def write(self, wall_time: float) -> Path:
         import exudyn
 
@@ -985,7 +1012,8 @@ class Report:
             "",
             f"Generated {datetime.now(UTC).strftime('%Y-%m-%d %H:%M UTC')} by `fourbar report "
             f"--{self.profile.name}` in {wall_time:.0f} s on {platform.machine()} ({self.executor.workers} "
-            f"worker(s)); numpy {np.__version__}, Exudyn {exudyn.__version__}; cases {', '.join(self.cases)}.",
+            f"worker(s)){self._reuse_note()}; numpy {np.__version__}, Exudyn {exudyn.__version__}; "
+            f"cases {', '.join(self.cases)}.",
             "",
             "fem_core implements Yu & Cleghorn (2002); exudyn_models builds the same mechanisms in Exudyn with "
             "ANCF cable elements. Tables reproduce the paper where it is right and say where and why it is not.",

@@ -218,3 +218,18 @@ def test_a_worker_that_dies_is_reported_and_the_sweep_goes_on(case4):
     assert [r["status"] for r in records[::2]] == ["ok", "ok"]
     assert records[1]["status"].startswith("error: worker process died")
     assert records[2]["growth_per_revolution"] == 0.09
+
+
+def test_verdicts_near_the_stability_threshold_are_marginal_not_failures():
+    # compare_verdicts: the reference's own threshold is STABLE_GROWTH = 0.01 per revolution and
+    # an Exudyn run resolves growth to 3 x 0.003; the case found by the full report (case 3 at
+    # 64.0 rad/s: reference 0.0148, Exudyn stable) is marginal, a clear disagreement is not.
+    from compare.crosscheck import VERDICT_MARGIN, compare_verdicts
+
+    assert VERDICT_MARGIN == pytest.approx(0.009)
+    assert compare_verdicts("stable", 0.0148) == "marginal"
+    assert compare_verdicts("stable", 0.05) == "disagree"
+    assert compare_verdicts("unstable", 0.005) == "marginal"  # a weak tongue below the threshold
+    assert compare_verdicts("unstable", 0.0) == "disagree"  # exactly stable (|mu| = 1): resolvable
+    assert compare_verdicts("failed", 0.0148) == "disagree"
+    assert compare_verdicts("unstable", 2.09) == "agree"

@@ -41,12 +41,12 @@ def test_quick_report_growth_table_agrees_with_its_summary(quick_report):
     _, out = quick_report
     rows = (out / "growth_crosscheck.csv").read_text().splitlines()[1:]
     assert len(rows) == 9  # 3 speeds (2 unstable, 1 stable) for each of cases 1, 3 and 4
-    verdicts = [r.split(",")[8:10] for r in rows]
-    assert all(a == b for a, b in verdicts)
     for r in rows:
         fields = r.split(",")
-        if fields[11]:
-            assert abs(float(fields[11])) <= 15.0
+        assert fields[8] == fields[9]  # Exudyn's verdict, fem_core reference's verdict
+        assert fields[10] == "agree"
+        if fields[12]:  # difference in %, where the reference multiplier exceeds 1.1
+            assert abs(float(fields[12])) <= 15.0
 
 
 def test_report_rejects_an_unknown_case(capsys):
