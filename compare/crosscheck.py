@@ -182,36 +182,39 @@ def growth_crosscheck(
     records = run_sweep(run_task, tasks, task_key, results, executor, progress)
     ref = reference_growth(mech, values, settings.damping)
     paper = Floquet().stability(analysis.system, values, damping=0.0).growth_per_revolution
-    out = []
-    for sel, rec, g_ref, g_paper in zip(speeds, records, ref.growth_per_revolution, paper, strict=True):
-        g = rec.get("growth_per_revolution")
-        g = float("nan") if g is None else float(g)
-        ref_verdict = reference_verdict(g_ref)
-        verdict = rec.get("verdict", "failed")
-        resolved = g_ref > math.log(1.1)
-        rel = (g / g_ref - 1.0) if resolved and math.isfinite(g) else None
-        out.append(
-            GrowthComparison(
-                speed=sel.speed,
-                kind=sel.kind,
-                reference_growth=float(g_ref),
-                paper_method_growth=float(g_paper),
-                exudyn_growth=g,
-                exudyn_uncertainty=_float(rec.get("growth_uncertainty")),
-                exudyn_spread=_float(rec.get("spread")),
-                exudyn_verdict=verdict,
-                exudyn_converged=bool(rec.get("converged", False)),
-                reference_verdict=ref_verdict,
-                verdicts_agree=verdict == ref_verdict,
-                verdict_check=compare_verdicts(verdict, float(g_ref)),
-                relative_difference=rel,
-                within_goal=None if rel is None else abs(rel) <= GROWTH_TOLERANCE,
-                peak_deflection=_float(rec.get("peak_deflection_m")),
-                status=str(rec.get("status", "")),
-                wall_time=_float(rec.get("wall_time_s")),
-            )
-        )
-    return out
+    return [
+        compare_growth(sel, rec, float(g_ref), float(g_paper))
+        for sel, rec, g_ref, g_paper in zip(speeds, records, ref.growth_per_revolution, paper, strict=True)
+    ]
+
+
+def compare_growth(sel: SelectedSpeed, record: dict, reference: float, paper_method: float) -> GrowthComparison:
+    """One speed of the growth cross-check: an Exudyn sweep record (:func:`exudyn_models.run_task`)
+    against fem_core's reference and paper-setting growth per revolution at that speed."""
+    g = record.get("growth_per_revolution")
+    g = float("nan") if g is None else float(g)
+    verdict = record.get("verdict", "failed")
+    resolved = reference > math.log(1.1)
+    rel = (g / reference - 1.0) if resolved and math.isfinite(g) else None
+    return GrowthComparison(
+        speed=sel.speed,
+        kind=sel.kind,
+        reference_growth=reference,
+        paper_method_growth=paper_method,
+        exudyn_growth=g,
+        exudyn_uncertainty=_float(record.get("growth_uncertainty")),
+        exudyn_spread=_float(record.get("spread")),
+        exudyn_verdict=verdict,
+        exudyn_converged=bool(record.get("converged", False)),
+        reference_verdict=reference_verdict(reference),
+        verdicts_agree=verdict == reference_verdict(reference),
+        verdict_check=compare_verdicts(verdict, reference),
+        relative_difference=rel,
+        within_goal=None if rel is None else abs(rel) <= GROWTH_TOLERANCE,
+        peak_deflection=_float(record.get("peak_deflection_m")),
+        status=str(record.get("status", "")),
+        wall_time=_float(record.get("wall_time_s")),
+    )
 
 
 def validity_map(

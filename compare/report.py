@@ -740,41 +740,36 @@ class Report:
             points, rows = [], []
             for sel, g_ref, g_pm in zip(p["chosen"], ref_at, pm_at, strict=True):
                 rec = by_task[key(SpeedTask(mech, sel.speed, RunSettings()))]
-                g = rec.get("growth_per_revolution")
-                g = float("nan") if g is None else float(g)
-                spread = rec.get("spread")
-                verdict = rec.get("verdict", "failed")
-                ref_verdict = crosscheck.reference_verdict(g_ref)
-                agreement = crosscheck.compare_verdicts(verdict, g_ref)
-                rel = g / g_ref - 1 if g_ref > math.log(1.1) and math.isfinite(g) else None
+                c = crosscheck.compare_growth(sel, rec, float(g_ref), float(g_pm))
                 n_total += 1
-                n_agree += agreement == "agree"
-                if agreement == "marginal":
-                    marginal.append((name, sel.speed, float(g_ref), g))
-                n_conv += bool(rec.get("converged"))
+                n_agree += c.verdict_check == "agree"
+                n_conv += c.exudyn_converged
+                if c.verdict_check == "marginal":
+                    marginal.append((name, c.speed, c.reference_growth, c.exudyn_growth))
+                rel = c.relative_difference
                 if rel is not None and abs(rel) > abs(worst_rel):
-                    worst_rel, worst_case = rel, f"{name} at {sel.speed:.1f} rad/s"
-                if ref_verdict == "stable" and verdict == "stable":
+                    worst_rel, worst_case = rel, f"{name} at {c.speed:.1f} rad/s"
+                if c.reference_verdict == "stable" and c.exudyn_verdict == "stable":
                     straight_defl = max(straight_defl, float(rec.get("peak_deflection_ratio") or 0.0))
                     axial_dev = max(axial_dev, float(rec.get("axial_force_deviation") or 0.0))
-                points.append((sel.speed, g, float("nan") if spread is None else float(spread)))
+                points.append((c.speed, c.exudyn_growth, c.exudyn_spread))
                 row = [
                     name,
-                    sel.speed,
-                    sel.kind,
-                    float(g_pm),
-                    float(g_ref),
-                    g,
-                    rec.get("growth_uncertainty"),
-                    spread,
-                    verdict,
-                    ref_verdict,
-                    agreement,
-                    bool(rec.get("converged")),
+                    c.speed,
+                    c.kind,
+                    c.paper_method_growth,
+                    c.reference_growth,
+                    c.exudyn_growth,
+                    c.exudyn_uncertainty,
+                    c.exudyn_spread,
+                    c.exudyn_verdict,
+                    c.reference_verdict,
+                    c.verdict_check,
+                    c.exudyn_converged,
                     None if rel is None else 100 * rel,
-                    rec.get("peak_deflection_m"),
-                    rec.get("status"),
-                    rec.get("wall_time_s"),
+                    c.peak_deflection,
+                    c.status,
+                    c.wall_time,
                 ]
                 rows.append(row)
             all_rows += rows
