@@ -21,8 +21,9 @@ r(Omega) exactly symplectic, so the multipliers of stable motion stay on the uni
 round-off whatever the step size, and the step size only moves the stability boundaries (by
 O(h^6)). The multipliers do not depend on the choice of coordinates, since S(0) = S(2 pi).
 The steps per revolution double until the monodromy matrix changes by less than 63 rtol
-(Richardson's estimate for a sixth-order method). All speeds are integrated at once and the
-monodromy product is a tree of batched matrix products.
+(Richardson's estimate for a sixth-order method). All speeds are integrated at once; the
+revolution is taken in blocks of steps whose arrays stay within 16 MB, each block's product a
+tree of batched matrix products, so memory does not grow with the step count.
 
 With stiffness-proportional damping (``damping`` beta > 0, a system with damping matrices) the
 (f, f') form is used with the extra term -(beta / w) (damping_p, damping_c) in its second row;
