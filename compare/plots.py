@@ -13,6 +13,14 @@ import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
 
+def _save(fig, path: Path) -> Path:
+    """Lay out, write (130 dpi) and close a figure."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
 def frequencies_over_cycle(phi2_deg, frequencies_hz, path: Path, title: str, n_curves: int = 3, markers=None) -> Path:
     """The paper's Fig. 5: the first natural frequencies over one crank cycle.
 
@@ -43,10 +51,7 @@ def frequencies_over_cycle(phi2_deg, frequencies_hz, path: Path, title: str, n_c
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="best")
     ax.set_title(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def stability_chart(chart, path: Path, title: str) -> Path:
@@ -80,10 +85,7 @@ def stability_chart(chart, path: Path, title: str) -> Path:
     ax.set_ylabel("fictitious parameter e")
     ax.legend(fontsize=8, loc="upper left")
     ax.set_title(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def mode_shapes(shapes, frequencies_hz, path: Path, title: str) -> Path:
@@ -112,10 +114,7 @@ def mode_shapes(shapes, frequencies_hz, path: Path, title: str) -> Path:
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def growth_and_validity(data: dict, path: Path, title: str) -> Path:
@@ -179,7 +178,4 @@ def growth_and_validity(data: dict, path: Path, title: str) -> Path:
     bx.grid(alpha=0.3, which="both")
     bx.legend(fontsize=7, loc="lower right")
     bx.set_xlim(lo, hi)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
