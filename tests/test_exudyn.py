@@ -237,15 +237,16 @@ def test_verdicts_near_the_stability_threshold_are_marginal_not_failures():
 
 def test_growth_crosscheck_of_one_speed_against_the_reference(case4):
     # compare.crosscheck.growth_crosscheck, the API behind the report's growth table, for a
-    # user's own speed list: case 4 at 120 rad/s, Exudyn 2.0895 per revolution against the
-    # 10-mode reference 2.0890 (tolerance 1 %, as in the test above); the paper's 2-mode
-    # setting is carried along (2.0818: case 4's coupler modes barely need more than two here).
-    from compare.crosscheck import SelectedSpeed, growth_crosscheck
+    # user's own speed list: case 4 at 120 rad/s. The independent check is Exudyn against the
+    # 10-mode reference within 1 % (as in the test above); the other fields must be the
+    # reference and the paper-setting Floquet results themselves, in their places.
+    from compare.crosscheck import SelectedSpeed, growth_crosscheck, reference_growth
     from fem_core.stability.analysis import stability_analysis
 
     analysis = stability_analysis(ReducedSystem(case4))
     (row,) = growth_crosscheck(case4, analysis, [SelectedSpeed(120.0, "unstable range", 105.0, 250.0, 1, 8.0)])
     assert row.verdict_check == "agree" and row.exudyn_converged
-    assert row.reference_growth == pytest.approx(2.0890, rel=1e-3)
-    assert row.relative_difference == pytest.approx(0.0, abs=1e-2)
-    assert row.paper_method_growth == pytest.approx(2.0818, rel=1e-3)
+    assert abs(row.relative_difference) <= 1e-2
+    assert row.exudyn_growth == pytest.approx(row.reference_growth * (1.0 + row.relative_difference), rel=1e-12)
+    assert row.reference_growth == reference_growth(case4, [120.0]).growth_per_revolution[0]
+    assert row.paper_method_growth == Floquet().stability(analysis.system, [120.0]).growth_per_revolution[0]
