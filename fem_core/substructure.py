@@ -436,8 +436,9 @@ class SubstructureSolver:
         try:
             z = np.linalg.solve(shifted, start)[..., 0]
         except np.linalg.LinAlgError:
-            # An exactly singular D even after the shift (a root that is also a pole, say): take
-            # every null vector from the SVD instead (slower, same vectors where both work).
+            # D exactly singular in floating point even after the shift (met on a rigid-crank
+            # linkage with 14 modes): take every null vector from the SVD instead (slower, the
+            # same vectors where both work; the residual check below still applies).
             z = np.linalg.svd(d)[2][..., -1, :]
         z /= np.linalg.norm(z, axis=-1, keepdims=True)
         resid = np.linalg.norm(np.matmul(d, z[..., None])[..., 0], axis=-1)
