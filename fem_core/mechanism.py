@@ -30,7 +30,10 @@ File format (all keys of a link are required except ``elements`` and ``rigid``):
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -48,6 +51,9 @@ _LINK_OPTIONAL = ("elements", "rigid")
 _TOP_REQUIRED = ("name", "ground_length", "crank", "coupler", "rocker")
 _TOP_OPTIONAL = ("description", "branch", "pin_masses")
 _PIN_KEYS = ("crank_coupler", "coupler_rocker")
+#: A mechanism's name becomes a folder name (results/NAME): letters, digits, '-', '_' and '.'
+#: only, starting with a letter or digit, so that no name can leave the output folder.
+_NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
 
 
 @dataclass(frozen=True)
@@ -144,6 +150,11 @@ class Mechanism:
     description: str = ""
 
     def __post_init__(self):
+        if not isinstance(self.name, str) or not _NAME_PATTERN.fullmatch(self.name):
+            raise MechanismError(
+                f"name = {self.name!r}: must be 1-64 letters, digits, '-', '_' or '.', starting with a letter "
+                "or digit (it names the output folder)"
+            )
         _check_positive("ground_length", self.ground_length)
         if self.branch not in BRANCHES:
             raise MechanismError(f"branch = {self.branch!r}: must be one of {', '.join(map(repr, BRANCHES))}")
@@ -186,6 +197,13 @@ class Mechanism:
             raise MechanismError(f"link {link_name!r}: must be one of {', '.join(LINK_NAMES)}")
         link = dataclasses.replace(getattr(self, link_name), **changes)
         return dataclasses.replace(self, **{link_name: link})
+
+    def fingerprint(self) -> str:
+        """SHA-256 of the canonical JSON of every field (name and description included): two
+        mechanisms share a fingerprint only if they are the same description, so a cached
+        result keyed on it is never reused for a changed design."""
+        text = json.dumps(dataclasses.asdict(self), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()
 
     def to_toml(self) -> str:
         """The description as TOML text that :func:`load_mechanism` reads back unchanged."""
