@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from exudyn_models.growth import STABLE_GROWTH, RunSettings
-from exudyn_models.tasks import SpeedTask, run_task
+from exudyn_models.tasks import RECORD_FORMAT, SpeedTask, run_task, settings_fingerprint
 from fem_core.assembly import ReducedSystem
 from fem_core.eigen import eigen_sweep, natural_frequencies
 from fem_core.mechanism import BUILTIN_CASES, Mechanism, load_mechanism
@@ -39,7 +39,7 @@ from fem_core.stability.analysis import stability_analysis
 
 from . import crosscheck, paper, plots
 from .reference import paper_tables
-from .sweep import Executor, SerialExecutor, _jsonable, _key_text, read_results, run_sweep
+from .sweep import Executor, SerialExecutor, jsonable, key_text, run_sweep
 
 GROWTH_CASES = ("case1", "case3", "case4")
 
@@ -93,7 +93,20 @@ class FloquetCurveTask:
     speeds: tuple
 
     def key(self) -> dict:
-        return {"case": self.mechanism.name, "model": "floquet-curve", "speeds_rad_s": list(self.speeds)}
+        """Readable fields and the fingerprint of everything that determines the result (the
+        whole mechanism, both Floquet settings, the record format)."""
+        settings = {
+            "reference": [crosscheck.REFERENCE_MODES, crosscheck.REFERENCE_COEF_HARMONICS],
+            "paper_method": [2, 16],
+        }
+        return {
+            "case": self.mechanism.name,
+            "model": "floquet-curve",
+            "speeds_rad_s": list(self.speeds),
+            "mechanism_sha256": self.mechanism.fingerprint(),
+            "settings_sha256": settings_fingerprint(settings),
+            "record_format": RECORD_FORMAT,
+        }
 
 
 def _run_item(item) -> dict:
@@ -654,8 +667,6 @@ class Report:
         if "case4" in self.cases:
             items += self._damping_items()
         t_sweep = time.perf_counter()
-        earlier = {r.get("task") for r in read_results(self.results_file("sweep.jsonl"))}
-        self.data["sweep_tasks_reused"] = sum(_key_text(_item_key(it)) in earlier for it in items)
         records = run_sweep(
             _run_item,
             items,
@@ -666,7 +677,9 @@ class Report:
         )
         self.data.setdefault("timings_s", {})["sweep"] = time.perf_counter() - t_sweep
         self.data["sweep_tasks"] = len(items)
-        by_task = {json.dumps(_jsonable(it.key()), sort_keys=True): rec for it, rec in zip(items, records, strict=True)}
+        self.data["sweep_tasks_reused"] = records.reused
+        self.data["sweep_tasks_stale"] = records.stale
+        by_task = {key_text(it.key()): rec for it, rec in zip(items, records, strict=True)}
         self._growth_sections(plan, by_task)
         if "case4" in self.cases:
             self._damping_check(by_task)
@@ -698,8 +711,8 @@ class Report:
 
     def _damping_check(self, by_task) -> None:
         a, b = self._damping_items()
-        ra = by_task[json.dumps(_jsonable(a.key()), sort_keys=True)]
-        rb = by_task[json.dumps(_jsonable(b.key()), sort_keys=True)]
+        ra = by_task[key_text(a.key())]
+        rb = by_task[key_text(b.key())]
         ref0 = crosscheck.reference_growth(self.mechs["case4"], [self.DAMPING_SPEED])
         ref1 = crosscheck.reference_growth(self.mechs["case4"], [self.DAMPING_SPEED], self.DAMPING_BETA)
         drop_fem = float(ref0.growth_per_revolution[0] - ref1.growth_per_revolution[0])
@@ -723,7 +736,7 @@ class Report:
         worst_rel, worst_case = 0.0, ""
         straight_defl, axial_dev = 0.0, 0.0
         validity_rows = []
-        key = lambda it: json.dumps(_jsonable(it.key()), sort_keys=True)  # noqa: E731
+        key = lambda it: key_text(it.key())  # noqa: E731
         for name, p in plan.items():
             mech = self.mechs[name]
             an = self.analyses[name]
@@ -991,12 +1004,16 @@ class Report:
 
     def write_json(self, name: str, obj) -> Path:
         p = self.path(name)
-        p.write_text(json.dumps(_jsonable(obj), indent=1))
+        p.write_text(json.dumps(jsonable(obj), indent=1))
         return p
 
     def _reuse_note(self) -> str:
         reused, total = self.data.get("sweep_tasks_reused", 0), self.data.get("sweep_tasks", 0)
-        return f", {reused} of {total} sweep tasks reused from an earlier run in this folder" if reused else ""
+        stale = self.data.get("sweep_tasks_stale", 0)
+        note = f", {reused} of {total} sweep tasks reused from an earlier run in this folder" if reused else ""
+        if stale:
+            note += f", {stale} earlier records recomputed because their mechanism or settings differ"
+        return note
 
     def write(self, wall_time: float) -> Path:
         import exudyn
@@ -1039,8 +1056,8 @@ class Report:
             "checks": [{**asdict(c), "status": c.status} for c in self.checks],
             "failed": len(failed),
         }
-        (self.out / "summary.json").write_text(json.dumps(_jsonable(summary), indent=1))
-        (self.out / "report.json").write_text(json.dumps(_jsonable({"summary": summary, **self.data}), indent=1))
+        (self.out / "summary.json").write_text(json.dumps(jsonable(summary), indent=1))
+        (self.out / "report.json").write_text(json.dumps(jsonable({"summary": summary, **self.data}), indent=1))
         return path
 
 

@@ -22,6 +22,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
 
+import numpy as np
+
 from fem_core.errors import FourbarInputError
 
 
@@ -34,6 +36,9 @@ class Executor(Protocol):
 
     def close(self) -> None: ...
 
+    def terminate(self) -> None:
+        """Stop at once (Ctrl-C): running tasks are abandoned, results already written stay."""
+
 
 class SerialExecutor:
     """Everything in this process, in order."""
@@ -45,6 +50,9 @@ class SerialExecutor:
             yield item, fn(item)
 
     def close(self) -> None:
+        pass
+
+    def terminate(self) -> None:
         pass
 
 
@@ -61,7 +69,7 @@ class ProcessExecutor:
 
     def _ensure_pool(self):
         if self._pool is None:
-            self._pool = ProcessPoolExecutor(max_workers=self.workers, initializer=_single_threaded_blas)
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, initializer=_init_worker)
         return self._pool
 
     def map_unordered(self, fn, items):
@@ -98,10 +106,23 @@ class ProcessExecutor:
             self._pool.shutdown(cancel_futures=True)
             self._pool = None
 
+    def terminate(self) -> None:
+        """Kill the workers instead of waiting for their tasks (an Exudyn run takes seconds)."""
+        if self._pool is not None:
+            for process in list(getattr(self._pool, "_processes", {}).values()):
+                process.terminate()
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = None
 
-def _single_threaded_blas() -> None:
+
+def _init_worker() -> None:
+    """Single-threaded BLAS, and Ctrl-C left to the parent: it stops the pool and keeps what is
+    written (a worker would otherwise die printing its own KeyboardInterrupt traceback)."""
+    import signal
+
     from threadpoolctl import threadpool_limits
 
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     threadpool_limits(1)
 
 
@@ -151,6 +172,9 @@ class DaskExecutor:
         if self._cluster is not None:
             self._cluster.close()
 
+    def terminate(self) -> None:
+        self._client.cancel(list(self._client.futures.values()), force=True)
+
 
 def make_executor(workers: int | None = None, scheduler: str | None = None) -> Executor:
     """The executor for ``--workers`` / ``--scheduler``: Dask if a scheduler is given, else a
@@ -196,6 +220,24 @@ def read_results(path: Path | None) -> list[dict]:
     return out
 
 
+class SweepRecords(list):
+    """The records of a sweep, one per item in the items' order, with what was reused:
+    ``reused`` records came from the results file (their whole key matched), ``stale`` records
+    of that file were for the same case and speed but differ in some other part of their key
+    (another mechanism, setting or record format) and were recomputed."""
+
+    reused: int = 0
+    stale: int = 0
+
+    def reuse_note(self, results: Path | None) -> str:
+        if results is None:
+            return ""
+        note = f"{self.reused} of {len(self)} results reused from {results}"
+        if self.stale:
+            note += f"; {self.stale} records there were for a different mechanism or settings and were recomputed"
+        return note
+
+
 def run_sweep(
     fn: Callable[[object], dict],
     items: Iterable,
@@ -203,15 +245,16 @@ def run_sweep(
     results: Path | None = None,
     executor: Executor | None = None,
     progress: str | None = None,
-) -> list[dict]:
+) -> SweepRecords:
     """Run ``fn`` over ``items`` and return one record per item, in the items' order.
 
     Parameters
     ----------
     fn : picklable; returns a JSON-serialisable dict per item
-    key : the identifying fields of an item as a dict (e.g. {"case": ..., "speed_rad_s": ...});
-        each record carries them, and their canonical JSON text as ``task``, by which a rerun
-        recognises the items already done
+    key : the identifying fields of an item as a dict: everything that determines its result
+        (e.g. :meth:`exudyn_models.tasks.SpeedTask.key`: case, speed and the fingerprints of the
+        whole mechanism and every setting); each record carries them, and their canonical JSON
+        text as ``task``, by which a rerun recognises the items already done
     results : JSONL file: records already in it are reused, new ones appended as they finish
     executor : default :class:`SerialExecutor`
     progress : label of a progress bar on stderr (None: no bar)
@@ -219,8 +262,13 @@ def run_sweep(
     items = list(items)
     executor = executor or SerialExecutor()
     done = {record["task"]: record for record in read_results(results) if isinstance(record.get("task"), str)}
-    keys = [_key_text(key(item)) for item in items]
+    keys = [key_text(key(item)) for item in items]
     todo = [item for item, k in zip(items, keys, strict=True) if k not in done]
+    out = SweepRecords()
+    out.reused = len(items) - len(todo)
+    # records for the same case and speed whose key differs elsewhere: a changed design or setting
+    same_place = {_place(r) for r in done.values()}
+    out.stale = sum(_place(key(item)) in same_place for item in todo)
     bar = _progress(progress, len(items), len(items) - len(todo))
     handle = None
     if results is not None:
@@ -234,10 +282,10 @@ def run_sweep(
         for item, record in executor.map_unordered(_Guarded(fn, key), todo):
             if isinstance(record, TaskError):
                 record = {"status": f"error: {record.message}"}
-            record = {**key(item), **record, "task": _key_text(key(item))}
+            record = {**key(item), **record, "task": key_text(key(item))}
             done[record["task"]] = record
             if handle is not None:
-                handle.write(json.dumps(_jsonable(record)) + "\n")
+                handle.write(json.dumps(jsonable(record)) + "\n")
                 handle.flush()
                 os.fsync(handle.fileno())
             if bar is not None:
@@ -247,21 +295,30 @@ def run_sweep(
             handle.close()
         if bar is not None:
             bar.close()
-    return [done[k] for k in keys]
+    out.extend(done[k] for k in keys)
+    return out
 
 
-def _key_text(fields: dict) -> str:
-    return json.dumps(_jsonable(fields), sort_keys=True)
+def key_text(fields: dict) -> str:
+    """The canonical JSON text of a task's key: what a results file is searched by."""
+    return json.dumps(jsonable(fields), sort_keys=True)
 
 
-def _jsonable(value):
-    """NaN and infinities as null (JSON has neither), containers recursively."""
+def _place(fields: dict) -> tuple:
+    return (fields.get("case"), fields.get("model"), str(fields.get("speed_rad_s", fields.get("speeds_rad_s"))))
+
+
+def jsonable(value):
+    """NaN and infinities as null (JSON has neither), numpy scalars as Python numbers,
+    containers recursively."""
+    if isinstance(value, np.generic):
+        value = value.item()
     if isinstance(value, float) and not math.isfinite(value):
         return None
     if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
+        return {k: jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple | np.ndarray):
+        return [jsonable(v) for v in value]
     return value
 
 

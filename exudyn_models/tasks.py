@@ -3,13 +3,27 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 
 from fem_core.mechanism import Mechanism
 
 from .growth import RunSettings, growth_rate
 from .validity import validity_point
+
+#: Version of what a record means: raise it whenever a change to the models, the integrator or
+#: the record's fields makes records written before it invalid. It is part of every task's key,
+#: so records of an older version are recomputed, never reused.
+RECORD_FORMAT = 2
+
+
+def settings_fingerprint(*parts) -> str:
+    """SHA-256 of the canonical JSON of ``parts`` (dataclasses by their fields)."""
+    plain = [asdict(p) if hasattr(p, "__dataclass_fields__") else p for p in parts]
+    text = json.dumps(plain, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 @dataclass(frozen=True)
@@ -28,13 +42,19 @@ class SpeedTask:
         return "linear-stability" if self.settings.linear_stability else "full"
 
     def key(self) -> dict:
-        """The fields that identify a result in a results file."""
+        """The fields that identify a result in a results file: readable ones (case, model,
+        speed, elements per link, damping) and the fingerprints of everything that determines
+        the result, the whole mechanism and every run setting, with the record format. A
+        record is reused only if all of them match."""
         return {
             "case": self.mechanism.name,
             "model": self.model,
             "speed_rad_s": float(self.speed),
             "elements_per_link": int(self.settings.elements_per_link),
             "damping": float(self.settings.damping),
+            "mechanism_sha256": self.mechanism.fingerprint(),
+            "settings_sha256": settings_fingerprint(self.settings, {"check_convergence": self.check_convergence}),
+            "record_format": RECORD_FORMAT,
         }
 
 
