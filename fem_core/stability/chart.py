@@ -86,6 +86,7 @@ def stability_chart(
     n_harmonics: int = 33,
     floquet_steps: int | None = None,
     min_width: float | None = None,
+    progress=None,
 ) -> StabilityChart:
     """Critical speeds inside ``speed_range`` for each e, with the Floquet state of each
     interval between them.
@@ -102,6 +103,7 @@ def stability_chart(
     pixel of the log-scaled figure) are not integrated: their state is NaN ("not checked") in
     the result and they are not shaded; their bounding critical curves are still drawn. At e = 1 the full analysis
     (:func:`~fem_core.stability.analysis.stability_analysis`) classifies every interval.
+    ``progress``: called with 1 after each value of e (a progress bar's ``update``).
     """
     lo, hi = speed_range
     hb = HarmonicBalance(n_harmonics, system.max_harmonic, convergence_drop=0)
@@ -117,6 +119,8 @@ def stability_chart(
         keep = (speeds >= lo) & (speeds <= hi)
         critical.append((speeds[keep], labels[keep]))
         edges_all.append(np.concatenate([[lo], speeds[keep], [hi]]))
+        if progress is not None:
+            progress(1)
     # One batched Floquet call for every visible interval of every e. The chart's speed axis is
     # logarithmic, so "visible" is a relative width: 1/2000 of the window's log range.
     min_width = np.log(hi / lo) / 2000.0 if min_width is None else min_width

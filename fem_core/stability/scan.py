@@ -1,0 +1,149 @@
+"""The Floquet scan of every interval between critical speeds (combination resonances).
+
+Harmonic balance finds the speeds at which eq. (32) has a 2 pi- or 4 pi-periodic solution: the
+boundaries where a Floquet multiplier leaves the unit circle through +1 or -1. A multiplier can
+also leave it as a complex pair (a Krein collision of two modes: a combination resonance near
+w = (w_i + w_j) / k), and such a boundary is not a periodic solution, so harmonic balance cannot
+see it and one Floquet evaluation at an interval's midpoint cannot rule it out (the steel
+crank-rocker of ``tests/data/steel.toml`` has a band 332.7-334.0 rad/s, max|mu| = 1.053, inside
+the interval 326.2-337.1 rad/s between two 2 pi critical speeds).
+
+So every interval is scanned: Floquet multipliers on a geometric grid of relative spacing
+``resolution`` inside it (with the interval's midpoint among the points), each change of state
+(stable / unstable) between neighbouring points refined by bisection to ``bisection_rtol``, and
+the interval split there. A band narrower than the grid spacing can still be missed; the
+resolution is part of every result that uses the scan.
+
+The grid is integrated with a fixed number of steps per speed (``step_factor`` times the first
+guess of :meth:`Floquet.steps`): with the canonical (symplectic) integrator a stable multiplier
+stays on the unit circle to round-off whatever the step, so the step only moves the band edges
+by O(h^6), and the bisection, which converges the steps as usual, puts the edges right.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import FourbarInputError
+from .floquet import Floquet
+from .periodic import PeriodicSystem
+
+
+@dataclass(frozen=True)
+class ScanSettings:
+    """How finely the Floquet scan looks.
+
+    Attributes
+    ----------
+    resolution : relative spacing of the scan grid (5e-4: 0.05 % of the speed); a band of
+        instability narrower than this can be missed
+    bisection_rtol : relative width to which each change of state is bisected
+    step_factor : the grid's fixed steps per revolution, in multiples of the first guess
+    """
+
+    resolution: float = 5e-4
+    bisection_rtol: float = 1e-6
+    step_factor: int = 1
+
+    def __post_init__(self):
+        if not (np.isfinite(self.resolution) and 1e-7 <= self.resolution <= 0.1):
+            raise FourbarInputError(f"scan resolution = {self.resolution!r}: must be between 1e-7 and 0.1 (relative)")
+        if not (np.isfinite(self.bisection_rtol) and 0 < self.bisection_rtol < self.resolution):
+            raise FourbarInputError(
+                f"bisection rtol = {self.bisection_rtol!r}: must be positive and below the resolution"
+            )
+        if self.step_factor < 1:
+            raise FourbarInputError(f"scan step factor = {self.step_factor!r}: must be at least 1")
+
+    def describe(self) -> str:
+        return (
+            f"every interval scanned by Floquet at {100 * self.resolution:.3g} % of speed, "
+            f"changes of state bisected to {self.bisection_rtol:.0e} relative"
+        )
+
+
+@dataclass
+class IntervalScan:
+    """The scan of one interval: grid speeds (sorted), max|mu| there, and the leading
+    multiplier (complex) at each point."""
+
+    speeds: np.ndarray
+    max_multiplier: np.ndarray
+    leading: np.ndarray
+    tolerance: float
+
+    @property
+    def unstable(self) -> np.ndarray:
+        return self.max_multiplier > 1.0 + self.tolerance
+
+
+def grid(lower: float, upper: float, resolution: float) -> np.ndarray:
+    """Interior points of a geometric grid of relative spacing ``resolution`` on [lower, upper]
+    (cell centres: never on a bound, where the motion is marginal). None for an interval
+    narrower than one cell: its midpoint is its only point."""
+    span = np.log(upper / lower)
+    if span < resolution:
+        return np.zeros(0)
+    cells = int(np.ceil(span / resolution))
+    return lower * (upper / lower) ** ((np.arange(cells) + 0.5) / cells)
+
+
+#: Speeds per batch of the scan (a progress bar moves once per batch).
+SCAN_BATCH = 512
+
+
+def fixed_step_multipliers(
+    floquet: Floquet, system: PeriodicSystem, speeds, e, step_factor: int, progress=None
+) -> np.ndarray:
+    """Multipliers (S, 2n) at ``speeds`` with ``step_factor`` times the first-guess step count of
+    each speed (no adaptation: one integration per speed). ``progress`` is called with the
+    number of speeds done after each batch."""
+    speeds = np.asarray(speeds, dtype=float)
+    steps = np.minimum(floquet.steps(system, speeds, e) * step_factor, floquet.max_steps)
+    out = np.empty((speeds.size, 2 * system.n), dtype=complex)
+    for count in np.unique(steps):
+        group = np.nonzero(steps == count)[0]
+        for start in range(0, group.size, SCAN_BATCH):
+            sel = group[start : start + SCAN_BATCH]
+            out[sel] = floquet.multipliers(system, speeds[sel], e, n_steps=int(count))
+            if progress is not None:
+                progress(sel.size)
+    return out
+
+
+def leading_multiplier(multipliers: np.ndarray) -> np.ndarray:
+    """The multiplier of largest modulus in each row."""
+    idx = np.argmax(np.abs(multipliers), axis=-1)
+    return np.take_along_axis(multipliers, idx[..., None], axis=-1)[..., 0]
+
+
+def multiplier_kind(mu: complex, tolerance: float = 1e-6) -> str:
+    """'2pi' (real positive), '4pi' (real negative) or 'combination' (a complex pair): the type
+    of instability a leading multiplier outside the unit circle stands for."""
+    if abs(mu.imag) <= tolerance * max(abs(mu), 1.0):
+        return "2pi" if mu.real > 0 else "4pi"
+    return "combination"
+
+
+def bisect_changes(
+    floquet: Floquet, system: PeriodicSystem, left, right, left_unstable, e, tolerance: float, rtol: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Bisect all brackets [left_k, right_k] (state ``left_unstable`` at left, the other at right)
+    at once to a relative width ``rtol``. Returns the edges (bracket midpoints) and the leading
+    multiplier on the unstable side of each, which tells the edge's kind."""
+    a, b = np.array(left, dtype=float), np.array(right, dtype=float)
+    left_unstable = np.asarray(left_unstable, dtype=bool)
+    unstable_side = np.where(left_unstable, a, b)
+    mu_unstable = leading_multiplier(floquet.multipliers(system, unstable_side, e)) if a.size else np.zeros(0)
+    while a.size and np.any(b - a > rtol * b):
+        mid = 0.5 * (a + b)
+        mult = floquet.multipliers(system, mid, e)
+        unstable = np.max(np.abs(mult), axis=-1) > 1.0 + tolerance
+        same_as_left = unstable == left_unstable
+        lead = leading_multiplier(mult)
+        mu_unstable = np.where(unstable, lead, mu_unstable)
+        a = np.where(same_as_left, mid, a)
+        b = np.where(same_as_left, b, mid)
+    return 0.5 * (a + b), mu_unstable
