@@ -1,0 +1,100 @@
+"""The Floquet scan of every interval between critical speeds (issue 9, item 1.2): a
+combination resonance inside a "stable gap" of harmonic balance is found, typed and bounded.
+
+References: Floquet at the two speeds of the issue's reproduction (333.5 and 333.9 rad/s grow,
+2 modes); the first-order condition of a sum-type combination resonance, nu_1(w) + nu_2(w) = k
+with nu_j = sqrt(mean(Lambda_jj) / w^2 + mean(P_jj)) the natural frequencies per revolution;
+Floquet just outside and inside each bisected edge.
+"""
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from fem_core.assembly import ReducedSystem
+from fem_core.mechanism import load_mechanism
+from fem_core.stability import Floquet
+from fem_core.stability.analysis import stability_analysis
+from fem_core.stability.scan import ScanSettings
+
+WINDOW = (150.0, 345.0)  # rad/s: the steel linkage's combination bands of order 3 to 7
+
+
+@pytest.fixture(scope="module")
+def steel():
+    return ReducedSystem(load_mechanism("tests/data/steel.toml"))
+
+
+@pytest.fixture(scope="module")
+def scanned(steel):
+    return stability_analysis(steel, speed_range=WINDOW)
+
+
+def band_at(analysis, speed):
+    return next(iv for iv in analysis.intervals if iv.lower <= speed <= (iv.upper or np.inf))
+
+
+def test_the_midpoint_alone_calls_the_gap_stable(steel):
+    # what the tool printed before: 326.22-337.15 rad/s "stable", only 331.68 checked
+    midpoint_only = stability_analysis(steel, speed_range=(320.0, 340.0), scan=False)
+    gap = band_at(midpoint_only, 333.9)
+    assert not gap.unstable and gap.lower == pytest.approx(326.222, abs=1e-3)
+    assert gap.upper == pytest.approx(337.146, abs=1e-3)
+
+
+def test_the_scan_finds_the_combination_band_inside_that_gap(scanned):
+    band = band_at(scanned, 333.9)
+    assert band is band_at(scanned, 333.5) and band.unstable
+    assert band.kind == "combination" and band.lower_period == band.upper_period == "combination"
+    assert abs(band.peak_multiplier.imag) > 0.1  # a complex pair leaves the unit circle
+    # Floquet at the issue's two speeds (2 modes, N1 = 16): 0.0505 and 0.0290 per revolution
+    growth = Floquet().stability(scanned.system, [333.5, 333.9]).growth_per_revolution
+    np.testing.assert_allclose(growth, [0.0505, 0.0290], atol=5e-4)
+    assert band.max_multiplier >= np.exp(growth.max())
+    # neighbours: the stable rest of the harmonic-balance interval, bounded by its 2 pi speeds
+    below, above = band_at(scanned, band.lower - 0.01), band_at(scanned, band.upper + 0.01)
+    assert not below.unstable and not above.unstable
+    assert below.lower_period == "2pi" and above.upper_period == "2pi"
+    assert scanned.combination_ranges and band in scanned.combination_ranges
+
+
+def test_bisected_edges_hold_against_an_independent_floquet_run(scanned):
+    tol = 2e-5  # 20 x the bisection tolerance (1e-6 relative)
+    edges = [(iv.lower, iv.upper) for iv in scanned.combination_ranges]
+    assert len(edges) >= 3
+    outside = np.array([[lo * (1 - tol), hi * (1 + tol)] for lo, hi in edges]).ravel()
+    inside = np.array([[lo * (1 + tol), hi * (1 - tol)] for lo, hi in edges]).ravel()
+    f = Floquet(rtol=1e-12, canonical=False)  # the other integration path
+    assert np.all(f.stability(scanned.system, outside).max_multiplier < 1 + 1e-6)
+    assert np.all(f.stability(scanned.system, inside).max_multiplier > 1 + 1e-6)
+
+
+def test_low_order_combination_bands_sit_where_first_order_theory_puts_them(scanned):
+    lam = np.mean(np.diagonal(scanned.modal.lam, axis1=1, axis2=2), axis=0)
+    p = np.mean(np.diagonal(scanned.modal.p, axis1=1, axis2=2), axis=0)
+
+    def predicted(k):
+        return brentq(lambda w: np.sqrt(lam / w**2 + p).sum() - k, 50.0, 2000.0)
+
+    centres = [0.5 * (iv.lower + iv.upper) for iv in scanned.combination_ranges]
+    # orders 6 and 7 (narrow bands, weak modulation): within 1 % of nu_1 + nu_2 = k; the
+    # first-order condition ignores the modulation's own frequency shift (q ~ 5 here)
+    for k in (6, 7):
+        w = predicted(k)
+        assert min(abs(c / w - 1) for c in centres) < 0.01
+
+
+def test_the_window_restricts_the_work_and_agrees_with_the_wider_scan(steel, scanned):
+    narrow = stability_analysis(steel, speed_range=(320.0, 340.0))
+    n_wide, n_narrow = scanned.settings["scan"]["speeds_scanned"], narrow.settings["scan"]["speeds_scanned"]
+    assert n_narrow == pytest.approx(np.log(340 / 320) / 5e-4, rel=0.05) and n_narrow < n_wide / 10
+    a, b = band_at(narrow, 333.9), band_at(scanned, 333.9)
+    assert a.lower == pytest.approx(b.lower, rel=2e-6) and a.upper == pytest.approx(b.upper, rel=2e-6)
+    assert narrow.intervals[0].lower_period == "window" and narrow.intervals[-1].upper_period == "window"
+
+
+def test_the_summary_states_what_was_checked(scanned):
+    text = scanned.describe_check()
+    assert "every interval scanned by Floquet at 0.05 % of speed" in text and "bisected to 1e-06" in text
+    with pytest.raises(ValueError, match="scan resolution"):
+        ScanSettings(resolution=0.0)
