@@ -36,6 +36,8 @@ from fem_core.stability import Floquet
 from fem_core.stability.analysis import stability_analysis
 
 REGRESSION_MESH = (8, 16, 16)
+#: Where ``fourbar baseline save`` writes, relative to the working folder; ``regress`` looks
+#: there first, then in the baselines shipped with the package (the paper element's).
 DEFAULT_BASELINE_DIR = Path("results") / "baseline"
 TABLE5_WINDOW = (28.0, 48.0)  # rad/s
 GROWTH_SPEEDS = {"case1": (119.5, 181.2, 241.6), "case3": (102.6, 177.6), "case4": (110.0, 120.0, 132.4)}
@@ -73,7 +75,7 @@ def compute_quantities(element: str = DEFAULT_ELEMENT) -> dict:
                 out["harmonics"][f"case1 f{j + 1} cos"] = cos[:, j].tolist()
                 out["harmonics"][f"case1 f{j + 1} sin"] = sin[:, j].tolist()
         if name == "case2":
-            critical = stability_analysis(system, n_fft=N_FFT).critical
+            critical = stability_analysis(system, n_fft=N_FFT, scan=False).critical
             lo, hi = TABLE5_WINDOW
             for label, values in (("2pi", critical.period_2pi), ("4pi", critical.period_4pi)):
                 out["critical_speeds"][f"case2 {label}"] = values[(values >= lo) & (values <= hi)].tolist()
@@ -101,20 +103,34 @@ def save_baseline(element: str = DEFAULT_ELEMENT, out: Path = DEFAULT_BASELINE_D
     return path
 
 
-def load_baseline(element: str, directory: Path = DEFAULT_BASELINE_DIR) -> dict:
-    """The element's own baseline if there is one, else the reference (paper element) baseline."""
-    directory = Path(directory)
-    for candidate in (directory / f"{element}.json", directory / f"{DEFAULT_ELEMENT}.json"):
-        if candidate.exists():
-            try:
-                data = json.loads(candidate.read_text())
-            except json.JSONDecodeError as exc:
-                raise FourbarInputError(f"baseline = {str(candidate)!r}: not valid JSON ({exc})") from None
-            data["path"] = str(candidate)
-            return data
+def packaged_baseline_dir():
+    """The baselines that ship with the package (the paper element's, committed)."""
+    from importlib import resources
+
+    return resources.files("compare").joinpath("data/baseline")
+
+
+def load_baseline(element: str, directory: Path | None = None) -> dict:
+    """The element's own baseline if there is one, else the reference (paper element) baseline.
+
+    ``directory`` None looks in :data:`DEFAULT_BASELINE_DIR` (if it exists) and then in the
+    packaged baselines, so that ``fourbar regress`` works from any folder; a given directory
+    is the only place looked in."""
+    folders = [Path(directory)] if directory is not None else [DEFAULT_BASELINE_DIR, packaged_baseline_dir()]
+    names = list(dict.fromkeys([f"{element}.json", f"{DEFAULT_ELEMENT}.json"]))
+    for name in names:
+        for folder in folders:
+            candidate = folder / name
+            if candidate.is_file():
+                try:
+                    data = json.loads(candidate.read_text())
+                except json.JSONDecodeError as exc:
+                    raise FourbarInputError(f"baseline = {str(candidate)!r}: not valid JSON ({exc})") from None
+                data["path"] = str(candidate)
+                return data
+    where = str(directory) if directory is not None else f"{DEFAULT_BASELINE_DIR} or the packaged baselines"
     raise FourbarInputError(
-        f"baseline = {str(directory)!r}: no {element}.json or {DEFAULT_ELEMENT}.json there "
-        "(run `fourbar baseline save` first)"
+        f"baseline = {where!r}: no {' or '.join(names)} there (run `fourbar baseline save --element {element}`)"
     )
 
 
@@ -133,7 +149,7 @@ class Difference:
         return self.baseline is not None and self.now is not None and self.difference <= self.allowed
 
 
-def regress(element: str = DEFAULT_ELEMENT, directory: Path = DEFAULT_BASELINE_DIR) -> dict:
+def regress(element: str = DEFAULT_ELEMENT, directory: Path | None = None) -> dict:
     """Recompute with ``element`` and compare with the baseline: {"baseline", "tolerance_set",
     "differences": [Difference], "regressions": count}."""
     base = load_baseline(element, directory)

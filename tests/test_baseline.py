@@ -9,7 +9,7 @@ from compare.baseline import TOLERANCES, regress
 from compare.cli import main
 from fem_core.elements import NodalPolynomialElement, get_element, register_element, unregister_element
 
-BASELINE = Path(__file__).resolve().parents[1] / "results" / "baseline"
+BASELINE = Path(__file__).resolve().parents[1] / "compare" / "data" / "baseline"
 
 
 class StiffenedElement(NodalPolynomialElement):
