@@ -450,10 +450,20 @@ class Report:
             )
         md += [
             "",
-            "Unstable ranges with their bounds, period types, orders, predominant links and midpoint "
-            "multipliers, for every case: " + ", ".join(f"`critical_speeds_{c}.csv`" for c in self.cases) + ".",
+            "Stable and unstable bands with their bounds, bound types, orders, predominant links and "
+            "multipliers, for every case: " + ", ".join(f"`critical_speeds_{c}.csv`" for c in self.cases) + ". "
+            f"Checked: {an.describe_check()} (case 2; the same resolution for every case). Bands that "
+            "harmonic balance cannot see (combination resonances, a complex pair of multipliers leaving the "
+            "unit circle) are ranges of their own, type `combination`:",
             "",
+            "| case | combination bands (rad/s, max\\|mu\\|) |",
+            "|---|---|",
         ]
+        for name in self.cases:
+            comb = self.analyses[name].combination_ranges
+            listed = ", ".join(f"{iv.lower:.3f}-{iv.upper:.3f} ({iv.max_multiplier:.4g})" for iv in comb) or "none"
+            md.append(f"| {name} | {listed} |")
+        md.append("")
         for name in self.cases:
             self._ranges_csv(name)
         self.sections.append(("3 Critical running speeds", "\n".join(md)))
@@ -472,6 +482,9 @@ class Report:
                 iv.midpoint,
                 iv.midpoint_multiplier,
                 "unstable" if iv.unstable else "stable",
+                iv.kind,
+                iv.max_multiplier,
+                iv.peak_speed,
             ]
             for iv in an.intervals
         ]
@@ -488,6 +501,9 @@ class Report:
                 "midpoint_rad_s",
                 "midpoint_multiplier",
                 "state",
+                "type",
+                "max_multiplier_scanned",
+                "peak_rad_s",
             ],
             rows,
         )

@@ -83,7 +83,11 @@ def test_chart_writes_files(tmp_path, capsys):
     "argv, expected",
     [
         (["critical-speeds", "case1", "--speed-range", "50:10"], "speed-range = '50:10'"),
-        (["growth", "case1", "--speed-range", "1:2"], "expected LO:HI:N"),
+        (["growth", "case1", "--speed-range", "1:2:3:4"], "expected LO:HI[:N]"),
+        (["critical-speeds", "case1", "--speed-range", "10:20:3"], "N is not used here"),
+        (["growth", "case1", "--speeds", "1e300"], "faster than any linkage"),
+        (["frequencies", "case1", "--phi2", "nan"], "phi2 = 'nan': must be finite"),
+        (["frequencies", "case1", "--mesh", "-1,4,4"], "crank.elements = -1: must be at least 1"),
         (["growth", "case1", "--speeds", "0"], "speeds = 0.0"),
         (["growth", "case1", "--speed-range", "10:20:0"], "N must be at least 1"),
         (["chart", "case1", "--speed-range", "a:b"], "expected numbers"),

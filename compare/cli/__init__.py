@@ -1,0 +1,80 @@
+"""The ``fourbar`` command line.
+
+Every command takes a mechanism: a built-in case (``case1`` .. ``case4``, the paper's) or the
+path of a TOML file. Bad input ends with one line ``fourbar <command>: error: ...`` on stderr and
+exit status 2, never a traceback; Ctrl-C with one line and status 130, keeping every result
+already written. SI units inside; Hz, rpm and degrees only here at the edge.
+
+The commands are grouped in modules (:mod:`.frequencies`, :mod:`.stability`, :mod:`.exudyn`,
+:mod:`.harness`), each with a ``register(subparsers)``; :data:`COMMAND_MODULES` is their order.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from importlib.metadata import PackageNotFoundError, version
+
+from fem_core.errors import FourbarInputError
+
+from . import exudyn, frequencies, harness, stability
+from .args import Formatter, Parser, given_options, join_negative_values
+
+COMMAND_MODULES = (frequencies, stability, exudyn, harness)
+
+DESCRIPTION = """\
+Where does a high-speed flexible four-bar linkage become dynamically unstable? The finite-element
+method of Yu & Cleghorn (2002): critical running speeds by harmonic balance, each interval checked
+by Floquet, growth rates, stability charts; cross-checked against the same linkage in Exudyn."""
+
+EPILOG = """\
+quick start:
+  fourbar frequencies my.toml --phi2 0 90      natural frequencies of your linkage
+  fourbar critical-speeds my.toml               its unstable crank-speed ranges
+  fourbar growth my.toml --speeds 150 250       how fast small disturbances grow there
+  fourbar report --quick                        the validation report on the paper's cases
+
+`fourbar COMMAND --help` shows each command's options, defaults, units and examples."""
+
+
+def _version() -> str:
+    try:
+        return version("flexible-fourbar")
+    except PackageNotFoundError:  # pragma: no cover - running from a source tree
+        return "unknown"
+
+
+def build_parser() -> Parser:
+    parser = Parser(prog="fourbar", description=DESCRIPTION, epilog=EPILOG, formatter_class=Formatter)
+    parser.add_argument("--version", action="version", version=f"fourbar {_version()}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser, metavar="COMMAND")
+    for module in COMMAND_MODULES:
+        module.register(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    argv = join_negative_values(list(sys.argv[1:] if argv is None else argv))
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    args.given_options = given_options(argv)
+    prog = f"fourbar {args.command}"
+    try:
+        return int(args.func(args) or 0)
+    except FourbarInputError as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        results = getattr(args, "results", None)
+        kept = f"; results written so far are kept in {results}" if results else ""
+        print(f"{prog}: interrupted{kept}", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        # Output piped into `head` and the like: the reader has gone, which is not an error.
+        # Point stdout at devnull so that the interpreter's final flush cannot raise again.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,263 @@
+"""Argument helpers shared by the ``fourbar`` commands: one checked-number factory, speeds and
+speed ranges in either unit, meshes, output paths checked before any computing."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import re
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from fem_core.elements import DEFAULT_ELEMENT, element_names
+from fem_core.errors import FourbarInputError
+from fem_core.mechanism import Mechanism, load_mechanism
+
+RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
+UNITS = {"rad/s": 1.0, "rpm": RPM_PER_RAD_S}
+#: No four-bar runs faster (about 10 million rpm); above it the numbers are meaningless.
+MAX_SPEED_RAD_S = 1e6
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with a one-line error message ``fourbar <command>: error: ...`` (exit 2)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+class Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    """Help with each option's default (where it has one), and epilogs (the examples) kept as
+    written."""
+
+    def _get_default_metavar_for_optional(self, action):
+        return getattr(action.type, "metavar", None) or super()._get_default_metavar_for_optional(action)
+
+    def _get_help_string(self, action):
+        if action.default is None or action.default is False or "default" in (action.help or ""):
+            return action.help
+        return super()._get_help_string(action)
+
+
+def given(args, name: str, default):
+    """The value of option ``name``, or ``default`` where it was not given (options whose
+    default is None, so that a command can refuse the ones that do not apply)."""
+    value = getattr(args, name, None)
+    return default if value is None else value
+
+
+def given_options(argv: list[str]) -> set[str]:
+    """The long options written on the command line (``--mesh`` of ``--mesh 2,4,4`` or
+    ``--mesh=2,4,4``)."""
+    return {token.split("=", 1)[0] for token in argv if token.startswith("--")}
+
+
+def refuse_unused(args, options, why: str) -> None:
+    """Refuse ``options`` (e.g. ["--mesh", "--element"]) that were written on the command line
+    but do nothing in this use of the command: a silently ignored option misleads."""
+    written = getattr(args, "given_options", set())
+    used = [opt for opt in options if opt in written]
+    if used:
+        raise FourbarInputError(f"{', '.join(used)}: not used {why}")
+
+
+def checked(name: str, kind=float, minimum=None, strict: bool = False, maximum=None):
+    """An argparse ``type`` converting to ``kind`` (int or float) and checking that the value
+    is finite and within [minimum, maximum] (``strict``: minimum itself excluded); the error
+    names the option and the value."""
+
+    def convert(text):
+        try:
+            value = kind(text)
+        except ValueError:
+            what = "a whole number" if kind is int else "a number"
+            raise argparse.ArgumentTypeError(f"{name} = {text!r}: must be {what}") from None
+        if kind is float and not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{name} = {text!r}: must be finite")
+        if minimum is not None and (value <= minimum if strict else value < minimum):
+            bound = f"above {minimum:g}" if strict else f"at least {minimum:g}"
+            raise argparse.ArgumentTypeError(f"{name} = {value!r}: must be {bound}")
+        if maximum is not None and value > maximum:
+            raise argparse.ArgumentTypeError(f"{name} = {value!r}: must be at most {maximum:g}")
+        return value
+
+    convert.metavar = "N" if kind is int else "X"
+    return convert
+
+
+def parse_mesh(text: str) -> tuple[int, int, int]:
+    """'N2,N3,N4' into three element counts (the mechanism checks that each is at least 1)."""
+    try:
+        mesh = tuple(int(p) for p in text.split(","))
+    except ValueError:
+        raise FourbarInputError(f"mesh = {text!r}: needs three comma-separated whole numbers, e.g. 2,4,4") from None
+    if len(mesh) != 3:
+        raise FourbarInputError(f"mesh = {text!r}: needs three element counts (crank,coupler,rocker)")
+    return mesh
+
+
+def parse_range(text: str, name: str = "speed-range", count: bool | None = None):
+    """'LO:HI' or 'LO:HI:N' into (lo, hi, n or None), checked: 0 < LO < HI, N >= 1.
+
+    ``count`` True requires N, False refuses it (a window), None allows both."""
+    parts = text.split(":")
+    if len(parts) not in (2, 3) or (count is True and len(parts) != 3) or (count is False and len(parts) != 2):
+        form = {True: "LO:HI:N", False: "LO:HI", None: "LO:HI[:N]"}[count]
+        extra = " (N is not used here: the whole window is analysed)" if count is False and len(parts) == 3 else ""
+        raise FourbarInputError(f"{name} = {text!r}: expected {form}{extra}")
+    try:
+        lo, hi = float(parts[0]), float(parts[1])
+        n = int(parts[2]) if len(parts) == 3 else None
+    except ValueError:
+        raise FourbarInputError(f"{name} = {text!r}: expected numbers as LO:HI[:N]") from None
+    if not (math.isfinite(lo) and math.isfinite(hi)) or lo <= 0.0 or hi <= lo:
+        raise FourbarInputError(f"{name} = {text!r}: needs 0 < LO < HI (the range is empty)")
+    if n is not None and n < 1:
+        raise FourbarInputError(f"{name} = {text!r}: N must be at least 1")
+    return lo, hi, n
+
+
+def to_rad_s(values, units: str, name: str = "speeds") -> np.ndarray:
+    """Speeds given in ``units`` as rad/s, checked positive and below :data:`MAX_SPEED_RAD_S`."""
+    speeds = np.asarray(values, dtype=float) / UNITS[units]
+    for w, given in zip(speeds, np.atleast_1d(values), strict=True):
+        if not (math.isfinite(w) and w > 0.0):
+            raise FourbarInputError(f"{name} = {float(given)!r}: crank speeds must be positive")
+        if w > MAX_SPEED_RAD_S:
+            raise FourbarInputError(
+                f"{name} = {float(given):g} {units}: above {MAX_SPEED_RAD_S:g} rad/s, faster than any linkage runs"
+            )
+    return speeds
+
+
+def sampled_speeds(args, default_count: int) -> np.ndarray:
+    """The crank speeds (rad/s) of ``--speeds`` or ``--speed-range LO:HI[:N]`` (N evenly spaced,
+    default ``default_count``), given in ``--units``."""
+    if getattr(args, "speeds", None) is not None:
+        return to_rad_s(args.speeds, args.units)
+    lo, hi, n = parse_range(args.speed_range)
+    to_rad_s([lo, hi], args.units, "speed-range")
+    return np.linspace(lo, hi, n or default_count) / UNITS[args.units]
+
+
+def speed_window(args) -> tuple[float, float] | None:
+    """``--speed-range LO:HI`` as a window in rad/s, or None."""
+    if not getattr(args, "speed_range", None):
+        return None
+    lo, hi, _ = parse_range(args.speed_range, count=False)
+    lo, hi = to_rad_s([lo, hi], args.units, "speed-range")
+    return float(lo), float(hi)
+
+
+def load_case(args) -> Mechanism:
+    mech = load_mechanism(args.case)
+    if getattr(args, "mesh", None):
+        mech = mech.with_mesh(parse_mesh(args.mesh))
+    return mech
+
+
+# ------------------------------------------------------------------------------ output paths
+def writable_dir(path: Path, option: str = "out") -> Path:
+    """Create ``path`` if needed and check that files can be written there, before computing."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise FourbarInputError(f"{option} = {str(path)!r}: is a file, not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=path, prefix=".fourbar-write-test-"):
+            pass
+    except OSError as exc:
+        raise FourbarInputError(f"{option} = {str(path)!r}: cannot write there ({exc.strerror or exc})") from None
+    return path
+
+
+def writable_file(path: Path | None, option: str) -> Path | None:
+    """Check that ``path`` can be written (appended to), creating its folder, before computing."""
+    if path is None:
+        return None
+    path = Path(path)
+    if path.is_dir():
+        raise FourbarInputError(f"{option} = {str(path)!r}: is a folder, not a file")
+    writable_dir(path.parent if str(path.parent) else Path("."), option=f"{option} (its folder)")
+    if path.exists() and not os.access(path, os.W_OK):
+        raise FourbarInputError(f"{option} = {str(path)!r}: the file is not writable")
+    return path
+
+
+def case_output_dir(args, mech: Mechanism) -> Path:
+    """``--out``, or results/NAME: the mechanism's name is a checked slug, so the folder stays
+    inside results/."""
+    if getattr(args, "out", None):
+        return writable_dir(args.out)
+    base = Path("results").resolve()
+    out = (base / mech.name).resolve()
+    if out.parent != base:  # cannot happen with a checked name; never write outside results/
+        raise FourbarInputError(f"name = {mech.name!r}: would write outside results/")
+    return writable_dir(out)
+
+
+# ------------------------------------------------------------------------------ common options
+def add_case(p) -> None:
+    p.add_argument("case", metavar="CASE", help="built-in case (case1..case4) or the path of a mechanism TOML file")
+
+
+def add_model(p, element: bool = True) -> None:
+    p.add_argument(
+        "--mesh", metavar="N2,N3,N4", help="fem_core elements per link (crank,coupler,rocker); default: the TOML's"
+    )
+    if element:
+        p.add_argument(
+            "--element", choices=element_names(), help=f"fem_core element formulation (default {DEFAULT_ELEMENT})"
+        )
+
+
+def add_units(p) -> None:
+    p.add_argument("--units", choices=tuple(UNITS), default="rad/s", help="unit of the speeds given and printed")
+
+
+def add_json_csv(p, csv: bool = True) -> None:
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout instead of the table")
+    if csv:
+        p.add_argument("--csv", type=Path, metavar="FILE", help="also write the table as CSV to FILE")
+
+
+def add_speeds(p, default_count: int, required: bool = True) -> None:
+    group = p.add_mutually_exclusive_group(required=required)
+    group.add_argument("--speeds", type=float, nargs="+", metavar="W", help="crank speeds (in --units)")
+    group.add_argument(
+        "--speed-range",
+        metavar="LO:HI[:N]",
+        help=f"N evenly spaced crank speeds from LO to HI (in --units; N defaults to {default_count})",
+    )
+
+
+def add_executor(p) -> None:
+    p.add_argument("--workers", type=checked("workers", int, 1), help="worker processes (default: number of cores)")
+    p.add_argument(
+        "--scheduler", metavar="ADDRESS", help="run on a Dask cluster: tcp://HOST:PORT, or 'local' (a LocalCluster)"
+    )
+
+
+#: Options whose value may start with '-' (a negative number, e.g. --mesh -1,4,4): argparse
+#: would take such a value for an option and report a missing argument instead of the value.
+_VALUE_OPTIONS = ("--mesh", "--speed-range", "--damping", "--axial-force-scale", "--scan-resolution")
+_NEGATIVE = re.compile(r"^-[\d.]")
+_PLAIN_NEGATIVE = re.compile(r"^-\d+$|^-\d*\.\d+$")  # argparse takes these as values already
+
+
+def join_negative_values(argv: list[str]) -> list[str]:
+    """['--mesh', '-1,4,4'] -> ['--mesh=-1,4,4'], so that the value reaches its checks."""
+    out, i = [], 0
+    while i < len(argv):
+        token = argv[i]
+        value = argv[i + 1] if i + 1 < len(argv) else ""
+        if token in _VALUE_OPTIONS and _NEGATIVE.match(value) and not _PLAIN_NEGATIVE.match(value):
+            out.append(f"{token}={value}")
+            i += 2
+            continue
+        out.append(token)
+        i += 1
+    return out

@@ -1,0 +1,229 @@
+"""The Exudyn sweeps of the command line: ``growth --method exudyn`` and ``validity``.
+
+A run that fails (a Newton failure from runaway deflection, say) is reported for its speed as
+failed, with its reason, never as a physical verdict; the sweep goes on, and the command then
+exits with status 1.
+"""
+
+from __future__ import annotations
+
+from .args import (
+    UNITS,
+    Formatter,
+    add_case,
+    add_json_csv,
+    add_speeds,
+    add_units,
+    checked,
+    given,
+    load_case,
+    refuse_unused,
+    sampled_speeds,
+    writable_file,
+)
+from .output import note, print_json, print_table, write_csv
+
+
+def register(sub) -> None:
+    from .stability import add_exudyn_options
+
+    p = sub.add_parser(
+        "validity",
+        help="the full (nonlinear) Exudyn model: forced deflection, axial force, boundedness per speed",
+        formatter_class=Formatter,
+        epilog="examples:\n  fourbar validity case1 --speed-range 5:30:6\n"
+        "  fourbar validity my.toml --speeds 5 10 40 --csv validity.csv\n"
+        "exit status: 0 done, 1 some run failed (reported per speed), 2 bad input, 130 interrupted",
+    )
+    add_case(p)
+    add_speeds(p, default_count=6)
+    add_units(p)
+    p.add_argument(
+        "--damping", type=checked("damping", float, 0.0), default=0.0, metavar="BETA", help="material damping, s"
+    )
+    add_exudyn_options(p, revolutions=8)
+    add_json_csv(p)
+    p.set_defaults(func=cmd_validity)
+
+
+def exudyn_sweep(args, mech, speeds, linear_stability: bool, label: str):
+    """Run the Exudyn tasks of ``speeds`` on the executor of ``--workers`` / ``--scheduler``,
+    reusing the records of ``--results`` whose whole key matches."""
+    from compare.sweep import make_executor, run_sweep
+    from exudyn_models.growth import RunSettings
+    from exudyn_models.tasks import SpeedTask, run_task, task_key
+
+    revolutions = given(args, "revolutions", 12 if linear_stability else 8)
+    if linear_stability:
+        settings = RunSettings(
+            elements_per_link=given(args, "elements_per_link", 8),
+            damping=args.damping,
+            revolutions=revolutions,
+            max_revolutions=max(40, revolutions),
+        )
+    else:
+        settings = RunSettings(
+            elements_per_link=given(args, "elements_per_link", 8),
+            linear_stability=False,
+            damping=args.damping,
+            revolutions=revolutions,
+            max_revolutions=revolutions,
+            transient=min(2, max(revolutions - 3, 0)),
+        )
+    tasks = [SpeedTask(mech, float(w), settings) for w in speeds]
+    executor = make_executor(args.workers, args.scheduler)
+    try:
+        records = run_sweep(run_task, tasks, task_key, args.results, executor, progress=label)
+    except KeyboardInterrupt:
+        executor.terminate()
+        raise
+    finally:
+        executor.close()
+    if args.results is not None:
+        note(records.reuse_note(args.results))
+    return records, settings
+
+
+def growth_exudyn(args) -> int:
+    from .stability import FEM_CORE_ONLY, euler_warning
+
+    refuse_unused(args, FEM_CORE_ONLY, "by --method exudyn (it integrates its own ANCF model)")
+    mech = load_case(args)
+    writable_file(args.results, "results")
+    writable_file(args.csv, "csv")
+    speeds = sampled_speeds(args, default_count=11)
+    records, settings = exudyn_sweep(args, mech, speeds, True, f"{mech.name} Exudyn growth")
+    u, tag = UNITS[args.units], args.units.replace("/", "_")
+    rows = [
+        {
+            f"speed_{tag}": r["speed_rad_s"] * u,
+            "growth_rate_per_s": r.get("growth_rate_per_s"),
+            "growth_per_revolution": r.get("growth_per_revolution"),
+            "converged": r.get("converged"),
+            "peak_deflection_m": r.get("peak_deflection_m"),
+            "verdict": r.get("verdict") if r.get("status") == "ok" else "failed",
+            "status": r.get("status"),
+        }
+        for r in records
+    ]
+    write_csv(args.csv, rows)
+    failed = sum(r.get("status") != "ok" for r in records)
+    if args.json:
+        get = lambda key: [r.get(key) for r in records]  # noqa: E731
+        print_json(
+            {
+                "case": mech.name,
+                "method": "exudyn",
+                "model": "linear-stability",
+                "elements_per_link": settings.elements_per_link,
+                "damping": args.damping,
+                "speeds_rad_s": [float(w) for w in speeds],
+                "growth_rate_per_s": get("growth_rate_per_s"),
+                "growth_per_revolution": get("growth_per_revolution"),
+                # the growth factor per revolution, the Exudyn counterpart of max |mu|
+                "max_multiplier": get("multiplier_per_revolution"),
+                "verdict": [row["verdict"] for row in rows],
+                "converged": get("converged"),
+                "peak_deflection_m": get("peak_deflection_m"),
+                "wall_time_s": get("wall_time_s"),
+                "status": get("status"),
+            }
+        )
+        _report_failures(records)
+        euler_warning(mech, speeds, args.units)
+        return 1 if failed else 0
+    print(f"{mech.name}: Exudyn linear-stability mode, {settings.elements_per_link} ANCF elements per flexible link")
+    print_table(
+        [
+            (f"speed_{tag}", ".4f", 14),
+            ("growth_rate_per_s", ".5g", 18),
+            ("growth_per_revolution", ".4g", 22),
+            ("converged", "s", 9),
+            ("peak_deflection_m", ".3g", 17),
+            ("verdict", "s", 9),
+        ],
+        rows,
+    )
+    _report_failures(records)
+    euler_warning(mech, speeds, args.units)
+    return 1 if failed else 0
+
+
+def cmd_validity(args) -> int:
+    from compare.crosscheck import REFERENCE_COEF_HARMONICS, REFERENCE_MODES, reference_growth
+
+    mech = load_case(args)
+    writable_file(args.results, "results")
+    writable_file(args.csv, "csv")
+    speeds = sampled_speeds(args, default_count=6)
+    records, settings = exudyn_sweep(args, mech, speeds, False, f"{mech.name} Exudyn full model")
+    linear = reference_growth(mech, speeds, args.damping)
+    u, tag = UNITS[args.units], args.units.replace("/", "_")
+    rows = []
+    for r, g_lin, st in zip(records, linear.growth_per_revolution, linear.stable, strict=True):
+        ok = r.get("status") == "ok"
+        rows.append(
+            {
+                f"speed_{tag}": r["speed_rad_s"] * u,
+                "state": ("bounded" if r.get("bounded") else "unbounded") if ok else "failed",
+                "peak_deflection_m": r.get("peak_deflection_m") if ok else None,
+                "deflection_ratio": r.get("peak_deflection_ratio") if ok else None,
+                "compression_ratio": r.get("peak_compression_ratio") if ok else None,
+                "small_deflection": r.get("small") if ok else None,
+                "growth_per_revolution": r.get("growth_per_revolution") if ok else None,
+                "fem_core_growth_per_revolution": float(g_lin),
+                "fem_core_verdict": "stable" if st else "unstable",
+                "status": r.get("status"),
+            }
+        )
+    write_csv(args.csv, rows)
+    failed = sum(r["state"] == "failed" for r in rows)
+    if args.json:
+        get = lambda key: [row[key] for row in rows]  # noqa: E731
+        print_json(
+            {
+                "case": mech.name,
+                "model": "full",
+                "elements_per_link": settings.elements_per_link,
+                "speeds_rad_s": [float(w) for w in speeds],
+                "state": get("state"),
+                "peak_deflection_m": get("peak_deflection_m"),
+                "peak_deflection_ratio": get("deflection_ratio"),
+                "peak_compression_ratio": get("compression_ratio"),
+                "bounded": [None if row["state"] == "failed" else row["state"] == "bounded" for row in rows],
+                "small_deflection": get("small_deflection"),
+                "growth_per_revolution": get("growth_per_revolution"),
+                "status": get("status"),
+                "fem_core": {
+                    "settings": {"modes": REFERENCE_MODES, "coef_harmonics": REFERENCE_COEF_HARMONICS},
+                    "growth_per_revolution": linear.growth_per_revolution.tolist(),
+                    "stable": linear.stable.tolist(),
+                },
+            }
+        )
+        _report_failures(records)
+        return 1 if failed else 0
+    print(
+        f"{mech.name}: full Exudyn model ({settings.elements_per_link} ANCF elements per flexible link) next to "
+        f"fem_core's linear verdict ({REFERENCE_MODES} modes)"
+    )
+    print_table(
+        [
+            (f"speed_{tag}", ".4f", 14),
+            ("state", "s", 9),
+            ("peak_deflection_m", ".3g", 17),
+            ("deflection_ratio", ".4f", 16),
+            ("compression_ratio", ".3g", 17),
+            ("growth_per_revolution", ".4g", 21),
+            ("fem_core_verdict", "s", 16),
+        ],
+        rows,
+    )
+    _report_failures(records)
+    return 1 if failed else 0
+
+
+def _report_failures(records) -> None:
+    for r in records:
+        if r.get("status") != "ok":
+            note(f"failed at {r['speed_rad_s']:.6g} rad/s: {r.get('status')}")

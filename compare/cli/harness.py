@@ -1,0 +1,170 @@
+"""``fourbar report``, ``baseline save``, ``regress`` and ``bench``: the validation report, the
+regression harness for element formulations, and the benchmark figures."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from fem_core.elements import DEFAULT_ELEMENT, element_names, get_element
+from fem_core.errors import FourbarInputError
+from fem_core.mechanism import BUILTIN_CASES
+
+from .args import Formatter, add_executor, checked, writable_dir
+from .output import print_json
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "report",
+        help="the validation report: the paper reproduced, fem_core cross-checked against Exudyn",
+        formatter_class=Formatter,
+        epilog="examples:\n  fourbar report --quick\n  fourbar report --out results/full --full --workers 2\n"
+        "exit status: 0 every check passes, 1 a check fails, 2 bad input, 130 interrupted",
+    )
+    p.add_argument("--out", type=Path, metavar="DIR", default=Path("results"), help="output folder")
+    group = p.add_mutually_exclusive_group()
+    group.add_argument("--quick", action="store_true", help="coarser sweeps, fewer Exudyn speeds (minutes)")
+    group.add_argument("--full", action="store_true", help="publication-quality figures (longer)")
+    p.add_argument("--cases", default=",".join(BUILTIN_CASES), help="comma-separated paper cases")
+    add_executor(p)
+    p.add_argument("--fresh", action="store_true", help="recompute everything, ignoring an earlier run in --out")
+    p.add_argument("--json", action="store_true", help="print the summary (checks) as one JSON object")
+    p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser(
+        "baseline",
+        help="store the regression baseline of an element formulation",
+        formatter_class=Formatter,
+        epilog="example:\n  fourbar baseline save --element hermite-2node",
+    )
+    bsub = p.add_subparsers(dest="baseline_command", required=True, metavar="save", parser_class=type(p))
+    q = bsub.add_parser(
+        "save",
+        help="compute the baseline numbers of an element and write ELEMENT.json",
+        formatter_class=Formatter,
+    )
+    q.add_argument("--element", default=DEFAULT_ELEMENT, choices=element_names(), help="element formulation")
+    q.add_argument("--out", type=Path, metavar="DIR", default=Path("results") / "baseline", help="output folder")
+    q.set_defaults(func=cmd_baseline_save)
+
+    p = sub.add_parser(
+        "regress",
+        help="recompute an element's baseline numbers and report what moved",
+        formatter_class=Formatter,
+        epilog="examples:\n  fourbar regress\n  fourbar regress --element hermite-2node --json\n"
+        "exit status: 0 no regression, 1 a regression, 2 bad input",
+    )
+    p.add_argument("--element", default=DEFAULT_ELEMENT, choices=element_names(), help="element formulation")
+    p.add_argument(
+        "--baseline",
+        type=Path,
+        help="baseline folder (default: results/baseline if it holds one, else the baseline shipped with the package)",
+    )
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.set_defaults(func=cmd_regress)
+
+    p = sub.add_parser(
+        "bench",
+        help="timings of the expensive stages (median of repeats)",
+        formatter_class=Formatter,
+        epilog="example:\n  fourbar bench --repeats 3 --no-exudyn",
+    )
+    p.add_argument("--repeats", type=checked("repeats", int, 1), default=5, help="repeats per figure")
+    p.add_argument("--no-exudyn", action="store_true", help="leave out the Exudyn figures (about a minute)")
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.set_defaults(func=cmd_bench)
+
+
+def cmd_report(args) -> int:
+    from compare.report import run_report
+    from compare.sweep import make_executor
+
+    cases = tuple(c.strip() for c in args.cases.split(",") if c.strip())
+    unknown = [c for c in cases if c not in BUILTIN_CASES]
+    if unknown or not cases:
+        raise FourbarInputError(f"cases = {args.cases!r}: choose from {', '.join(BUILTIN_CASES)}")
+    writable_dir(args.out)
+    profile = "quick" if args.quick else "full" if args.full else "default"
+    executor = make_executor(args.workers, args.scheduler)
+    try:
+        report = run_report(args.out, profile, cases, executor, fresh=args.fresh)
+    except KeyboardInterrupt:
+        executor.terminate()
+        raise
+    finally:
+        executor.close()
+    failed = [c for c in report.checks if c.passed is False]
+    passed = sum(c.passed is True for c in report.checks)
+    if args.json:
+        import json
+
+        print_json(json.loads((args.out / "summary.json").read_text()))
+        return 1 if failed else 0
+    print(f"wrote {args.out / 'report.md'}: {passed} checks pass, {len(failed)} fail")
+    for c in failed:
+        print(f"  FAIL {c.name}: measured {c.measured}, tolerance {c.tolerance}")
+    return 1 if failed else 0
+
+
+def cmd_baseline_save(args) -> int:
+    from compare.baseline import save_baseline
+
+    get_element(args.element)
+    writable_dir(args.out)
+    print(f"wrote {save_baseline(args.element, args.out)}")
+    return 0
+
+
+def cmd_regress(args) -> int:
+    from compare.baseline import regress
+
+    get_element(args.element)
+    result = regress(args.element, args.baseline)
+    diffs = result["differences"]
+    if args.json:
+        out = {k: v for k, v in result.items() if k != "differences"}
+        out["differences"] = [
+            {
+                "quantity": d.quantity,
+                "label": d.label,
+                "index": d.index,
+                "baseline": d.baseline,
+                "now": d.now,
+                "difference": None if d.difference == float("inf") else d.difference,
+                "allowed": d.allowed,
+                "passed": d.passed,
+            }
+            for d in diffs
+        ]
+        print_json(out)
+        return 1 if result["regressions"] else 0
+    print(
+        f"element {result['element']} against {result['baseline']} (computed with {result['baseline_element']}; "
+        f"tolerances '{result['tolerance_set']}')"
+    )
+    print(f"{'quantity':>16} {'largest difference':>19} {'at':<34} {'allowed there':>13} values  regressions")
+    for quantity in result["tolerances"]:
+        group = [d for d in diffs if d.quantity == quantity]
+        if not group:
+            continue
+        worst = max(group, key=lambda d: d.difference / d.allowed if d.allowed else float("inf"))
+        bad = sum(not d.passed for d in group)
+        where = f"{worst.label} [{worst.index}]"
+        print(f"{quantity:>16} {worst.difference:19.3g} {where:<34} {worst.allowed:13.3g} {len(group):6d}  {bad}")
+    for d in diffs:
+        if not d.passed:
+            print(f"  MOVED {d.quantity} {d.label} [{d.index}]: {d.baseline} -> {d.now} (allowed {d.allowed:.3g})")
+    print("no regressions" if not result["regressions"] else f"{result['regressions']} regressions")
+    return 1 if result["regressions"] else 0
+
+
+def cmd_bench(args) -> int:
+    from compare.bench import run_benchmarks
+
+    figures = run_benchmarks(repeats=args.repeats, exudyn=not args.no_exudyn)
+    if args.json:
+        print_json(figures)
+        return 0
+    for key, value in figures.items():
+        print(f"{key:32s} {value:10.4f}")
+    return 0

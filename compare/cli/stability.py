@@ -1,0 +1,477 @@
+"""``fourbar critical-speeds``, ``growth`` (fem_core's methods) and ``chart``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from fem_core.elements import DEFAULT_ELEMENT
+
+from .args import (
+    UNITS,
+    Formatter,
+    add_case,
+    add_json_csv,
+    add_model,
+    add_speeds,
+    add_units,
+    case_output_dir,
+    checked,
+    given,
+    load_case,
+    refuse_unused,
+    sampled_speeds,
+    speed_window,
+    writable_file,
+)
+from .output import Progress, fmt, note, print_json, print_table, write_csv
+
+GROWTH_METHODS = ("floquet-modal", "floquet-nodal", "exudyn")
+#: Options of the Exudyn growth runs, refused by fem_core's methods.
+EXUDYN_ONLY = ["--results", "--revolutions", "--workers", "--scheduler", "--elements-per-link"]
+#: ... and fem_core's, refused by --method exudyn (its model is the ANCF mesh).
+FEM_CORE_ONLY = ["--mesh", "--element", "--modes", "--nfft", "--coef-harmonics", "--derivative", "--axial-force-scale"]
+
+
+def add_stability_model(p) -> None:
+    add_model(p)
+    p.add_argument("--modes", type=checked("modes", int, 1), default=2, help="modal coordinates (the paper: 2)")
+    p.add_argument("--nfft", type=checked("nfft", int, 4), default=1024, help="crank angles of the eigen sweep")
+    p.add_argument(
+        "--coef-harmonics",
+        type=checked("coef-harmonics", int, 1),
+        default=16,
+        help="N1, harmonics kept in Lambda, C, P (the paper: 16)",
+    )
+    p.add_argument(
+        "--derivative", choices=("five-point", "spectral"), default="five-point", help="phi2-derivatives of the modes"
+    )
+    p.add_argument(
+        "--axial-force-scale",
+        type=checked("axial-force-scale", float),
+        default=1.0,
+        metavar="S",
+        help="research knob: scale the rigid-body axial force N(x) by S (1 = the physics)",
+    )
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "critical-speeds",
+        help="critical running speeds and the unstable ranges (harmonic balance + Floquet scan)",
+        formatter_class=Formatter,
+        epilog="examples:\n  fourbar critical-speeds case2\n"
+        "  fourbar critical-speeds my.toml --speed-range 100:400 --csv ranges.csv\n"
+        "  fourbar critical-speeds case3 --speed-range 300:6000 --units rpm --json",
+    )
+    add_case(p)
+    add_stability_model(p)
+    p.add_argument("--harmonics", type=checked("harmonics", int, 1), default=33, help="N2, harmonics in the solution")
+    p.add_argument(
+        "--speed-range",
+        metavar="LO:HI",
+        help="analyse only this window (in --units); default: from the lowest critical speed to twice the highest",
+    )
+    add_units(p)
+    p.add_argument(
+        "--scan-resolution",
+        type=checked("scan-resolution", float, 1e-5, maximum=10.0),
+        default=0.05,
+        metavar="PERCENT",
+        help="grid spacing of the Floquet scan of every interval, percent of speed",
+    )
+    add_json_csv(p)
+    p.set_defaults(func=cmd_critical_speeds)
+
+    p = sub.add_parser(
+        "growth",
+        help="growth of small disturbances at crank speeds (Floquet, or Exudyn time integration)",
+        formatter_class=Formatter,
+        epilog="examples:\n  fourbar growth case4 --speeds 95 120\n"
+        "  fourbar growth my.toml --speed-range 100:300:9 --modes 10 --coef-harmonics 64\n"
+        "  fourbar growth my.toml --speeds 160 250 --method exudyn --results my.jsonl\n"
+        "exit status: 0 done, 1 some Exudyn run failed (reported per speed), 2 bad input, 130 interrupted",
+    )
+    add_case(p)
+    add_speeds(p, default_count=11)
+    add_units(p)
+    p.add_argument(
+        "--method",
+        choices=GROWTH_METHODS,
+        default="floquet-modal",
+        help="floquet-modal: the paper's reduced equations; floquet-nodal: every nodal DOF (slow); "
+        "exudyn: ANCF time integration",
+    )
+    add_stability_model(p)
+    p.add_argument(
+        "--damping",
+        type=checked("damping", float, 0.0),
+        default=0.0,
+        metavar="BETA",
+        help="stiffness-proportional material damping D = BETA K, seconds",
+    )
+    add_exudyn_options(p, revolutions=12)
+    add_json_csv(p)
+    p.set_defaults(func=cmd_growth)
+
+    p = sub.add_parser(
+        "chart",
+        help="stability chart: critical speeds against the fictitious parameter e (the paper's Fig. 6)",
+        formatter_class=Formatter,
+        epilog="example:\n  fourbar chart case2 --e-steps 51 --out results/case2",
+    )
+    add_case(p)
+    add_stability_model(p)
+    p.add_argument("--e-steps", type=checked("e-steps", int, 1), default=101, help="values of e from 0 to 1")
+    p.add_argument(
+        "--speed-range",
+        metavar="LO:HI",
+        help="speed window (in --units; default from w1/12 to 2.5 w_m: order 24 of the first mode to "
+        "beyond order 1 of the highest)",
+    )
+    add_units(p)
+    p.add_argument("--harmonics", type=checked("harmonics", int, 1), default=33, help="N2, harmonics in the solution")
+    p.add_argument("--out", type=Path, metavar="DIR", help="output folder (default results/NAME)")
+    p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+    p.set_defaults(func=cmd_chart)
+
+
+def add_exudyn_options(p, revolutions: int) -> None:
+    from .args import add_executor
+
+    p.add_argument(
+        "--elements-per-link",
+        type=checked("elements-per-link", int, 1),
+        help="ANCF elements per flexible link (Exudyn only; default 8)",
+    )
+    p.add_argument(
+        "--revolutions",
+        type=checked("revolutions", int, 1),
+        help=f"measured crank revolutions per Exudyn run (Exudyn only; default {revolutions}, stable speeds "
+        "extend to 40)",
+    )
+    add_executor(p)
+    p.add_argument(
+        "--results",
+        type=Path,
+        metavar="FILE.jsonl",
+        help="Exudyn only: append each speed's result as it finishes; a rerun reuses the records whose "
+        "mechanism and settings are identical",
+    )
+
+
+def stability_inputs(args):
+    from fem_core.assembly import ReducedSystem
+
+    mech = load_case(args)
+    return mech, ReducedSystem(mech, given(args, "element", DEFAULT_ELEMENT))
+
+
+def euler_warning(mech, speeds_rad_s, units: str) -> None:
+    """A warning line where speeds exceed the one at which the coupler's peak rigid-body
+    compression reaches its Euler load: beyond it the small-deflection theory is doubtful."""
+    from fem_core.stability.diagnostics import axial_force_margin
+
+    margin = axial_force_margin(mech)
+    top = float(np.max(speeds_rad_s)) if np.size(speeds_rad_s) else 0.0
+    if np.isfinite(margin.euler_speed) and top > margin.euler_speed:
+        u = UNITS[units]
+        note(
+            f"warning: above {margin.euler_speed * u:.4g} {units} the coupler's peak rigid-body compression exceeds "
+            "its Euler load; the linear theory's verdicts there are doubtful (see `fourbar validity`)"
+        )
+
+
+# ------------------------------------------------------------------------------ critical-speeds
+def cmd_critical_speeds(args) -> int:
+    from compare import paper
+    from fem_core.stability.analysis import stability_analysis
+    from fem_core.stability.diagnostics import axial_force_margin, mathieu_parameters
+    from fem_core.stability.scan import ScanSettings
+
+    mech, system = stability_inputs(args)
+    writable_file(args.csv, "csv")
+    window = speed_window(args)
+    scan = ScanSettings(resolution=args.scan_resolution / 100.0)
+    with Progress(f"{mech.name}: Floquet scan") as bar:
+        analysis = stability_analysis(
+            system,
+            args.modes,
+            args.nfft,
+            args.harmonics,
+            args.coef_harmonics,
+            args.derivative,
+            args.axial_force_scale,
+            speed_range=window,
+            scan=scan,
+            progress=bar.start,
+        )
+    inside = (lambda w: True) if window is None else (lambda w: window[0] <= w <= window[1])
+    crit = analysis.critical
+    ranges, gaps = analysis.unstable_ranges, analysis.stable_gaps
+    margin = axial_force_margin(mech)
+    out = {
+        "case": mech.name,
+        "settings": {**analysis.settings, "lagrangian_defect": analysis.modal.lagrangian_defect},
+        "checked": analysis.describe_check(),
+        "critical_speeds_rad_s": {
+            "2pi": [float(w) for w in crit.period_2pi if inside(w)],
+            "4pi": [float(w) for w in crit.period_4pi if inside(w)],
+        },
+        "unstable_ranges": [iv.as_dict() for iv in ranges],
+        "stable_gaps": [iv.as_dict() for iv in gaps],
+    }
+    probe = np.array([40.0, 60.0, 90.0, 120.0, 200.0, 465.0])
+    a, q = mathieu_parameters(analysis.modal, probe)
+    out["diagnostics"] = {
+        "coupler_peak_compression_per_w2_N_s2": margin.peak_compression_per_w2,
+        "coupler_euler_load_N": margin.euler_load,
+        "coupler_euler_speed_rad_s": margin.euler_speed,
+        "mathieu_mode1": [
+            {"speed_rad_s": float(w), "a": float(ai), "q": float(qi)} for w, ai, qi in zip(probe, a, q, strict=True)
+        ],
+    }
+    if mech.name == "case2" and window is None and mech == _builtin("case2"):
+        out["paper_table5"] = paper.table5_comparison(analysis)
+    if mech.name == "case4" and window is None and mech == _builtin("case4"):
+        out["paper_table7"] = paper.table7_comparison(analysis)
+    u = UNITS[args.units]
+    write_csv(args.csv, [_band_row(iv, u, args.units) for iv in analysis.intervals])
+    if args.json:
+        print_json(out)
+        return 0
+    print(
+        f"{system.describe()}; {args.modes} modes, N_FFT {args.nfft}, N2 = {args.harmonics}, "
+        f"N1 = {args.coef_harmonics}, axial-force scale {args.axial_force_scale:g}"
+    )
+    n_comb = len(analysis.combination_ranges)
+    print(
+        f"critical speeds: {len(out['critical_speeds_rad_s']['2pi'])} of period 2 pi, "
+        f"{len(out['critical_speeds_rad_s']['4pi'])} of period 4 pi; {len(ranges)} unstable ranges "
+        f"({n_comb} found by the Floquet scan only), {len(gaps)} stable gaps"
+    )
+    print(f"checked: {analysis.describe_check()}")
+    print(f"\nUnstable ranges ({args.units}):")
+    print_table(
+        [
+            ("order", "d", 5),
+            ("lower", ".4f", 11),
+            ("upper", ".4f", 11),
+            ("bounds", "s", 25),
+            ("type", "s", 11),
+            ("width", ".4g", 10),
+            ("link", "s", 8),
+            ("max|mu|", ".6g", 10),
+            ("growth/rev", ".3g", 10),
+        ],
+        [_range_row(iv, u) for iv in ranges],
+    )
+    if "paper_table5" in out:
+        _print_table5(out["paper_table5"])
+    if "paper_table7" in out:
+        _print_table7(out["paper_table7"])
+    d = out["diagnostics"]
+    print(
+        f"\nCoupler: peak rigid-body compression {d['coupler_peak_compression_per_w2_N_s2']:.5g} N s^2 x w2^2, "
+        f"Euler load {d['coupler_euler_load_N']:.4g} N, reached at w2 = {d['coupler_euler_speed_rad_s'] * u:.1f} "
+        f"{args.units}"
+    )
+    print("one-mode Mathieu parameters (first tongue near a = 1; a < 0 means buckled):")
+    print(
+        "  " + ", ".join(f"w2 = {m['speed_rad_s']:g}: a = {m['a']:.3g}, q = {m['q']:.3g}" for m in d["mathieu_mode1"])
+    )
+    if ranges:
+        euler_warning(mech, [iv.lower for iv in ranges], args.units)
+    return 0
+
+
+def _builtin(name: str):
+    from fem_core.mechanism import load_mechanism
+
+    return load_mechanism(name)
+
+
+def _range_row(iv, u: float) -> dict:
+    upper = "unbounded" if iv.upper is None else iv.upper * u
+    return {
+        "order": iv.order,
+        "lower": iv.lower * u,
+        "upper": upper,
+        "bounds": f"{iv.lower_period}/{iv.upper_period}",
+        "type": iv.kind,
+        "width": None if iv.upper is None else iv.width * u,
+        "link": iv.predominant_link,
+        "max|mu|": iv.max_multiplier,
+        "growth/rev": float(np.log(iv.max_multiplier)),
+    }
+
+
+def _band_row(iv, u: float, units: str) -> dict:
+    tag = units.replace("/", "_")
+    return {
+        "state": "unstable" if iv.unstable else "stable",
+        "type": iv.kind,
+        f"lower_{tag}": iv.lower * u,
+        f"upper_{tag}": None if iv.upper is None else iv.upper * u,
+        "lower_bound": iv.lower_period,
+        "upper_bound": iv.upper_period,
+        "order": iv.order,
+        "predominant_link": iv.predominant_link,
+        "max_multiplier": iv.max_multiplier,
+        f"peak_{tag}": iv.peak_speed * u,
+        f"scanned_to_{tag}": None if iv.scanned_to is None else iv.scanned_to * u,
+    }
+
+
+def _print_table5(t5) -> None:
+    print(
+        f"\nTable 5 (case 2): all 20 values matched within {t5['max_diff_paper_percent']:.2f} % (paper) and "
+        f"{t5['max_diff_cleghorn_percent']:.3f} % (Cleghorn et al.)"
+    )
+    print(f"{'paper':>9} {'Cleghorn':>9} {'ours':>10} {'period':>6} {'order':>5} {'d paper %':>9} {'d Clegh. %':>10}")
+    for r in t5["rows"]:
+        print(
+            f"{r['paper_rad_s']:9.4f} {r['cleghorn_rad_s']:9.4f} {r['ours_rad_s']:10.5f} {r['period']:>6} "
+            f"{r['order']:5d} {r['diff_paper_percent']:9.3f} {r['diff_cleghorn_percent']:10.3f}"
+        )
+    counts = {}
+    for o in t5["others_in_window"]:
+        counts[o["period"]] = counts.get(o["period"], 0) + 1
+    detail = ", ".join(f"{k} of period {p}" for p, k in sorted(counts.items()))
+    print(f"also in that window, not in the table: {len(t5['others_in_window'])} critical speeds ({detail})")
+
+
+def _print_table7(t7) -> None:
+    print("\nTable 7 (case 4), the paper's unstable ranges and our Floquet multiplier at their midpoints:")
+    print(f"{'order':>5} {'paper lower':>11} {'paper upper':>11} {'our max|mu|':>12} {'our nearest bounds':>24}")
+    for r in t7["ranges"]:
+        hi = "unbounded" if r["paper_upper_rad_s"] is None else f"{r['paper_upper_rad_s']:11.3f}"
+        near_hi = fmt(r["our_nearest_to_upper_rad_s"], ".3f")
+        print(
+            f"{r['order']:5d} {r['paper_lower_rad_s']:11.3f} {hi:>11} {r['our_multiplier_at_paper_midpoint']:12.5g} "
+            f"{r['our_nearest_to_lower_rad_s']:11.3f} / {near_hi:>10}"
+        )
+    print("the paper's stable gaps, as our Floquet analysis sees them:")
+    for g in t7["stable_gaps"]:
+        lo, hi = g["paper_stable_gap_rad_s"]
+        print(
+            f"  {lo:8.3f} - {hi:8.3f} rad/s: {100 * g['fraction_unstable_ours']:5.1f} % unstable, "
+            f"max|mu| {g['max_multiplier_ours']:.4g}"
+        )
+
+
+# ------------------------------------------------------------------------------ growth
+def cmd_growth(args) -> int:
+    if args.method == "exudyn":
+        from .exudyn import growth_exudyn
+
+        return growth_exudyn(args)
+    from fem_core.modal import modal_model
+    from fem_core.stability import Floquet
+    from fem_core.stability.nodal import NodalFloquet
+
+    refuse_unused(args, EXUDYN_ONLY, f"by --method {args.method} (Exudyn options)")
+    mech, system = stability_inputs(args)
+    writable_file(args.csv, "csv")
+    speeds = sampled_speeds(args, default_count=11)
+    if args.method == "floquet-modal":
+        modal = modal_model(system, args.modes, args.nfft, args.derivative, args.axial_force_scale)
+        result = Floquet().stability(modal.periodic_system(args.coef_harmonics), speeds, damping=args.damping)
+    else:
+        result = NodalFloquet(system, args.axial_force_scale, damping=args.damping).stability(speeds)
+    u = UNITS[args.units]
+    rows = [
+        {
+            f"speed_{args.units.replace('/', '_')}": float(w * u),
+            "growth_rate_per_s": float(g),
+            "growth_per_revolution": float(r),
+            "max_multiplier": float(m),
+            "verdict": "stable" if st else "unstable",
+        }
+        for w, g, r, m, st in zip(
+            speeds,
+            result.growth_rate_per_s,
+            result.growth_per_revolution,
+            result.max_multiplier,
+            result.stable,
+            strict=True,
+        )
+    ]
+    write_csv(args.csv, rows)
+    if args.json:
+        print_json(
+            {
+                "case": mech.name,
+                "method": args.method,
+                "speeds_rad_s": speeds.tolist(),
+                "growth_rate_per_s": result.growth_rate_per_s.tolist(),
+                "growth_per_revolution": result.growth_per_revolution.tolist(),
+                "max_multiplier": result.max_multiplier.tolist(),
+                "stable": result.stable.tolist(),
+            }
+        )
+        euler_warning(mech, speeds, args.units)
+        return 0
+    print(f"{system.describe()}; method {args.method}")
+    key = f"speed_{args.units.replace('/', '_')}"
+    print_table(
+        [
+            (key, ".4f", 14),
+            ("growth_rate_per_s", ".5g", 18),
+            ("growth_per_revolution", ".4g", 22),
+            ("max_multiplier", ".6g", 14),
+            ("verdict", "s", 9),
+        ],
+        rows,
+    )
+    euler_warning(mech, speeds, args.units)
+    return 0
+
+
+# ------------------------------------------------------------------------------ chart
+def cmd_chart(args) -> int:
+    from compare import plots
+    from fem_core.modal import modal_model
+    from fem_core.stability import PeriodicSystem
+    from fem_core.stability.chart import default_window, stability_chart
+
+    mech, system = stability_inputs(args)
+    out_dir = case_output_dir(args, mech)
+    modal = modal_model(system, args.modes, args.nfft, args.derivative, args.axial_force_scale)
+    periodic = PeriodicSystem(modal.lam, modal.c, modal.p, args.coef_harmonics)
+    window = speed_window(args) or default_window(modal.lam)
+    e_values = np.linspace(0.0, 1.0, args.e_steps) if args.e_steps > 1 else np.array([1.0])
+    with Progress(f"{mech.name}: chart", unit="e") as bar:
+        chart = stability_chart(periodic, window, e_values, args.harmonics, progress=bar.start(e_values.size))
+    crit_csv = write_csv(
+        out_dir / "chart_critical.csv",
+        [{"e": e, "speed_rad_s": w, "period": p} for e, w, p in chart.rows_critical()],
+    )
+    iv_csv = write_csv(
+        out_dir / "chart_intervals.csv",
+        [
+            {"e": e, "lower_rad_s": lo, "upper_rad_s": hi, "max_multiplier": m, "state": st}
+            for e, lo, hi, m, st in chart.rows_intervals()
+        ],
+    )
+    png = plots.stability_chart(chart, out_dir / "chart.png", f"{mech.name}: stability chart ({args.modes} modes)")
+    summary = {
+        "case": mech.name,
+        "e_steps": int(e_values.size),
+        "speed_range_rad_s": list(window),
+        "checked": "each interval at e judged by the Floquet multiplier at its midpoint (a chart, not a scan: "
+        "use critical-speeds for the scanned ranges at e = 1)",
+        "files": {"critical_csv": str(crit_csv), "intervals_csv": str(iv_csv), "figure_png": str(png)},
+    }
+    if args.json:
+        print_json(summary)
+        return 0
+    u = UNITS[args.units]
+    print(
+        f"stability chart of {mech.name}, {e_values.size} values of e, {window[0] * u:.4g} to {window[1] * u:.4g} "
+        f"{args.units}"
+    )
+    print(f"checked: {summary['checked']}")
+    print(f"wrote {crit_csv}, {iv_csv}, {png}")
+    return 0
