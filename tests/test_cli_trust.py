@@ -1,0 +1,148 @@
+"""The command line explains itself and refuses what it would ignore (issue 9, sections 2-4):
+help with defaults and examples, --version, options that do nothing refused, CSV beside JSON,
+`fourbar modes`, the Euler-load warning, Ctrl-C."""
+
+import csv
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from compare.cli import build_parser, main
+from compare.cli.reference import END, START, reference_text
+
+STEEL = "tests/data/steel.toml"
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run(argv, capsys):
+    try:
+        rc = main(argv)
+    except SystemExit as exc:
+        rc = exc.code
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def subcommands():
+    parser = build_parser()
+    action = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
+    return action.choices
+
+
+def test_version(capsys):
+    rc, out, _ = run(["--version"], capsys)
+    assert rc == 0 and out.startswith("fourbar ") and out.split()[1][0].isdigit()
+
+
+@pytest.mark.parametrize("name", sorted(subcommands()))
+def test_every_command_has_examples_and_states_its_defaults(name):
+    sub = subcommands()[name]
+    text = sub.format_help()
+    assert "example" in text, name
+    assert "``" not in text and ":func:" not in text and "_REGISTRY" not in text
+    for action in sub._actions:
+        if action.option_strings and action.default not in (None, False, "==SUPPRESS==") and action.help:
+            assert "default" in (sub._get_formatter()._get_help_string(action) or ""), (name, action.dest)
+
+
+def test_the_readme_cli_reference_is_the_parser_s():
+    text = (ROOT / "README.md").read_text()
+    block = text.split(START, 1)[1].split(END, 1)[0].strip()
+    assert block == reference_text().strip()
+
+
+@pytest.mark.parametrize(
+    "argv, expected",
+    [
+        (["frequencies", STEEL, "--engine", "exudyn", "--mesh", "2,4,4"], "--mesh: not used by --engine exudyn"),
+        (["frequencies", STEEL, "--engine", "exudyn", "--element", "hermite-2node"], "--element: not used"),
+        (["frequencies", STEEL, "--elements-per-link", "4"], "--elements-per-link: not used by --engine fem_core"),
+        (["growth", STEEL, "--speeds", "100", "--results", "x.jsonl"], "--results: not used by --method floquet"),
+        (["growth", STEEL, "--speeds", "100", "--revolutions", "5", "--workers", "2"], "--revolutions, --workers"),
+        (["growth", STEEL, "--speeds", "100", "--elements-per-link", "4"], "--elements-per-link: not used"),
+        (["growth", STEEL, "--speeds", "100", "--method", "exudyn", "--modes", "4"], "--modes: not used by --method"),
+    ],
+)
+def test_an_option_that_would_be_ignored_is_refused(argv, expected, capsys):
+    rc, _, err = run(argv, capsys)
+    assert rc == 2 and expected in err and err.startswith(f"fourbar {argv[0]}: error:")
+    assert err.count("\n") == 1
+
+
+def test_critical_speeds_csv_holds_the_json_bands(tmp_path, capsys):
+    path = tmp_path / "bands.csv"
+    rc, out, _ = run(["critical-speeds", STEEL, "--speed-range", "320:340", "--json", "--csv", str(path)], capsys)
+    data = json.loads(out)
+    rows = list(csv.DictReader(path.open()))
+    assert rc == 0 and len(rows) == len(data["unstable_ranges"]) + len(data["stable_gaps"])
+    combination = [r for r in rows if r["type"] == "combination"]
+    assert len(combination) == 1 and combination[0]["state"] == "unstable"
+    assert float(combination[0]["lower_rad_s"]) == pytest.approx(332.741, abs=2e-3)
+    assert "scanned by Floquet at 0.05 % of speed" in data["checked"]
+
+
+def test_growth_in_rpm_and_csv_agree_with_rad_s(tmp_path, capsys):
+    path = tmp_path / "growth.csv"
+    rc, out, _ = run(["growth", STEEL, "--speeds", "3184.7", "--units", "rpm", "--json", "--csv", str(path)], capsys)
+    data = json.loads(out)
+    assert rc == 0 and data["speeds_rad_s"][0] == pytest.approx(3184.7 * 2 * math.pi / 60)
+    row = next(csv.DictReader(path.open()))
+    assert float(row["speed_rpm"]) == pytest.approx(3184.7)
+    assert float(row["growth_per_revolution"]) == pytest.approx(data["growth_per_revolution"][0], rel=1e-9)
+
+
+def test_modes_writes_shapes_whose_frequencies_exudyn_confirms(tmp_path, capsys):
+    rc, out, _ = run(["modes", STEEL, "--phi2", "30", "--modes", "2", "--out", str(tmp_path), "--json"], capsys)
+    data = json.loads(out)
+    assert rc == 0 and Path(data["files"]["figure_png"]).read_bytes()[:4] == b"\x89PNG"
+    rows = list(csv.DictReader(open(data["files"]["csv"])))
+    crank = [r for r in rows if r["mode"] == "1" and r["link"] == "crank"]
+    # undeformed crank from O12 to O23 at 30 degrees
+    end = np.array([float(crank[-1]["x_m"]), float(crank[-1]["y_m"])])
+    np.testing.assert_allclose(end, 0.10 * np.array([math.cos(math.pi / 6), math.sin(math.pi / 6)]), atol=1e-12)
+    from exudyn_models.frequencies import exudyn_frequencies
+    from fem_core.mechanism import load_mechanism
+
+    exu = exudyn_frequencies(load_mechanism(STEEL), [math.pi / 6], 2, 8)[0]
+    np.testing.assert_allclose(data["frequencies_hz"], exu, rtol=2e-3)  # mesh 2/4/4 against 8 ANCF elements
+
+
+def test_a_speed_beyond_the_coupler_euler_load_is_warned_about(capsys):
+    rc, out, err = run(["growth", STEEL, "--speeds", "300", "--json"], capsys)
+    assert rc == 0 and "warning: above 265.4 rad/s" in err
+    # the threshold: the Euler load pi^2 E I / L^2 of the 4 x 20 mm, 0.35 m coupler (1719 N)
+    euler = math.pi**2 * 200e9 * 0.02 * 4e-3**3 / 12 / 0.35**2
+    assert euler == pytest.approx(1719.0, abs=1.0)
+    rc, _, err = run(["growth", STEEL, "--speeds", "200", "--json"], capsys)
+    assert rc == 0 and "warning" not in err
+
+
+def test_ctrl_c_stops_the_sweep_keeps_what_is_written_and_exits_130(tmp_path):
+    results = tmp_path / "sweep.jsonl"
+    cmd = [sys.executable, "-m", "compare.cli", "growth", STEEL, "--method", "exudyn"]
+    cmd += ["--speed-range", "240:260:6", "--revolutions", "4", "--workers", "2", "--results", str(results)]
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen(
+        cmd, cwd=ROOT, stderr=subprocess.PIPE, stdout=subprocess.PIPE, start_new_session=True, env=env
+    )
+    deadline = time.time() + 240
+    while time.time() < deadline and not (results.exists() and results.read_text().count("\n") >= 1):
+        time.sleep(0.2)
+    written = results.read_text().count("\n") if results.exists() else 0
+    os.killpg(proc.pid, signal.SIGINT)  # what a terminal does on Ctrl-C: the whole group
+    t0 = time.time()
+    _, err = proc.communicate(timeout=60)
+    stopped_in = time.time() - t0
+    err = err.decode()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "interrupted; results written so far are kept in" in err
+    assert stopped_in < 15  # not waiting for the remaining Exudyn runs
+    assert written >= 1 and results.read_text().count("\n") >= written
