@@ -24,6 +24,7 @@ from scipy.optimize import linear_sum_assignment
 from . import fourier
 from .assembly import ReducedSystem
 from .errors import FourbarInputError, ModeTrackingError
+from .threads import single_threaded_blas
 
 METHODS = ("substructure", "dense")
 
@@ -57,6 +58,7 @@ def dense_solve(system: ReducedSystem, phi2, n_modes: int):
     return omega, modes
 
 
+@single_threaded_blas
 def natural_frequencies(system: ReducedSystem, phi2, n_modes: int = 10, method: str = "dense"):
     """Natural circular frequencies (rad/s) and mass-normalised modes at crank angles ``phi2``.
 
@@ -117,6 +119,7 @@ class EigenSweep:
         return fourier.harmonics(self.frequencies_hz, n_orders)
 
 
+@single_threaded_blas
 def eigen_sweep(
     system: ReducedSystem, n_fft: int = 1024, n_modes: int = 10, spare_modes: int = 4, method: str = "substructure"
 ) -> EigenSweep:

@@ -32,6 +32,7 @@ from .assembly import ReducedSystem
 from .eigen import EigenSweep, eigen_sweep
 from .forces import force_analysis
 from .mechanism import LINK_NAMES
+from .threads import single_threaded_blas
 
 
 @dataclass(frozen=True)
@@ -172,6 +173,7 @@ def enforce_lagrangian(c: np.ndarray, p: np.ndarray):
     return skew_c, sym_p + 0.5 * dc
 
 
+@single_threaded_blas
 def modal_model(
     system: ReducedSystem,
     n_modes: int = 2,

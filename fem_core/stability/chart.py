@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..threads import single_threaded_blas
 from .floquet import Floquet
 from .harmonic_balance import HarmonicBalance
 from .periodic import PeriodicSystem
@@ -79,6 +80,7 @@ def default_window(lam: np.ndarray) -> tuple[float, float]:
     return float(means[0]) / 12.0, 2.5 * float(means[-1])
 
 
+@single_threaded_blas
 def stability_chart(
     system: PeriodicSystem,
     speed_range,

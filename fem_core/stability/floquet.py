@@ -39,6 +39,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import FourbarInputError
+from ..threads import single_threaded_blas
 from .periodic import PeriodicSystem
 from .results import CriticalSpeeds, StabilityResult, stability_tolerance
 
@@ -113,6 +114,7 @@ class Floquet:
         return np.minimum(steps, self.max_steps)
 
     # ------------------------------------------------------------------ monodromy
+    @single_threaded_blas
     def monodromy(
         self, system: PeriodicSystem, speeds, e: float = 1.0, n_steps=None, rtol=None, damping: float = 0.0
     ) -> np.ndarray:

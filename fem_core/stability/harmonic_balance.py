@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..threads import single_threaded_blas
 from .periodic import PeriodicSystem
 from .results import CriticalSpeeds, StabilityResult, stability_tolerance
 
@@ -173,6 +174,7 @@ class HarmonicBalance:
         weights = weights / weights.sum(axis=1, keepdims=True)
         return orders, weights
 
+    @single_threaded_blas
     def critical_speeds(self, system: PeriodicSystem, e: float = 1.0) -> CriticalSpeeds:
         """Critical speeds (rad/s) of both periods that pass the convergence filter."""
         out = {}

@@ -33,6 +33,7 @@ import scipy.linalg
 from ..assembly import ReducedSystem
 from ..errors import FourbarInputError
 from ..modal import reduced_motion_matrices
+from ..threads import single_threaded_blas
 from .floquet import _GAUSS3, _commutator
 from .results import STABILITY_TOLERANCE, StabilityResult
 
@@ -99,6 +100,7 @@ class NodalFloquet:
             damp_part[:, n:, n:] = -k_minv
         return fixed, stiff_part, damp_part
 
+    @single_threaded_blas
     def monodromy(self, speed: float, n_steps: int | None = None) -> np.ndarray:
         """Monodromy matrix (2n, 2n) at crank speed ``speed`` (rad/s)."""
         n_steps = n_steps or self.steps(speed)
