@@ -2,12 +2,19 @@
 
 Timings on a shared machine are noisy: compare ratios measured in one run, not absolute
 seconds across runs. Each benchmark builds its model outside the timed region.
+
+Every fem_core figure is timed under both BLAS settings in the same run (issue "Speed on a
+shared machine"): single-threaded, what the entry points apply by default
+(:mod:`fem_core.threads`), and BLAS's own default thread count (the limit lifted with
+``blas_threads(None)``). The two alternate repeat by repeat after one untimed warm-up run, so
+that both see the same load; ``ratio`` is default / single-threaded (above 1: the limit helps).
 """
 
 from __future__ import annotations
 
 import statistics
 import time
+import timeit
 
 import numpy as np
 
@@ -18,6 +25,10 @@ from fem_core.modal import modal_model
 from fem_core.stability import Floquet
 from fem_core.stability.analysis import stability_analysis
 from fem_core.stability.chart import default_window, stability_chart
+from fem_core.threads import blas_threads, current_blas_threads, single_threaded_blas
+
+#: the two settings: label -> limit passed to blas_threads (None: BLAS's own default)
+SETTINGS = {"single": 1, "default": None}
 
 
 def _median_time(func, repeats: int) -> float:
@@ -27,6 +38,46 @@ def _median_time(func, repeats: int) -> float:
         func()
         times.append(time.perf_counter() - t0)
     return statistics.median(times)
+
+
+def _timed(func) -> float:
+    t0 = time.perf_counter()
+    func()
+    return time.perf_counter() - t0
+
+
+def _median_times_both(func, repeats: int, scale: float = 1.0) -> dict[str, float]:
+    """Median seconds (times ``scale``) of ``func`` under each BLAS setting, alternating."""
+    with blas_threads(1):
+        func()  # warm-up, untimed (first-call costs and caches stay out of both columns)
+    times = {label: [] for label in SETTINGS}
+    for _ in range(repeats):
+        for label, limit in SETTINGS.items():
+            with blas_threads(limit):
+                times[label].append(_timed(func))
+    out = {label: scale * statistics.median(t) for label, t in times.items()}
+    out["ratio"] = out["default"] / out["single"]
+    return out
+
+
+def blas_thread_counts() -> dict[str, int]:
+    """BLAS threads inside an entry point under each setting (max over the loaded libraries)."""
+    counts = {}
+    for label, limit in SETTINGS.items():
+        with blas_threads(limit), single_threaded_blas:
+            counts[label] = max(current_blas_threads(), default=0)
+    return counts
+
+
+def limit_overhead_us(number: int = 2000) -> float:
+    """Microseconds to enter and leave the outermost single_threaded_blas once."""
+
+    def enter():
+        with single_threaded_blas:
+            pass
+
+    with blas_threads(1):
+        return 1e6 * timeit.timeit(enter, number=number) / number
 
 
 #: Exudyn benchmark speeds: case 1 inside its unstable range around 119.5 rad/s (217 steps per
@@ -65,7 +116,9 @@ def exudyn_benchmarks(revolutions: int = 4) -> dict[str, float]:
     return out
 
 
-def run_benchmarks(repeats: int = 5, exudyn: bool = True) -> dict[str, float]:
+def run_benchmarks(repeats: int = 5, exudyn: bool = True) -> dict[str, object]:
+    """Figures: ``blas_threads`` (threads in each setting), each fem_core figure as
+    {"single", "default", "ratio"}, the limit's entry cost, and the Exudyn figures (one value)."""
     case1 = load_mechanism("case1")
     mesh2 = ReducedSystem(case1.with_mesh((2, 4, 4)))
     mesh3 = ReducedSystem(case1.with_mesh((10, 10, 10)))
@@ -76,19 +129,41 @@ def run_benchmarks(repeats: int = 5, exudyn: bool = True) -> dict[str, float]:
     speeds = np.linspace(30.0, 300.0, 50)
     floquet = Floquet()
     few = max(1, repeats // 2)
-    figures = {
-        "eigen_sweep_mesh2_s": _median_time(lambda: eigen_sweep(mesh2, 1024, 10), repeats),
-        "eigen_sweep_mesh3_s": _median_time(lambda: eigen_sweep(mesh3, 1024, 10), few),
-        # whole pipeline: sweep, derivatives, FFT, HB both periods with the filter, Floquet
-        # classification of every interval
-        "critical_speeds_case3_s": _median_time(lambda: stability_analysis(case3), few),
-        "chart_case2_s": _median_time(
-            lambda: stability_chart(periodic2, default_window(periodic2.lam), np.linspace(0, 1, 101)), few
-        ),
-        "floquet_2mode_per_speed_ms": 1e3
-        * _median_time(lambda: floquet.monodromy(periodic2, speeds), few)
-        / speeds.size,
-    }
+    figures: dict[str, object] = {"blas_threads": blas_thread_counts()}
+    figures.update(
+        {
+            "eigen_sweep_mesh2_s": _median_times_both(lambda: eigen_sweep(mesh2, 1024, 10), repeats),
+            "eigen_sweep_mesh3_s": _median_times_both(lambda: eigen_sweep(mesh3, 1024, 10), few),
+            # whole pipeline: sweep, derivatives, FFT, HB both periods with the filter, Floquet
+            # classification of every interval
+            "critical_speeds_case3_s": _median_times_both(lambda: stability_analysis(case3), few),
+            "chart_case2_s": _median_times_both(
+                lambda: stability_chart(periodic2, default_window(periodic2.lam), np.linspace(0, 1, 101)), few
+            ),
+            "floquet_2mode_per_speed_ms": _median_times_both(
+                lambda: floquet.monodromy(periodic2, speeds), few, scale=1e3 / speeds.size
+            ),
+            "blas_limit_enter_exit_us": limit_overhead_us(),
+        }
+    )
     if exudyn:
         figures.update(exudyn_benchmarks())
     return figures
+
+
+def format_benchmarks(figures: dict[str, object]) -> str:
+    """The figures as text: both BLAS settings side by side with their ratio."""
+    threads = figures.get("blas_threads", {})
+    lines = [
+        f"BLAS threads: {threads.get('single', '?')} (single) against {threads.get('default', '?')} (default); "
+        "ratio = default / single",
+        f"{'figure':32s} {'single':>10s} {'default':>10s} {'ratio':>7s}",
+    ]
+    for key, value in figures.items():
+        if key == "blas_threads":
+            continue
+        if isinstance(value, dict):
+            lines.append(f"{key:32s} {value['single']:10.4f} {value['default']:10.4f} {value['ratio']:7.2f}")
+        else:
+            lines.append(f"{key:32s} {value:10.4f}")
+    return "\n".join(lines)

@@ -787,14 +787,13 @@ def _write_csv(path: Path, header, rows):
 
 
 def cmd_bench(args) -> int:
-    from compare.bench import run_benchmarks
+    from compare.bench import format_benchmarks, run_benchmarks
 
     figures = run_benchmarks(repeats=args.repeats, exudyn=not args.no_exudyn)
     if args.json:
         print(json.dumps(figures))
     else:
-        for key, value in figures.items():
-            print(f"{key:32s} {value:10.4f}")
+        print(format_benchmarks(figures))
     return 0
 
 
