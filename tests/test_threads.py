@@ -141,3 +141,20 @@ def test_environment_variable_sets_or_lifts_the_limit(monkeypatch, two_threads):
         with threads.single_threaded_blas:
             assert blas_threads_now() == {2}
     assert threads.configured_limit() == 1
+
+
+def test_bench_prints_both_settings_side_by_side():
+    from compare.bench import format_benchmarks
+
+    text = format_benchmarks(
+        {
+            "blas_threads": {"single": 1, "default": 2},
+            "eigen_sweep_mesh3_s": {"single": 0.25, "default": 1.0, "ratio": 4.0},
+            "blas_limit_enter_exit_us": 25.0,
+        }
+    )
+    lines = text.splitlines()
+    assert lines[0].startswith("BLAS threads: 1 (single) against 2 (default)")
+    assert lines[1].split() == ["figure", "single", "default", "ratio"]
+    assert lines[2].split() == ["eigen_sweep_mesh3_s", "0.2500", "1.0000", "4.00"]
+    assert lines[3].split() == ["blas_limit_enter_exit_us", "25.0000"]
