@@ -159,12 +159,11 @@ def cmd_regress(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from compare.bench import run_benchmarks
+    from compare.bench import format_benchmarks, run_benchmarks
 
     figures = run_benchmarks(repeats=args.repeats, exudyn=not args.no_exudyn)
     if args.json:
         print_json(figures)
         return 0
-    for key, value in figures.items():
-        print(f"{key:32s} {value:10.4f}")
+    print(format_benchmarks(figures))
     return 0
