@@ -1,6 +1,8 @@
 """`fourbar report --quick` end to end (about three minutes on two cores): every file it refers
 to exists, every check passes, and the numbers in the summary are the ones computed."""
 
+import contextlib
+import io
 import json
 import re
 
@@ -12,8 +14,25 @@ from compare.cli import main
 @pytest.fixture(scope="module")
 def quick_report(tmp_path_factory):
     out = tmp_path_factory.mktemp("report")
-    rc = main(["report", "--quick", "--out", str(out), "--workers", "2"])
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        rc = main(["report", "--quick", "--out", str(out), "--workers", "2", "--json"])
+    quick_report.printed = printed.getvalue()
     return rc, out
+
+
+def test_report_json_prints_the_summary_it_wrote(quick_report):
+    _, out = quick_report
+    assert quick_report.printed.count("\n") == 1
+    assert json.loads(quick_report.printed) == json.loads((out / "summary.json").read_text())
+
+
+def test_quick_report_scans_every_interval_and_lists_combination_bands(quick_report):
+    _, out = quick_report
+    text = (out / "report.md").read_text()
+    assert "every interval scanned by Floquet at 0.05 % of speed" in text
+    header = (out / "critical_speeds_case3.csv").read_text().splitlines()[0].split(",")
+    assert {"state", "type", "max_multiplier_scanned", "peak_rad_s"} <= set(header)
 
 
 def test_quick_report_runs_and_every_check_passes(quick_report):
