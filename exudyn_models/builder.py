@@ -136,6 +136,29 @@ class FourBarModel:
         """The fixed time step, which the pre-step hook needs to evaluate loads at t + h."""
         self.step_size = float(h)
 
+    def residual_roundoff(self) -> float:
+        """Round-off level (N) of the ODE2 residual's L2 norm, below which no Newton iteration
+        can bring it: eps sqrt(sum over the flexible links' nodes, all copies, of
+        (EA / l_e * max(R, l_e))^2), l_e the element length and R a bound on the node's distance
+        from the origin O12 at any crank angle (x on the crank, L2 + x on the coupler, L1 + x on
+        the rocker). An ANCF cable's axial force comes from differences of absolute nodal
+        coordinates of size R over an element of length l_e, so it carries an error of EA eps R
+        / l_e. Measured floors of the residual (full Newton, stalled) are 0.3 to 0.6 times this
+        (case 1, case 4, tests/data/steel.toml at 4 to 16 elements per link): it grows with the
+        axial stiffness and with the mesh as n^1.5, not with the time step."""
+        mech = self.mechanism
+        offset = {"crank": 0.0, "coupler": mech.crank.length, "rocker": mech.ground_length}
+        total = 0.0
+        for links in self.links:
+            for name, h in links.items():
+                if h.rigid:
+                    continue
+                link = getattr(mech, name)
+                le = link.length / len(h.elements)
+                radius = np.maximum(offset[name] + h.node_x(), le)
+                total += float(np.sum((link.axial_stiffness / le * radius) ** 2))
+        return float(np.finfo(float).eps * math.sqrt(total))
+
 
 def _rotation_matrix(angle: float) -> np.ndarray:
     c, s = math.cos(angle), math.sin(angle)

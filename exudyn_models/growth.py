@@ -61,6 +61,16 @@ NOMINAL_DRIFT = 1e-4
 #: Numerical damping of the time integration (generalized-alpha spectral radius; 1 = none).
 SPECTRAL_RADIUS = 0.95
 
+#: Absolute Newton tolerance (N, L2 norm of the residual), unless the model's round-off floor
+#: (:meth:`~exudyn_models.builder.FourBarModel.residual_roundoff`) times ROUNDOFF_MARGIN is
+#: larger: with 8 elements per link the floor of tests/data/steel.toml's 8 x 20 mm steel crank
+#: (EA = 32 MN) is 1 to 2.3e-7, so a fixed 1e-7 let Newton hunt at the floor until it gave up
+#: at the twelfth step of every ramp-up; case 1's floor is 3 to 8e-8, case 4's 4e-9 to 2e-8.
+#: ROUNDOFF_MARGIN = 2 is 2.4 times the largest floor measured on the steel crank-rocker, 2.9
+#: times on case 1 (which keeps 1e-7 up to 4 elements per link); case 4 keeps 1e-7 up to 16.
+NEWTON_TOLERANCE = 1e-7
+ROUNDOFF_MARGIN = 2.0
+
 #: Steps per period of the highest of the first MODES_RESOLVED constrained modes.
 STEPS_PER_PERIOD = 64
 MODES_RESOLVED = 3
@@ -190,10 +200,22 @@ def default_steps(mech: Mechanism, speed: float, elements_per_link: int = 8, phi
     return int(max(MIN_STEPS, math.ceil(STEPS_PER_PERIOD * omega / speed)))
 
 
+def newton_tolerance(model: FourBarModel) -> float:
+    """Absolute Newton tolerance for a model: NEWTON_TOLERANCE, or ROUNDOFF_MARGIN times the
+    round-off floor of its residual where that is larger (stiff links, fine meshes)."""
+    return max(NEWTON_TOLERANCE, ROUNDOFF_MARGIN * model.residual_roundoff())
+
+
 def simulation_settings(
-    h: float, start: float, end: float, spectral_radius: float = SPECTRAL_RADIUS, sample_period: float | None = None
+    h: float,
+    start: float,
+    end: float,
+    spectral_radius: float = SPECTRAL_RADIUS,
+    sample_period: float | None = None,
+    absolute_tolerance: float = NEWTON_TOLERANCE,
 ) -> exudyn.SimulationSettings:
-    """Fixed-step implicit integration from ``start`` to ``end`` with step ``h``."""
+    """Fixed-step implicit integration from ``start`` to ``end`` with step ``h``;
+    ``absolute_tolerance`` (N) for Newton, see :func:`newton_tolerance`."""
     ss = exudyn.SimulationSettings()
     ti = ss.timeIntegration
     ti.startTime, ti.endTime = start, end
@@ -216,9 +238,10 @@ def simulation_settings(
     # 0.59 ms per step on case 1 with two copies)
     newton.useModifiedNewton = True
     newton.modifiedNewtonJacUpdatePerStep = True
-    # The ANCF links' axial stiffness puts the residual's round-off near 1e-5 relative: an
-    # absolute tolerance scaled to the problem lets Newton stop there.
-    newton.absoluteTolerance = 1e-7
+    # The relative tolerance is out of reach (the residual's round-off floor is 1e-4 to 1e-3 of
+    # a step's initial residual): Newton stops on the absolute one, which must lie above that
+    # floor (newton_tolerance).
+    newton.absoluteTolerance = absolute_tolerance
     newton.relativeTolerance = 1e-7
     newton.maxIterations = 25  # a step after a restart can sit near the round-off floor for a while
     ss.solution.file.write = False
@@ -416,7 +439,11 @@ def run_growth(mech: Mechanism, speed: float, settings: RunSettings | None = Non
     omega_ref = float(modal_scales(mech, cfg.elements_per_link, cfg.phi2)[0])
     norm = _SeparationNorm(model, omega_ref)
     solve = functools.partial(
-        simulation_settings, h, spectral_radius=cfg.spectral_radius, sample_period=period / cfg.samples
+        simulation_settings,
+        h,
+        spectral_radius=cfg.spectral_radius,
+        sample_period=period / cfg.samples,
+        absolute_tolerance=newton_tolerance(model),
     )
     t = 0.0
     if cfg.linear_stability:
@@ -643,15 +670,43 @@ def _measure_quietly(recorder: _Recorder, run: GrowthRun) -> None:
         pass
 
 
+class SolverFailure(RuntimeError):
+    """Exudyn's time integration stopped; the message says where and why (Newton's state)."""
+
+
 def _solve(mbs, settings) -> None:
     """SolveDynamic without Exudyn's console banner on failure (the failure is reported by the
-    caller; a sweep's JSON output must stay clean)."""
+    caller; a sweep's JSON output must stay clean). A failure raises :class:`SolverFailure`
+    with the time, the step and the Newton residual against its tolerance (Exudyn's own
+    exception says only "SolveDynamic terminated")."""
     previous = exudyn.config.printToConsole
     exudyn.config.printToConsole = False
     try:
-        exudyn.SolveDynamic(mbs, settings, updateInitialValues=True, showHints=False, showCausingItems=False)
+        exudyn.SolveDynamic(
+            mbs, settings, updateInitialValues=True, storeSolver=True, showHints=False, showCausingItems=False
+        )
+    except Exception as exc:
+        raise SolverFailure(_failure_text(mbs, settings, exc)) from exc
     finally:
         exudyn.config.printToConsole = previous
+
+
+def _failure_text(mbs, settings, exc: Exception) -> str:
+    solver = mbs.sys.get("dynamicSolver")
+    if solver is None:
+        return _message(exc)
+    it, conv = solver.it, solver.conv
+    newton = settings.timeIntegration.newton
+    if conv.linearSolverFailed:
+        why = f"linear solver failed (equation {conv.linearSolverCausingRow})"
+    elif conv.newtonSolutionDiverged:
+        why = f"Newton diverged (residual {conv.residual:.3g} N)"
+    else:
+        why = (
+            f"Newton did not converge: residual {conv.residual:.3g} N after {it.newtonSteps} iterations, "
+            f"tolerance {newton.absoluteTolerance:.3g} N"
+        )
+    return f"{why} at t = {it.currentTime:.6g} s (step {it.currentStepIndex} of {it.numberOfSteps})"
 
 
 def _set_state(mbs, q, v) -> None:
