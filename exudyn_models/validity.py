@@ -8,9 +8,10 @@ measures the growth of small disturbances about that motion (Benettin, as in
 * the peak bending deflection of any link over its length (the distance of its nodes from the
   chord through its ends),
 * the peak axial compression of any link over its Euler load (with its end conditions),
-* whether the motion stays bounded: the run finishes without a solver failure and the
-  per-revolution peak deflection does not grow (last third of the revolutions at most
-  ``BOUNDED_GROWTH`` times the first third),
+* whether the motion stays bounded: the per-revolution peak deflection does not grow (last
+  third of the revolutions at most ``BOUNDED_GROWTH`` times the first third). A run that ends in
+  a solver failure has no such verdict: it is ``failed`` (``bounded`` and ``small`` are None,
+  ``status`` says what failed, where and why), never "unbounded";
 * the growth per revolution of small disturbances about the forced motion.
 
 The linear theory assumes small deflections about the rigid-body motion; where the forced
@@ -38,12 +39,17 @@ SMALL_DEFLECTION = 0.01
 
 @dataclass
 class ValidityPoint:
+    """The full model at one crank speed. ``status`` is "ok" or the reason of a failure
+    ("solver failure during ramp-up: Newton did not converge ... at t = ..."); a failed run
+    (:attr:`failed`) has ``bounded = small = None``: no physical verdict, and its peaks and
+    growth are only what was seen before the failure."""
+
     speed: float
     peak_deflection: float  # m
     peak_deflection_ratio: float  # over the link's length
     peak_compression_ratio: float  # axial compression over the Euler load
-    bounded: bool
-    small: bool  # bounded and peak deflection ratio <= SMALL_DEFLECTION
+    bounded: bool | None  # None: the run failed
+    small: bool | None  # bounded and peak deflection ratio <= SMALL_DEFLECTION; None: failed
     growth_per_revolution: float
     growth_uncertainty: float
     revolutions: int
@@ -51,8 +57,30 @@ class ValidityPoint:
     status: str
     wall_time: float
 
+    def __post_init__(self):
+        if self.failed and (self.bounded is not None or self.small is not None):
+            raise ValueError(f"a failed run ({self.status!r}) has no bounded / small verdict")
+        if not self.failed and (self.bounded is None or self.small is None):
+            raise ValueError("a run that did not fail needs its bounded and small verdicts")
+
+    @property
+    def failed(self) -> bool:
+        """True when the run did not finish (solver failure, non-finite state): see ``status``."""
+        return self.status != "ok"
+
+    @property
+    def verdict(self) -> str:
+        """ "failed", "unbounded", "large" (bounded, deflection above SMALL_DEFLECTION) or "small"."""
+        if self.failed:
+            return "failed"
+        if not self.bounded:
+            return "unbounded"
+        return "small" if self.small else "large"
+
     def as_dict(self) -> dict:
-        return asdict(self)
+        out = asdict(self)
+        out.update(failed=self.failed, verdict=self.verdict)
+        return out
 
 
 def validity_point(mech: Mechanism, speed: float, settings: RunSettings | None = None, **changes) -> ValidityPoint:
@@ -76,18 +104,22 @@ def validity_point(mech: Mechanism, speed: float, settings: RunSettings | None =
     peaks = np.asarray(run.deflection_per_revolution, dtype=float)
     third = max(1, peaks.size // 3)
     growing = peaks.size >= 3 and float(peaks[-third:].max()) > BOUNDED_GROWTH * float(peaks[:third].max())
-    bounded = (not run.failed) and peaks.size == revolutions and not growing
+    status = run.status
+    if not run.failed and peaks.size != revolutions:  # cannot happen: a run stops early only on a failure
+        status = f"run ended after {peaks.size} of {revolutions} revolutions"
+    failed = status != "ok"
+    bounded = None if failed else not growing
     return ValidityPoint(
         speed=speed,
         peak_deflection=run.peak_deflection,
         peak_deflection_ratio=run.peak_deflection_ratio,
         peak_compression_ratio=run.peak_compression_ratio,
-        bounded=bool(bounded),
-        small=bool(bounded and run.peak_deflection_ratio <= SMALL_DEFLECTION),
+        bounded=bounded,
+        small=None if failed else bool(bounded and run.peak_deflection_ratio <= SMALL_DEFLECTION),
         growth_per_revolution=run.growth_per_revolution,
         growth_uncertainty=run.growth_uncertainty,
         revolutions=run.revolutions,
         steps_per_revolution=run.steps_per_revolution,
-        status=run.status,
+        status=status,
         wall_time=run.wall_time,
     )
