@@ -1,0 +1,162 @@
+"""The full Exudyn model on a plain steel crank-rocker (tests/data/steel.toml), and failed runs
+reported as failed (issue 1.4: "No silent wrong answers").
+
+The 8 x 20 mm steel crank (EA = 32 MN) put the round-off floor of Newton's residual above the
+fixed 1e-7 N tolerance: every ramp-up failed at step 13 and was reported as ``bounded: False``.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import exudyn_models.growth as growth
+from exudyn_models.builder import Motion, build_fourbar
+from exudyn_models.validity import ValidityPoint, validity_point
+from fem_core.kinematics import kinematics
+from fem_core.mechanism import load_mechanism
+
+STEEL = Path(__file__).parent / "data" / "steel.toml"
+
+
+@pytest.fixture(scope="module")
+def steel():
+    return load_mechanism(STEEL)
+
+
+def quasi_static_peak_deflection(mech, speed: float, nodes: int = 9, samples: int = 16) -> float:
+    """Largest lateral deflection (m) of coupler and rocker from their chords at constant crank
+    speed, quasi-statically: each a simply supported Euler-Bernoulli beam under the d'Alembert
+    load -rhoA a_n(x) w2^2 of its rigid-body normal acceleration a_n(x) = a0 + a1 x (fem_core's
+    kinematics), at the nodes of an 8-element link and the 16 sampled crank angles. Closed form:
+    uniform load q0, w = q0 x (L^3 - 2 L x^2 + x^3) / (24 EI); triangular load qL x / L,
+    w = qL x (7 L^4 - 10 L^2 x^2 + 3 x^4) / (360 EI L)."""
+    phi2 = 2.0 * np.pi * np.arange(samples) / samples
+    kin = kinematics(mech, phi2)
+    peak = 0.0
+    for name in ("coupler", "rocker"):
+        link = getattr(mech, name)
+        length, ei = link.length, link.bending_stiffness
+        x = np.linspace(0.0, length, nodes)[None, :]
+        if name == "coupler":  # a_O23 = -L2 e2 w2^2 (crank at constant speed), plus alpha3 x
+            n3 = np.stack([-np.sin(kin.phi3), np.cos(kin.phi3)], axis=-1)
+            e2 = np.stack([np.cos(phi2), np.sin(phi2)], axis=-1)
+            a0, a1 = -mech.crank.length * np.sum(e2 * n3, axis=-1), kin.g3
+        else:  # pivoted at O41
+            a0, a1 = np.zeros_like(phi2), kin.g4
+        q0 = (-link.mass_per_length * a0 * speed**2)[:, None]
+        ql = (-link.mass_per_length * a1 * length * speed**2)[:, None]
+        w = q0 * x * (length**3 - 2.0 * length * x**2 + x**3) / (24.0 * ei)
+        w = w + ql * x * (7.0 * length**4 - 10.0 * length**2 * x**2 + 3.0 * x**4) / (360.0 * ei * length)
+        peak = max(peak, float(np.abs(w).max()))
+    return peak
+
+
+def test_steel_crank_rocker_at_5_rad_s_is_bounded_and_bends_like_quasi_static_beams(steel):
+    # Before the fix: "solver failure during ramp-up", deflection 3e-17 m, bounded False.
+    # 512 steps per revolution instead of the default 17565 keeps the test at a few seconds:
+    # the failure did not depend on the step (the residual's floor is the same at h/4 and 4h)
+    # and the quasi-static response does not need the third mode resolved (at 17565 steps and 8
+    # revolutions the full run gives the same peak to 1e-4 at 10 rad/s: 4.5519e-5 m against the
+    # closed form's 4.5542e-5 m).
+    point = validity_point(
+        steel, 5.0, steps_per_revolution=512, revolutions=3, ramp_revolutions=1.0, settle_revolutions=0.0
+    )
+    assert point.status == "ok" and not point.failed
+    assert point.bounded is True and point.small is True and point.verdict == "small"
+    assert point.revolutions == 3 and math.isfinite(point.growth_per_revolution)
+    # Tolerance 1 %: the quasi-static beams leave out the dynamic amplification of the forcing's
+    # harmonics k w2 by the first bending mode (470 rad/s: (k w2 / w1)^2 = 0.2 % at k = 4 and
+    # less for the lower, dominant harmonics), the axial force (compression below 1e-3 of the
+    # Euler load) and the vibration left by the ramp; measured: 3e-5 relative.
+    reference = quasi_static_peak_deflection(steel, 5.0)
+    assert reference == pytest.approx(1.1386e-5, rel=1e-3)  # the closed form itself, 11.4 um
+    assert point.peak_deflection == pytest.approx(reference, rel=1e-2)
+    assert point.peak_deflection_ratio == pytest.approx(reference / steel.coupler.length, rel=1e-2)
+
+
+def _stalled_residual(mech, elements_per_link: int = 8):
+    """(residual in N, model): where full Newton ends after 12 iterations on the first step of the
+    ramp-up with a tolerance far below round-off (two copies, as run_growth builds them)."""
+    speed = 5.0
+    period = 2.0 * math.pi / speed
+    model = build_fourbar(
+        growth.simulation_mechanism(mech),
+        0.0,
+        elements_per_link,
+        motion=Motion(speed=speed, ramp_time=3.0 * period),
+        copies=2,
+    )
+    zero = np.zeros(model.mbs.systemData.ODE2Size())
+    growth._set_state(model.mbs, zero, zero)
+    h = period / 17565
+    settings = growth.simulation_settings(h, 0.0, h, absolute_tolerance=1e-14)
+    settings.timeIntegration.newton.useModifiedNewton = False
+    settings.timeIntegration.newton.maxIterations = 12
+    with pytest.raises(growth.SolverFailure, match="Newton did not converge"):
+        growth._solve(model.mbs, settings)
+    return float(model.mbs.sys["dynamicSolver"].conv.residual), model
+
+
+def test_newton_tolerance_lies_above_the_measured_round_off_floor(steel):
+    # The floor of the 8-element steel model measured over 12 full-Newton iterations: 1.0 to
+    # 2.3e-7 N (the old fixed tolerance was 1e-7). The estimate residual_roundoff() is 2.70e-7;
+    # measured floors lie at 0.3 to 0.9 of it (steel, case 1, case 4, 4 to 16 elements), so
+    # [0.1, 1] of it is the band asserted, and the tolerance, twice the estimate, lies above.
+    floor, model = _stalled_residual(steel)
+    estimate = model.residual_roundoff()
+    assert estimate == pytest.approx(2.704e-7, rel=1e-3)
+    assert 0.1 * estimate < floor < estimate
+    assert growth.newton_tolerance(model) == pytest.approx(2.0 * estimate)
+    # case 4 (only the coupler flexible, aluminium) keeps the previous 1e-7
+    case4 = build_fourbar(growth.simulation_mechanism(load_mechanism("case4")), 0.0, 8, copies=2)
+    assert growth.newton_tolerance(case4) == growth.NEWTON_TOLERANCE == 1e-7
+
+
+def test_with_the_old_fixed_tolerance_the_steel_ramp_up_fails_and_says_so(steel, monkeypatch):
+    # The cause, reproduced: a tolerance of 1e-7 N below the floor. The run must come back as
+    # failed, with the Newton residual and where, and without a bounded / small verdict.
+    monkeypatch.setattr(growth, "ROUNDOFF_MARGIN", 0.0)
+    point = validity_point(
+        steel, 5.0, steps_per_revolution=512, revolutions=3, ramp_revolutions=1.0, settle_revolutions=0.0
+    )
+    assert point.failed and point.verdict == "failed"
+    assert point.bounded is None and point.small is None
+    assert point.status.startswith("solver failure during ramp-up: Newton did not converge: residual ")
+    assert "tolerance 1e-07 N at t = " in point.status
+    record = point.as_dict()
+    assert record["failed"] is True and record["bounded"] is None and record["small"] is None
+
+
+def test_an_absurd_step_count_is_reported_as_failed_not_unbounded(steel):
+    # 4 steps per revolution at 200 rad/s (h = 7.9 ms, 1.7 periods of the third mode): Newton
+    # cannot follow; the point is failed with its reason, never "bounded: False".
+    point = validity_point(
+        steel, 200.0, steps_per_revolution=4, revolutions=3, ramp_revolutions=1.0, settle_revolutions=0.0
+    )
+    assert point.failed and point.status.startswith("solver failure")
+    assert point.bounded is None and point.small is None
+    assert point.as_dict()["verdict"] == "failed"
+    assert point.steps_per_revolution == 4
+
+
+def test_a_validity_point_cannot_mix_a_failure_with_a_verdict():
+    fields = dict(
+        speed=5.0,
+        peak_deflection=0.0,
+        peak_deflection_ratio=0.0,
+        peak_compression_ratio=0.0,
+        growth_per_revolution=float("nan"),
+        growth_uncertainty=float("nan"),
+        revolutions=0,
+        steps_per_revolution=512,
+        wall_time=0.0,
+    )
+    with pytest.raises(ValueError, match="no bounded / small verdict"):
+        ValidityPoint(bounded=False, small=False, status="solver failure during ramp-up: x", **fields)
+    with pytest.raises(ValueError, match="needs its bounded and small verdicts"):
+        ValidityPoint(bounded=None, small=None, status="ok", **fields)
+    assert ValidityPoint(bounded=None, small=None, status="solver failure in revolution 2: x", **fields).failed
