@@ -677,7 +677,7 @@ class SolverFailure(RuntimeError):
 def _solve(mbs, settings) -> None:
     """SolveDynamic without Exudyn's console banner on failure (the failure is reported by the
     caller; a sweep's JSON output must stay clean). A failure raises :class:`SolverFailure`
-    with the time, the step and the Newton residual against its tolerance (Exudyn's own
+    with the time, the step size and the Newton residual against its tolerance (Exudyn's own
     exception says only "SolveDynamic terminated")."""
     previous = exudyn.config.printToConsole
     exudyn.config.printToConsole = False
@@ -706,7 +706,7 @@ def _failure_text(mbs, settings, exc: Exception) -> str:
             f"Newton did not converge: residual {conv.residual:.3g} N after {it.newtonSteps} iterations, "
             f"tolerance {newton.absoluteTolerance:.3g} N"
         )
-    return f"{why} at t = {it.currentTime:.6g} s (step {it.currentStepIndex} of {it.numberOfSteps})"
+    return f"{why} at t = {it.currentTime:.6g} s (step size {it.currentStepSize:.3g} s)"
 
 
 def _set_state(mbs, q, v) -> None:
