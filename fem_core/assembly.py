@@ -32,10 +32,18 @@ from .elements import (
     Section,
     get_element,
 )
+from .errors import IllConditionedError
 from .kinematics import kinematics
 from .mechanism import LINK_NAMES, Mechanism
 
 _RIGID = RigidLinkElement()
+
+#: Largest ratio of two flexible links' stiffness scales (the largest diagonal entry of each
+#: link's stiffness matrix) that the assembled stiffness resolves. The lowest frequencies lose
+#: about eps x ratio x (axial / bending stiffness) relatively: on the steel crank-rocker with a
+#: stiffer crank, 1e-9 at a ratio of 1.8e5, 1e-6 at 1.8e7, 3e-4 at 1.8e9 and all digits (0 Hz) at
+#: 1.8e14. The paper's 'nearly rigid' links (E = 68900 GPa, cases 2 and 4) give 2.5e3 - 3.6e3.
+STIFFNESS_RATIO_LIMIT = 1e8
 _J = np.array([[0.0, -1.0], [1.0, 0.0]])  # R(a) = cos a I + sin a J
 
 
@@ -129,6 +137,31 @@ class LinkModel:
         return self.matrices.mass
 
 
+def link_stiffness_scales(links) -> dict:
+    """The stiffness scale of each flexible link: the largest diagonal entry of its stiffness."""
+    return {lm.name: float(np.max(np.abs(np.diag(lm.matrices.stiffness)))) for lm in links if not lm.link.rigid}
+
+
+def check_stiffness_ratio(links, limit: float = STIFFNESS_RATIO_LIMIT) -> float:
+    """The ratio of the stiffest to the softest flexible link's stiffness scale, or an
+    IllConditionedError naming the stiff link and its Young's modulus when it exceeds ``limit``
+    (:data:`STIFFNESS_RATIO_LIMIT`)."""
+    scales = link_stiffness_scales(links)
+    if len(scales) < 2:
+        return 1.0
+    stiff = max(scales, key=scales.get)
+    soft = min(scales, key=scales.get)
+    ratio = scales[stiff] / scales[soft]
+    if not ratio <= limit:
+        link = next(lm.link for lm in links if lm.name == stiff)
+        raise IllConditionedError(
+            f"{stiff}.youngs_modulus = {link.youngs_modulus:g} Pa: the {stiff}'s stiffness exceeds the {soft}'s by "
+            f"{ratio:.1e} in the assembled stiffness matrix, beyond the {limit:.0e} that double precision resolves "
+            f"(the lowest frequencies would be lost in round-off); set rigid = true for the {stiff} instead"
+        )
+    return ratio
+
+
 class ReducedSystem:
     """The mechanism's elastic model in independent coordinates, for any crank angle.
 
@@ -166,6 +199,7 @@ class ReducedSystem:
             x = mech.coupler.length if carriers_o34 == "coupler" else mech.rocker.length
             masses[carriers_o34].append(PointMass(x, pm.coupler_rocker))
         self.links = tuple(LinkModel(name, getattr(mech, name), el, masses[name]) for name in LINK_NAMES)
+        check_stiffness_ratio(self.links)
         sizes = [lm.n_dof for lm in self.links]
         starts = np.concatenate([[0], np.cumsum(sizes)])
         self.n_full = int(starts[-1])

@@ -39,7 +39,7 @@ def dense_solve(system: ReducedSystem, phi2, n_modes: int):
     axial stiffness of the links, and far more the paper's E = 68900 GPa links, make ||T||
     huge, and the default then shifts the first frequency of case 2 by 1e-4 relative.
     """
-    phi2 = np.atleast_1d(np.asarray(phi2, dtype=float))
+    phi2 = check_angles(phi2)
     omega = np.empty((phi2.size, n_modes))
     modes = np.empty((phi2.size, system.n, n_modes))
     chunk = max(1, int(4e6 // (system.n * system.n)))  # bound the dense batch to ~32 MB
@@ -66,6 +66,7 @@ def natural_frequencies(system: ReducedSystem, phi2, n_modes: int = 10, method: 
     modes : (N, n, n_modes) with X^T M_r X = I
     """
     n_modes = _check_modes(system, n_modes)
+    phi2 = check_angles(phi2)
     if method == "dense":
         return dense_solve(system, phi2, n_modes)
     if method == "substructure":
@@ -73,6 +74,21 @@ def natural_frequencies(system: ReducedSystem, phi2, n_modes: int = 10, method: 
 
         return SubstructureSolver(system).solve(phi2, n_modes)
     raise FourbarInputError(f"method = {method!r}: one of {', '.join(METHODS)}")
+
+
+def check_angles(phi2, name: str = "phi2") -> np.ndarray:
+    """Crank angles (rad) as a 1-D float array, or a FourbarInputError naming the first that is
+    not a finite number."""
+    try:
+        phi2 = np.atleast_1d(np.asarray(phi2, dtype=float))
+    except (TypeError, ValueError):
+        raise FourbarInputError(f"{name} = {phi2!r}: must be numbers (crank angles, rad)") from None
+    if phi2.ndim != 1:
+        raise FourbarInputError(f"{name}: expected a list of crank angles, got shape {phi2.shape}")
+    bad = np.nonzero(~np.isfinite(phi2))[0]
+    if bad.size:
+        raise FourbarInputError(f"{name} = {float(phi2[bad[0]])!r}: must be a finite crank angle (rad)")
+    return phi2
 
 
 def _check_modes(system: ReducedSystem, n_modes: int) -> int:

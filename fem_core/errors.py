@@ -18,3 +18,14 @@ class ModeTrackingError(FourbarInputError):
     """The requested modes cannot be tracked as 2 pi-periodic functions over the crank cycle
     (a mode swaps label or returns with its sign flipped): a limit of the modal reduction that
     the user's choice of the number of modes runs into."""
+
+
+class IllConditionedError(MechanismError):
+    """A mechanism whose numbers double precision cannot resolve, e.g. one link so much stiffer
+    than the others that their stiffness is lost in round-off in the assembled matrices (the
+    remedy is ``rigid = true`` for that link)."""
+
+
+class ResourceLimitError(FourbarInputError):
+    """A computation whose estimated cost (memory, integration steps) exceeds a stated budget;
+    the message names the estimate and the budget (both overridable by a parameter)."""

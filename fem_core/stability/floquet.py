@@ -29,9 +29,17 @@ With stiffness-proportional damping (``damping`` beta > 0, a system with damping
 (f, f') form is used with the extra term -(beta / w) (damping_p, damping_c) in its second row;
 the multipliers then move inside the unit circle and the Hamiltonian structure is gone.
 
+Limits, refused rather than answered (:class:`~fem_core.errors.FourbarInputError`): the error of
+a revolution at N steps is about K (2 pi / N)^6 int_0^(2 pi) nu(phi)^7 dphi, nu the fastest phase
+rate sqrt(lam_max / w^2 + e p) + e c (:data:`ERROR_CONSTANT` K, fitted on the steel crank-rocker
+with a margin of 6), so at low speed the steps needed to converge grow like w^(-7/6);
+:meth:`Floquet.min_speed` is the speed below which they exceed ``max_steps`` and the adaptive
+integration refuses such speeds before integrating. An adaptation that reaches ``max_steps``
+without converging raises too, as do speeds that are not finite and positive or above
+:meth:`Floquet.max_speed` (where lam / w^2 is lost in round-off against the motion terms).
+
 Weak spots: the coefficients between samples come from their trigonometric interpolant, so they
-are only as good as the sampling; at very low speeds (large lam / w^2) the step count grows like
-1 / w.
+are only as good as the sampling.
 """
 
 from __future__ import annotations
@@ -50,6 +58,15 @@ _BATCH_NUMBERS = 2e6
 _CACHE_NUMBERS = 8e6
 
 
+#: K of the a-priori error model K h^6 int nu^7 dphi of the monodromy over a revolution (see the
+#: module docstring): measured 1e-4 .. 1.7e-3 on the steel crank-rocker (2 modes, 0.3 .. 10 rad/s,
+#: 2048 .. 262144 steps), taken 6 times the largest.
+ERROR_CONSTANT = 1e-2
+#: The adaptation counts a change that stops shrinking as converged (round-off reached) only
+#: below this many machine epsilons per step of the revolution.
+_ROUNDOFF_PER_STEP = 100.0
+
+
 def _power_of_two_below(limit: float, cap: int) -> int:
     """Largest power of two not above ``limit`` (at least 1, at most ``cap``)."""
     return int(min(cap, 2 ** max(0, int(np.floor(np.log2(max(limit, 1.0)))))))
@@ -62,6 +79,29 @@ def _check_damping(system: PeriodicSystem, damping) -> float:
     if damping and not system.has_damping:
         raise FourbarInputError("damping: the periodic system has no damping matrices (damping_c, damping_p)")
     return damping
+
+
+def _check_speeds(speeds) -> np.ndarray:
+    try:
+        speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
+    except (TypeError, ValueError):
+        raise FourbarInputError(f"speed = {speeds!r}: must be numbers (rad/s)") from None
+    bad = np.nonzero(~np.isfinite(speeds) | (speeds <= 0.0))[0]
+    if bad.size:
+        raise FourbarInputError(f"speed = {float(speeds[bad[0]])!r} rad/s: must be a finite positive number")
+    return speeds
+
+
+def _scales(system: PeriodicSystem):
+    """Largest eigenvalue of sym(lam) at each sample (N,), and max ||c||_2, max ||p||_2 (cached)."""
+    cached = system.__dict__.get("_floquet_scales")
+    if cached is None:
+        lam_top = np.linalg.eigvalsh(0.5 * (system.lam + np.swapaxes(system.lam, 1, 2)))[:, -1]
+        c_max = float(np.max(np.linalg.norm(system.c, ord=2, axis=(1, 2))))
+        p_max = float(np.max(np.linalg.norm(system.p, ord=2, axis=(1, 2))))
+        cached = (lam_top, c_max, p_max)
+        object.__setattr__(system, "_floquet_scales", cached)
+    return cached
 
 
 def _commutator(a, b):
@@ -102,15 +142,83 @@ class Floquet:
     # ------------------------------------------------------------------ step count
     def steps(self, system: PeriodicSystem, speeds, e: float = 1.0) -> np.ndarray:
         """First guess of the steps per revolution for each speed (powers of two)."""
-        speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
-        lam_max = np.max(np.linalg.eigvalsh(0.5 * (system.lam + np.swapaxes(system.lam, 1, 2))))
-        c_max = np.max(np.linalg.norm(system.c, ord=2, axis=(1, 2)))
-        p_max = np.max(np.linalg.norm(system.p, ord=2, axis=(1, 2)))
+        speeds = _check_speeds(speeds)
+        lam_top, c_max, p_max = _scales(system)
+        lam_max = np.max(lam_top)
         norm = np.sqrt(np.maximum(lam_max, 0.0) / speeds**2 + abs(e) * p_max) + abs(e) * c_max + 1.0
         need = np.maximum(2 * np.pi * norm / self.step_norm, 2 * np.pi * system.bandwidth)
         need = np.maximum(need, self.min_steps)
         steps = 2 ** np.ceil(np.log2(need)).astype(int)
         return np.minimum(steps, self.max_steps)
+
+    # ------------------------------------------------------------------ limits
+    def error_estimate(self, system: PeriodicSystem, speeds, e: float = 1.0, n_steps=None) -> np.ndarray:
+        """A-priori relative error of the monodromy matrix with ``n_steps`` steps per revolution
+        (default ``max_steps``): K (2 pi / N)^6 int nu^7 dphi (module docstring)."""
+        speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
+        n_steps = self.max_steps if n_steps is None else n_steps
+        lam_top, c_max, p_max = _scales(system)
+        e = abs(float(e))
+        nu = np.sqrt(np.maximum(lam_top, 0.0)[None, :] / speeds[:, None] ** 2 + e * p_max) + e * c_max
+        return ERROR_CONSTANT * (2.0 * np.pi / n_steps) ** 6 * 2.0 * np.pi * np.mean(nu**7, axis=1)
+
+    def min_speed(self, system: PeriodicSystem, e: float = 1.0, rtol=None) -> float:
+        """Lowest crank speed (rad/s) this integrator resolves for ``system`` within
+        ``max_steps`` steps per revolution: where :meth:`error_estimate` at ``max_steps`` equals
+        the accepted change 63 ``rtol`` (default ``self.rtol``). Cheap (no integration): the
+        adaptive :meth:`monodromy` refuses slower speeds with a FourbarInputError saying so."""
+        tol = float(self.rtol if rtol is None else np.min(rtol))
+        target = 63.0 * tol
+        lam_top, _, _ = _scales(system)
+        w_n = float(np.sqrt(max(np.max(lam_top), 0.0)))
+        if w_n == 0.0 or self.error_estimate(system, [w_n * 1e6], e)[0] > target:
+            return np.inf if w_n else 0.0
+        lo, hi = np.log(w_n * 1e-12), np.log(w_n * 1e6)
+        for _ in range(100):  # bisection in log w: the estimate falls with w
+            mid = 0.5 * (lo + hi)
+            if self.error_estimate(system, [np.exp(mid)], e)[0] > target:
+                lo = mid
+            else:
+                hi = mid
+            if hi - lo < 1e-10:
+                break
+        return float(np.exp(hi))
+
+    @staticmethod
+    def max_speed(system: PeriodicSystem, e: float = 1.0) -> float:
+        """Highest crank speed (rad/s) at which the stiffness term lam / w^2 of the lowest
+        eigenvalue still counts against the motion terms (e p, e c^2, 1) in double precision:
+        above it the equations no longer depend on w."""
+        lam_top, c_max, p_max = _scales(system)
+        lam_low = float(np.min(np.linalg.eigvalsh(0.5 * (system.lam + np.swapaxes(system.lam, 1, 2)))))
+        lam_ref = lam_low if lam_low > 0.0 else float(np.max(lam_top))
+        if lam_ref <= 0.0:
+            return np.inf
+        others = abs(float(e)) * (p_max + c_max**2) + 1.0
+        return float(np.sqrt(lam_ref / (np.finfo(float).eps * others)))
+
+    def check_speeds(self, system: PeriodicSystem, speeds, e: float = 1.0, rtol=None) -> np.ndarray:
+        """The speeds as an array, or a FourbarInputError for the first one that is not finite
+        and positive, below :meth:`min_speed` or above :meth:`max_speed`."""
+        speeds = _check_speeds(speeds)
+        e_max = float(np.max(np.abs(e)))
+        top = self.max_speed(system, e_max)
+        high = np.nonzero(speeds > top)[0]
+        if high.size:
+            raise FourbarInputError(
+                f"speed = {speeds[high[0]]:g} rad/s: above the highest speed the model resolves ({top:.3g} rad/s, "
+                "where the stiffness term lam / w^2 is lost in round-off)"
+            )
+        low = self.min_speed(system, e_max, rtol)
+        slow = np.nonzero(speeds < low)[0]
+        if slow.size:
+            raise FourbarInputError(
+                f"speed = {speeds[slow[0]]:g} rad/s: below the lowest speed Floquet resolves for this system with "
+                f"{system.n} modes ({low:.3g} rad/s at {self.max_steps} steps per revolution, rtol "
+                f"{float(self.rtol if rtol is None else np.min(rtol)):.0e}); at lower speeds the modes are a slowly "
+                "varying stable oscillator whose verdict this integration cannot support (raise max_steps to go lower)"
+            )
+        return speeds
 
     # ------------------------------------------------------------------ monodromy
     def monodromy(
@@ -123,15 +231,22 @@ class Floquet:
         default ``self.rtol``); ``self.last_steps`` records the steps used. A fixed
         ``n_steps`` skips the adaptation. ``damping``: beta (s) of stiffness-proportional
         material damping, used with the system's damping matrices.
+
+        Raises FourbarInputError for speeds the adaptive integration cannot resolve
+        (:meth:`check_speeds`: not finite, below :meth:`min_speed`, above :meth:`max_speed`)
+        and when the adaptation reaches ``max_steps`` without converging;
+        ``self.last_change`` records the last relative change of each monodromy matrix.
         """
         damping = _check_damping(system, damping)
-        speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
+        speeds = _check_speeds(speeds)
         tol = np.broadcast_to(np.asarray(self.rtol if rtol is None else rtol, dtype=float), speeds.shape)
         e = np.broadcast_to(np.asarray(e, dtype=float), speeds.shape)  # one value per speed allowed
         out = np.empty((speeds.size, 2 * system.n, 2 * system.n))
         if n_steps is not None:
             self.last_steps = np.full(speeds.size, int(n_steps))
+            self.last_change = np.full(speeds.size, np.nan)
             return self._batched(system, speeds, e, int(n_steps), damping)
+        self.check_speeds(system, speeds, e, tol)
         steps = self.steps(system, speeds, float(np.max(np.abs(e))))
         previous = np.full_like(out, np.nan)
         for count in np.unique(steps):
@@ -148,12 +263,27 @@ class Floquet:
             change = np.max(np.abs(out[pending] - previous[pending]), axis=(1, 2)) / scale
             # Converged, or round-off reached: a sixth-order method shrinks the change 64-fold
             # per doubling until round-off in the long product takes over.
-            stalled = change > 0.25 * last_change[pending]
-            done = (change <= 63.0 * tol[pending]) | stalled | (steps[pending] >= self.max_steps)
+            # Only a small change counts as round-off: a change that stops shrinking well above it
+            # means the steps do not resolve the motion yet.
+            roundoff = _ROUNDOFF_PER_STEP * np.finfo(float).eps * steps[pending]
+            stalled = (change > 0.25 * last_change[pending]) & (change <= roundoff)
+            converged = (change <= 63.0 * tol[pending]) | stalled
+            failed = ~converged & (steps[pending] >= self.max_steps)
+            if np.any(failed):
+                i = int(np.nonzero(failed)[0][0])
+                w = speeds[pending[i]]
+                raise FourbarInputError(
+                    f"speed = {w:g} rad/s: the Floquet integration did not converge within max_steps = "
+                    f"{self.max_steps} steps per revolution (monodromy change {change[i]:.1e}, accepted "
+                    f"{63.0 * tol[pending[i]]:.1e}); the lowest speed it resolves for this system with {system.n} "
+                    f"modes is estimated at {self.min_speed(system, float(np.max(np.abs(e))), tol[pending[i]]):.3g} "
+                    "rad/s (raise max_steps or rtol)"
+                )
             last_change[pending] = change
             previous[pending] = out[pending]
-            pending = pending[~done]
+            pending = pending[~converged]
         self.last_steps = steps
+        self.last_change = last_change
         return out
 
     def _batched(self, system, speeds, e, n_steps, damping=0.0):
