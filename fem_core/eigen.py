@@ -22,7 +22,7 @@ import scipy.linalg.lapack
 from scipy.optimize import linear_sum_assignment
 
 from . import fourier
-from .assembly import ReducedSystem
+from .assembly import ReducedSystem, _mesh_text, check_memory, sweep_memory_bytes
 from .errors import FourbarInputError, ModeTrackingError
 
 METHODS = ("substructure", "dense")
@@ -134,7 +134,12 @@ class EigenSweep:
 
 
 def eigen_sweep(
-    system: ReducedSystem, n_fft: int = 1024, n_modes: int = 10, spare_modes: int = 4, method: str = "substructure"
+    system: ReducedSystem,
+    n_fft: int = 1024,
+    n_modes: int = 10,
+    spare_modes: int = 4,
+    method: str = "substructure",
+    memory_limit: float | None = None,
 ) -> EigenSweep:
     """Modes at the ``n_fft`` configurations phi2_k = 2 pi k / n_fft, tracked by overlap.
 
@@ -144,11 +149,14 @@ def eigen_sweep(
     mechanism's deformed shapes; M is the constant block-diagonal link mass matrix).
 
     Raises ``ModeTrackingError`` if the tracked set does not close on itself after a full turn (the
-    modes would not be 2 pi-periodic).
+    modes would not be 2 pi-periodic), and a ResourceLimitError before solving when the estimated
+    memory (:func:`fem_core.assembly.sweep_memory_bytes`) exceeds ``memory_limit`` (bytes,
+    default :func:`fem_core.assembly.memory_limit`).
     """
     if isinstance(n_fft, bool) or not isinstance(n_fft, (int, np.integer)) or n_fft < 8:
         raise FourbarInputError(f"nfft = {n_fft!r}: must be a whole number of at least 8")
     n_modes = _check_modes(system, n_modes)
+    check_sweep_memory(system, n_fft, n_modes, spare_modes, memory_limit)
     n_solve = min(system.n, n_modes + spare_modes)
     phi2 = fourier.sample_angles(n_fft)
     if method == "substructure":
@@ -206,6 +214,16 @@ def eigen_sweep(
     modes = np.take_along_axis(modes, kept[:, None, :], axis=2)
     modes *= sign[:, None, :n_modes]
     return EigenSweep(phi2=phi2, omega=omega, modes=modes, min_overlap=min_overlap, system=system)
+
+
+def check_sweep_memory(system: ReducedSystem, n_fft: int, n_modes: int, spare_modes: int = 4, limit=None) -> float:
+    """The estimated memory (bytes) of a sweep, or a ResourceLimitError above ``limit``."""
+    return check_memory(
+        sweep_memory_bytes(system, n_fft, n_modes, spare_modes),
+        f"{_mesh_text(system.mechanism)} elements ({system.n_full} DOF), nfft = {n_fft}, modes = {n_modes}: "
+        "the eigen sweep",
+        limit,
+    )
 
 
 def _assignment(overlap: np.ndarray) -> np.ndarray:

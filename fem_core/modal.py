@@ -180,6 +180,7 @@ def modal_model(
     axial_force_scale: float = 1.0,
     sweep: EigenSweep | None = None,
     lagrangian: bool = True,
+    memory_limit: float | None = None,
 ) -> ModalModel:
     """Modal reduction of the mechanism onto its first ``n_modes`` tracked modes (eq. 30-32).
 
@@ -191,9 +192,11 @@ def modal_model(
     lagrangian : impose the exact identities C = -C^T, skew(P) = C'/2 on the numerical
         coefficients (see :func:`enforce_lagrangian`); the defect before is kept in
         ``lagrangian_defect``.
+    memory_limit : bytes for the sweep and reduction (default
+        :func:`fem_core.assembly.memory_limit`); above it a ResourceLimitError before solving.
     """
     if sweep is None:
-        sweep = eigen_sweep(system, n_fft, n_modes)
+        sweep = eigen_sweep(system, n_fft, n_modes, memory_limit=memory_limit)
     phi2 = sweep.phi2
     modes = sweep.modes[:, :, :n_modes]
     d1 = fourier.derivative(modes, 1, derivative)
