@@ -20,21 +20,49 @@ DOFs: T^T D (T q' + T' q) w / w^2 adds (beta / w) (K_r q' + T^T K T' q) to the e
 -(beta / w) [[0, 0], [K_T - K_r M^-1 N, K_r M^-1]] to the generator (K_T = T^T K T').
 
 Weak spot: the nodal system carries the links' axial and high bending modes, up to w_max of
-order 1e5 rad/s, so a revolution needs about 2 pi w_max / w steps of (2n x 2n) matrices: seconds
-per speed for a few tens of DOFs. Links with the paper's E = 68900 GPa make it far stiffer; use
-``rigid = true`` for such links (or the modal route).
+order 1e5 - 1e6 rad/s, so a revolution needs about 2 pi w_max / w steps of (2n x 2n) matrices.
+:meth:`NodalFloquet.cost` states it before integrating: steps per revolution, seconds (about
+:data:`SECONDS_PER_STEP` (2n)^3 per step, measured) and bytes; speeds whose steps exceed
+``max_steps`` or whose estimated time exceeds ``max_seconds`` are refused with a
+ResourceLimitError naming the estimate and the budget. Links with the paper's E = 68900 GPa make
+it far stiffer; use ``rigid = true`` for such links (or the modal route).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 
 from ..assembly import ReducedSystem
-from ..errors import FourbarInputError
+from ..errors import FourbarInputError, ResourceLimitError
 from ..modal import reduced_motion_matrices
-from .floquet import _GAUSS3, _commutator
+from .floquet import _GAUSS3, _check_speeds, _commutator
 from .results import STABILITY_TOLERANCE, StabilityResult
+
+#: Seconds per integration step per (2n)^3 (n independent DOFs): measured 2.6e-8 .. 6.3e-8 on
+#: the steel crank-rocker and case 1 (n = 60) and case 4 with rigid crank and rocker (n = 12).
+SECONDS_PER_STEP = 6e-8
+#: Numbers (float64) in one array of a chunk of steps: 2e6 (16 MB).
+_CHUNK_NUMBERS = 2e6
+
+
+@dataclass(frozen=True)
+class NodalCost:
+    """Estimated cost of one monodromy matrix of the nodal route."""
+
+    speed: float  # rad/s
+    steps: int  # per revolution
+    dofs: int  # independent DOFs n (the state has 2n)
+    seconds: float
+    bytes: float
+
+    def describe(self) -> str:
+        return (
+            f"{self.steps} steps per revolution x {self.dofs} DOF: about {self.seconds:.3g} s and "
+            f"{self.bytes / 2**20:.3g} MiB"
+        )
 
 
 class NodalFloquet:
@@ -44,7 +72,11 @@ class NodalFloquet:
     ----------
     step_norm : h w_max / w per step, the fastest mode's phase advance per step (2: the low
         modes' multipliers agree with step_norm 0.5 to 1e-10; the high modes stay symplectic)
-    chunk : steps processed at once (bounds memory)
+    chunk : steps processed at once (bounds memory; default: arrays of about 16 MB)
+    max_steps : budget of steps per revolution; slower speeds are refused (ResourceLimitError)
+    max_seconds : budget of estimated seconds per speed (None: no limit); above it refused
+    progress : False, True (a tqdm bar on stderr over the steps of all speeds) or a callable
+        ``progress(done_steps, total_steps)`` called after every chunk
     """
 
     name = "floquet-nodal"
@@ -54,8 +86,11 @@ class NodalFloquet:
         system: ReducedSystem,
         axial_force_scale: float = 1.0,
         step_norm: float = 2.0,
-        chunk: int = 256,
+        chunk: int | None = None,
         damping: float = 0.0,
+        max_steps: int = 1 << 15,
+        max_seconds: float | None = 600.0,
+        progress=False,
     ):
         if not np.isfinite(damping) or damping < 0.0:
             raise FourbarInputError(f"damping = {damping!r}: must be zero or positive (s)")
@@ -63,13 +98,71 @@ class NodalFloquet:
         self.system = system
         self.axial_force_scale = axial_force_scale
         self.step_norm = step_norm
-        self.chunk = chunk
+        n2 = 2 * system.n
+        self.chunk = int(chunk) if chunk else int(min(256, max(8, _CHUNK_NUMBERS // (3 * n2 * n2))))
+        self.max_steps = int(max_steps)
+        self.max_seconds = max_seconds
+        self.progress = progress
         k0, m0 = system.stiffness([0.0])[0], system.mass([0.0])[0]
-        self.w_max = float(np.sqrt(scipy.linalg.eigh(k0, m0, eigvals_only=True)[-1]))
+        eig = scipy.linalg.eigh(k0, m0, eigvals_only=True)
+        self.w_max = float(np.sqrt(eig[-1]))
+        self.w_min = float(np.sqrt(max(eig[0], 0.0)))
 
     def steps(self, speed: float) -> int:
+        """Steps per revolution at ``speed`` (a power of two, at least 256), not capped."""
+        (speed,) = _check_speeds([speed])
         need = 2 * np.pi * (self.w_max / speed) / self.step_norm
+        if not need < 2.0**62:
+            raise ResourceLimitError(
+                f"speed = {speed:g} rad/s: the nodal route would need {need:.3g} steps per revolution "
+                f"(budget max_steps = {self.max_steps})"
+            )
         return int(2 ** np.ceil(np.log2(max(need, 256))))
+
+    @property
+    def max_speed(self) -> float:
+        """Above this speed (rad/s) the lowest stiffness term K / w^2 is lost in round-off."""
+        return self.w_min / np.sqrt(np.finfo(float).eps) if self.w_min > 0.0 else np.inf
+
+    def min_speed(self) -> float:
+        """Lowest speed (rad/s) within the budgets ``max_steps`` and ``max_seconds``."""
+        n2 = 2 * self.system.n
+        steps = self.max_steps
+        if self.max_seconds is not None:
+            steps = min(steps, self.max_seconds / (SECONDS_PER_STEP * n2**3))
+        steps = 2 ** np.floor(np.log2(max(steps, 1.0)))  # the step count is a power of two
+        return float(2 * np.pi * self.w_max / (self.step_norm * steps))
+
+    def cost(self, speed: float, n_steps: int | None = None) -> NodalCost:
+        """Estimated steps, seconds and bytes of :meth:`monodromy` at ``speed``."""
+        steps = int(n_steps or self.steps(speed))
+        n2 = 2 * self.system.n
+        n_full = self.system.n_full
+        chunk = min(self.chunk, steps)
+        numbers = 12 * 3 * chunk * n2 * n2 + 3 * 3 * chunk * (n_full * n_full + 9 * self.system.n)
+        return NodalCost(float(speed), steps, self.system.n, steps * SECONDS_PER_STEP * n2**3, 8.0 * numbers)
+
+    def check(self, speed: float, n_steps: int | None = None) -> NodalCost:
+        """The cost at ``speed``, or a FourbarInputError (ResourceLimitError for the budgets)."""
+        (speed,) = _check_speeds([speed])
+        if speed > self.max_speed:
+            raise FourbarInputError(
+                f"speed = {speed:g} rad/s: above the highest speed the model resolves ({self.max_speed:.3g} rad/s, "
+                "where the stiffness term K / w^2 is lost in round-off)"
+            )
+        cost = self.cost(speed, n_steps)
+        over_steps = cost.steps > self.max_steps
+        over_time = self.max_seconds is not None and cost.seconds > self.max_seconds
+        if over_steps or over_time:
+            budget = f"max_steps = {self.max_steps}" + (
+                f", max_seconds = {self.max_seconds:g}" if self.max_seconds is not None else ""
+            )
+            raise ResourceLimitError(
+                f"speed = {speed:g} rad/s: the nodal Floquet route needs {cost.describe()}, above the budget "
+                f"({budget}; w_max = {self.w_max:.3g} rad/s); the lowest speed within it is {self.min_speed():.3g} "
+                "rad/s: use the modal route, rigid = true for stiff links, or raise the budget"
+            )
+        return cost
 
     def _generator_parts(self, phi):
         """A = A_fixed + (1 / w^2) A_stiff + (beta / w) A_damp at the angles ``phi``:
@@ -99,9 +192,11 @@ class NodalFloquet:
             damp_part[:, n:, n:] = -k_minv
         return fixed, stiff_part, damp_part
 
-    def monodromy(self, speed: float, n_steps: int | None = None) -> np.ndarray:
-        """Monodromy matrix (2n, 2n) at crank speed ``speed`` (rad/s)."""
-        n_steps = n_steps or self.steps(speed)
+    def monodromy(self, speed: float, n_steps: int | None = None, _report=None) -> np.ndarray:
+        """Monodromy matrix (2n, 2n) at crank speed ``speed`` (rad/s); refuses speeds beyond the
+        budgets (:meth:`check`) before integrating."""
+        n_steps = self.check(speed, n_steps).steps
+        report = _report if _report is not None else self._reporter(n_steps)
         h = 2.0 * np.pi / n_steps
         n2 = 2 * self.system.n
         total = np.eye(n2)
@@ -128,10 +223,37 @@ class NodalFloquet:
             steps = np.linalg.solve(even - odd, even + odd)
             for i in range(k):
                 total = steps[i] @ total
+            report(k)
+        if _report is None:
+            report(None)
         return total
 
+    def _reporter(self, total: int):
+        """A function report(k) advancing the progress by k steps (None: finished)."""
+        if not self.progress:
+            return lambda k: None
+        if callable(self.progress):
+            done = [0]
+
+            def call(k):
+                if k is not None:
+                    done[0] += k
+                    self.progress(done[0], total)
+
+            return call
+        import sys
+
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, unit="step", desc="floquet-nodal", file=sys.stderr)
+        return lambda k: bar.close() if k is None else bar.update(k)
+
     def stability(self, speeds, n_steps: int | None = None) -> StabilityResult:
-        speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
-        mult = np.array([np.linalg.eigvals(self.monodromy(w, n_steps)) for w in speeds])
+        """Multipliers at ``speeds``; every speed is checked against the budgets first."""
+        speeds = _check_speeds(speeds)
+        costs = [self.check(w, n_steps) for w in speeds]
+        report = self._reporter(sum(c.steps for c in costs))
+        mult = np.array([np.linalg.eigvals(self.monodromy(w, n_steps, _report=report)) for w in speeds])
+        report(None)
         tolerance = STABILITY_TOLERANCE if not self.damping else 1e-6
         return StabilityResult(speeds=speeds, multipliers=mult, e=1.0, method=self.name, tolerance=tolerance)
