@@ -243,6 +243,12 @@ class Floquet:
         e = np.broadcast_to(np.asarray(e, dtype=float), speeds.shape)  # one value per speed allowed
         out = np.empty((speeds.size, 2 * system.n, 2 * system.n))
         if n_steps is not None:
+            top = self.max_speed(system, float(np.max(np.abs(e))))
+            if np.any(speeds > top):
+                raise FourbarInputError(
+                    f"speed = {float(speeds[speeds > top][0]):g} rad/s: above the highest speed the model resolves "
+                    f"({top:.3g} rad/s, where the stiffness term lam / w^2 is lost in round-off)"
+                )
             self.last_steps = np.full(speeds.size, int(n_steps))
             self.last_change = np.full(speeds.size, np.nan)
             return self._batched(system, speeds, e, int(n_steps), damping)
