@@ -31,7 +31,7 @@ the multipliers then move inside the unit circle and the Hamiltonian structure i
 
 Limits, refused rather than answered (:class:`~fem_core.errors.FourbarInputError`): the error of
 a revolution at N steps is about K (2 pi / N)^6 int_0^(2 pi) nu(phi)^7 dphi, nu the fastest phase
-rate sqrt(lam_max / w^2 + e p) + e c (:data:`ERROR_CONSTANT` K, fitted on the steel crank-rocker
+rate sqrt(lam_max) / w (:data:`ERROR_CONSTANT` K, fitted on the steel crank-rocker and case 4
 with a margin of 6), so at low speed the steps needed to converge grow like w^(-7/6);
 :meth:`Floquet.min_speed` is the speed below which they exceed ``max_steps`` and the adaptive
 integration refuses such speeds before integrating. An adaptation that reaches ``max_steps``
@@ -60,7 +60,8 @@ _CACHE_NUMBERS = 8e6
 
 #: K of the a-priori error model K h^6 int nu^7 dphi of the monodromy over a revolution (see the
 #: module docstring): measured 1e-4 .. 1.7e-3 on the steel crank-rocker (2 modes, 0.3 .. 10 rad/s,
-#: 2048 .. 262144 steps), taken 6 times the largest.
+#: 2048 .. 262144 steps; 10 modes, 20 .. 80 rad/s) and case 4 (10 modes, 20 .. 80 rad/s), taken 6
+#: times the largest.
 ERROR_CONSTANT = 1e-2
 #: The adaptation counts a change that stops shrinking as converged (round-off reached) only
 #: below this many machine epsilons per step of the revolution.
@@ -154,12 +155,15 @@ class Floquet:
     # ------------------------------------------------------------------ limits
     def error_estimate(self, system: PeriodicSystem, speeds, e: float = 1.0, n_steps=None) -> np.ndarray:
         """A-priori relative error of the monodromy matrix with ``n_steps`` steps per revolution
-        (default ``max_steps``): K (2 pi / N)^6 int nu^7 dphi (module docstring)."""
+        (default ``max_steps``): K (2 pi / N)^6 int nu^7 dphi (module docstring). ``e`` is
+        accepted for symmetry with the other methods; the model does not depend on it."""
         speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
         n_steps = self.max_steps if n_steps is None else n_steps
-        lam_top, c_max, p_max = _scales(system)
-        e = abs(float(e))
-        nu = np.sqrt(np.maximum(lam_top, 0.0)[None, :] / speeds[:, None] ** 2 + e * p_max) + e * c_max
+        lam_top, _, _ = _scales(system)
+        # The stiffness term sets the phase rate at the low speeds this model is for; the motion
+        # terms (e c, e p) would make it far too pessimistic for stiff links (case 4: |p| = 7600)
+        # and are left to the adaptation and its convergence check.
+        nu = np.sqrt(np.maximum(lam_top, 0.0)[None, :]) / speeds[:, None]
         return ERROR_CONSTANT * (2.0 * np.pi / n_steps) ** 6 * 2.0 * np.pi * np.mean(nu**7, axis=1)
 
     def min_speed(self, system: PeriodicSystem, e: float = 1.0, rtol=None) -> float:
