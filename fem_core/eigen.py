@@ -22,7 +22,7 @@ import scipy.linalg.lapack
 from scipy.optimize import linear_sum_assignment
 
 from . import fourier
-from .assembly import ReducedSystem
+from .assembly import ReducedSystem, _mesh_text, check_memory, sweep_memory_bytes
 from .errors import FourbarInputError, ModeTrackingError
 from .threads import single_threaded_blas
 
@@ -40,7 +40,7 @@ def dense_solve(system: ReducedSystem, phi2, n_modes: int):
     axial stiffness of the links, and far more the paper's E = 68900 GPa links, make ||T||
     huge, and the default then shifts the first frequency of case 2 by 1e-4 relative.
     """
-    phi2 = np.atleast_1d(np.asarray(phi2, dtype=float))
+    phi2 = check_angles(phi2)
     omega = np.empty((phi2.size, n_modes))
     modes = np.empty((phi2.size, system.n, n_modes))
     chunk = max(1, int(4e6 // (system.n * system.n)))  # bound the dense batch to ~32 MB
@@ -68,6 +68,7 @@ def natural_frequencies(system: ReducedSystem, phi2, n_modes: int = 10, method: 
     modes : (N, n, n_modes) with X^T M_r X = I
     """
     n_modes = _check_modes(system, n_modes)
+    phi2 = check_angles(phi2)
     if method == "dense":
         return dense_solve(system, phi2, n_modes)
     if method == "substructure":
@@ -75,6 +76,21 @@ def natural_frequencies(system: ReducedSystem, phi2, n_modes: int = 10, method: 
 
         return SubstructureSolver(system).solve(phi2, n_modes)
     raise FourbarInputError(f"method = {method!r}: one of {', '.join(METHODS)}")
+
+
+def check_angles(phi2, name: str = "phi2") -> np.ndarray:
+    """Crank angles (rad) as a 1-D float array, or a FourbarInputError naming the first that is
+    not a finite number."""
+    try:
+        phi2 = np.atleast_1d(np.asarray(phi2, dtype=float))
+    except (TypeError, ValueError):
+        raise FourbarInputError(f"{name} = {phi2!r}: must be numbers (crank angles, rad)") from None
+    if phi2.ndim != 1:
+        raise FourbarInputError(f"{name}: expected a list of crank angles, got shape {phi2.shape}")
+    bad = np.nonzero(~np.isfinite(phi2))[0]
+    if bad.size:
+        raise FourbarInputError(f"{name} = {float(phi2[bad[0]])!r}: must be a finite crank angle (rad)")
+    return phi2
 
 
 def _check_modes(system: ReducedSystem, n_modes: int) -> int:
@@ -121,7 +137,12 @@ class EigenSweep:
 
 @single_threaded_blas
 def eigen_sweep(
-    system: ReducedSystem, n_fft: int = 1024, n_modes: int = 10, spare_modes: int = 4, method: str = "substructure"
+    system: ReducedSystem,
+    n_fft: int = 1024,
+    n_modes: int = 10,
+    spare_modes: int = 4,
+    method: str = "substructure",
+    memory_limit: float | None = None,
 ) -> EigenSweep:
     """Modes at the ``n_fft`` configurations phi2_k = 2 pi k / n_fft, tracked by overlap.
 
@@ -131,11 +152,14 @@ def eigen_sweep(
     mechanism's deformed shapes; M is the constant block-diagonal link mass matrix).
 
     Raises ``ModeTrackingError`` if the tracked set does not close on itself after a full turn (the
-    modes would not be 2 pi-periodic).
+    modes would not be 2 pi-periodic), and a ResourceLimitError before solving when the estimated
+    memory (:func:`fem_core.assembly.sweep_memory_bytes`) exceeds ``memory_limit`` (bytes,
+    default :func:`fem_core.assembly.memory_limit`).
     """
     if isinstance(n_fft, bool) or not isinstance(n_fft, (int, np.integer)) or n_fft < 8:
         raise FourbarInputError(f"nfft = {n_fft!r}: must be a whole number of at least 8")
     n_modes = _check_modes(system, n_modes)
+    check_sweep_memory(system, n_fft, n_modes, spare_modes, memory_limit)
     n_solve = min(system.n, n_modes + spare_modes)
     phi2 = fourier.sample_angles(n_fft)
     if method == "substructure":
@@ -193,6 +217,16 @@ def eigen_sweep(
     modes = np.take_along_axis(modes, kept[:, None, :], axis=2)
     modes *= sign[:, None, :n_modes]
     return EigenSweep(phi2=phi2, omega=omega, modes=modes, min_overlap=min_overlap, system=system)
+
+
+def check_sweep_memory(system: ReducedSystem, n_fft: int, n_modes: int, spare_modes: int = 4, limit=None) -> float:
+    """The estimated memory (bytes) of a sweep, or a ResourceLimitError above ``limit``."""
+    return check_memory(
+        sweep_memory_bytes(system, n_fft, n_modes, spare_modes),
+        f"{_mesh_text(system.mechanism)} elements ({system.n_full} DOF), nfft = {n_fft}, modes = {n_modes}: "
+        "the eigen sweep",
+        limit,
+    )
 
 
 def _assignment(overlap: np.ndarray) -> np.ndarray:
