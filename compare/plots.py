@@ -121,10 +121,12 @@ def growth_and_validity(data: dict, path: Path, title: str) -> Path:
     """Growth per revolution against crank speed: fem_core's Floquet curves (converged reference
     and the paper's 2 modes), its harmonic-balance unstable ranges shaded, Exudyn's
     linear-stability points with their convergence bars; below, the full Exudyn model's validity
-    map (peak deflection over link length, axial compression over Euler load, bounded or not).
+    map (peak deflection over link length, axial compression over Euler load, bounded, unbounded
+    or failed).
 
     ``data`` keys: speeds, reference, paper_method, ranges [(lo, hi)], exudyn [(w, g, spread)],
-    validity [(w, deflection_ratio, compression_ratio, bounded)], reference_label.
+    validity [(w, deflection_ratio, compression_ratio, bounded: 1, 0 or NaN for a failed run)],
+    reference_label.
     """
     fig, (ax, bx) = plt.subplots(2, 1, figsize=(7.0, 6.4), sharex=True, gridspec_kw={"height_ratios": [3, 2]})
     lo, hi = min(data["speeds"]), max(data["speeds"])
@@ -155,17 +157,18 @@ def growth_and_validity(data: dict, path: Path, title: str) -> Path:
     ax.set_title(title, fontsize=10)
     if data["validity"]:
         w, defl, comp, bounded = (np.array(c, dtype=float) for c in zip(*data["validity"], strict=True))
-        ok = bounded > 0.5
+        ok, failed = bounded > 0.5, np.isnan(bounded)
+        grown = ~ok & ~failed
         bx.semilogy(w, np.maximum(defl, 1e-9), "-", color="#d62728", lw=1.0)
         bx.semilogy(w[ok], np.maximum(defl[ok], 1e-9), "o", color="#d62728", ms=5, label="peak deflection / L, bounded")
+        bx.semilogy(w[grown], np.maximum(defl[grown], 1e-9), "x", color="#d62728", ms=7, mew=2, label="... unbounded")
         bx.semilogy(
-            w[~ok],
-            np.maximum(defl[~ok], 1e-9),
-            "x",
-            color="#d62728",
-            ms=7,
-            mew=2,
-            label="peak deflection / L, unbounded or failed",
+            w[failed],
+            np.maximum(defl[failed], 1e-9),
+            "^",
+            color="0.45",
+            ms=6,
+            label="... solver failed (no verdict; deflection before the failure)",
         )
         bx.semilogy(
             w, np.maximum(comp, 1e-9), "s-", color="#9467bd", ms=4, lw=1.0, label="peak compression / Euler load"

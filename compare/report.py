@@ -58,6 +58,15 @@ class Profile:
     chart_e_steps: int
     marker_angles: int  # Exudyn frequency markers over the cycle
 
+    def validity_settings(self) -> RunSettings:
+        """The full model's run settings, one place for the sweep and the record lookup."""
+        return RunSettings(
+            linear_stability=False,
+            revolutions=self.validity_revolutions,
+            max_revolutions=self.validity_revolutions,
+            transient=2,
+        )
+
 
 PROFILES = {
     "quick": Profile("quick", 2, 1, 0, 3, 4, 20, 26, 8),
@@ -659,7 +668,12 @@ class Report:
         items = []
         for name in (c for c in GROWTH_CASES if c in self.cases):
             mech, an = self.mechs[name], self.analyses[name]
-            chosen = crosscheck.select_speeds(an, prof.unstable_speeds, prof.stable_speeds)
+            chosen = crosscheck.select_speeds(
+                an,
+                prof.unstable_speeds,
+                prof.stable_speeds,
+                reference=lambda w, m=mech: crosscheck.reference_growth(m, w).growth_per_revolution,
+            )
             if name == "case4" and prof.paper_gap_speeds:
                 chosen += self._paper_gap_speeds(mech, prof.paper_gap_speeds)
             chosen.sort(key=lambda s: s.speed)
@@ -668,17 +682,12 @@ class Report:
             # order 8 and higher, narrow and weak) to past the fastest chosen speed
             w1 = float(np.mean(np.sqrt(an.modal.lam[:, 0, 0])))
             lo, hi = min(w1 / 4.0, 0.8 * min(values)), 1.1 * max(values)
-            curve = np.geomspace(lo, hi, prof.curve_speeds)
+            # the reference's Floquet curve only where its integration resolves the monodromy
+            curve = np.geomspace(max(lo, 1.02 * crosscheck.reference_min_speed(mech)), hi, prof.curve_speeds)
             valid = np.geomspace(lo, hi, prof.validity_speeds)
             plan[name] = {"chosen": chosen, "curve": curve, "validity": valid}
             items += [SpeedTask(mech, s.speed, RunSettings()) for s in chosen]
-            full = RunSettings(
-                linear_stability=False,
-                revolutions=prof.validity_revolutions,
-                max_revolutions=prof.validity_revolutions,
-                transient=2,
-            )
-            items += [SpeedTask(mech, float(w), full) for w in valid]
+            items += [SpeedTask(mech, float(w), prof.validity_settings()) for w in valid]
             items += self._curve_tasks(mech, self._floquet_speeds(plan[name]))
         if "case4" in self.cases:
             items += self._damping_items()
@@ -804,19 +813,13 @@ class Report:
             all_rows += rows
             vpoints = []
             for w in p["validity"]:
-                full = RunSettings(
-                    linear_stability=False,
-                    revolutions=self.profile.validity_revolutions,
-                    max_revolutions=self.profile.validity_revolutions,
-                    transient=2,
-                )
-                rec = by_task[key(SpeedTask(mech, float(w), full))]
+                rec = by_task[key(SpeedTask(mech, float(w), self.profile.validity_settings()))]
                 vpoints.append(
                     (
                         float(w),
                         _nan(rec.get("peak_deflection_ratio")),
                         _nan(rec.get("peak_compression_ratio")),
-                        float(bool(rec.get("bounded"))),
+                        _state_code(rec),
                     )
                 )
                 validity_rows.append(
@@ -956,10 +959,11 @@ class Report:
         )
         small = sum(1 for r in validity_rows if r[6])
         bounded = sum(1 for r in validity_rows if r[5])
+        failed = sum(1 for r in validity_rows if r[8] != "ok" or r[5] is None)
         self.check(
             "Full model: speeds with bounded motion below 1 % deflection (validity map)",
             "informational",
-            f"{small} of {len(validity_rows)} ({bounded} bounded)",
+            f"{small} of {len(validity_rows)} ({bounded} bounded, {failed} solver failures without a verdict)",
             None,
             "6",
             "info",
@@ -986,13 +990,13 @@ class Report:
             "the deflection runs away, the linear stability prediction is outside its range: near the wide "
             "resonances these mechanisms deflect by centimetres.",
             "",
-            "| case | speed (rad/s) | peak deflection (mm) | deflection / L | compression / Euler | bounded | status |",
+            "| case | speed (rad/s) | peak deflection (mm) | deflection / L | compression / Euler | state | status |",
             "|---|---:|---:|---:|---:|---|---|",
         ]
         for r in validity_rows:
             vmd.append(
                 f"| {r[0]} | {r[1]:.1f} | {1e3 * _nan(r[2]):.3g} | {_nan(r[3]):.4f} | {_nan(r[4]):.3g} | "
-                f"{r[5]} | {r[8]} |"
+                f"{_validity_state(r[5], r[8])} | {r[8]} |"
             )
         vmd.append("")
         self.sections.append(("6 Validity of the linear theory (full model)", "\n".join(vmd)))
@@ -1107,6 +1111,19 @@ def run_report(
     timings["sweep_and_growth_sections"] = time.perf_counter() - t1
     report.write(time.perf_counter() - t0)
     return report
+
+
+def _validity_state(bounded, status) -> str:
+    if status != "ok" or bounded is None:
+        return "failed (no verdict)"
+    return "bounded" if bounded else "unbounded"
+
+
+def _state_code(record: dict) -> float:
+    """1 bounded, 0 unbounded, NaN for a run that failed (no physical verdict)."""
+    if record.get("status") != "ok" or record.get("bounded") is None:
+        return float("nan")
+    return float(bool(record["bounded"]))
 
 
 def _nan(value) -> float:

@@ -70,7 +70,9 @@ def run_task(task: SpeedTask) -> dict:
             "peak_deflection_m": point.peak_deflection,
             "peak_deflection_ratio": point.peak_deflection_ratio,
             "peak_compression_ratio": point.peak_compression_ratio,
-            "bounded": point.bounded,
+            "failed": point.failed,
+            "verdict": point.verdict,
+            "bounded": point.bounded,  # None when the run failed: no physical verdict
             "small": point.small,
             "growth_per_revolution": point.growth_per_revolution,
             "growth_uncertainty": point.growth_uncertainty,

@@ -153,7 +153,8 @@ def test_a_sweep_records_solver_and_task_failures_and_goes_on(case4, monkeypatch
     assert [r["speed_rad_s"] for r in records] == [40.0, 77.0, 120.0]
     assert records[0]["status"] == "ok" and records[0]["bounded"]
     assert records[1]["status"].startswith("error: RuntimeError: injected failure")
-    assert records[2]["status"].startswith("solver failure") and not records[2]["bounded"]
+    assert records[2]["status"].startswith("solver failure") and records[2]["failed"]
+    assert records[2]["bounded"] is None and records[2]["verdict"] == "failed"  # no physical verdict
     assert records[2]["peak_deflection_ratio"] > 0.01  # the deflection seen before the failure
     assert len(read_results(path)) == 3
 
