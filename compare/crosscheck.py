@@ -71,8 +71,26 @@ def reference_system(mech: Mechanism):
 
 
 def reference_growth(mech: Mechanism, speeds, damping: float = 0.0):
-    """Floquet growth of the converged reference at ``speeds`` (rad/s): a StabilityResult."""
+    """Floquet growth of the converged reference at ``speeds`` (rad/s): a StabilityResult.
+    Speeds below :func:`reference_min_speed` are refused (FourbarInputError)."""
     return Floquet().stability(reference_system(mech), np.asarray(speeds, dtype=float), damping=damping)
+
+
+def reference_min_speed(mech: Mechanism) -> float:
+    """The lowest speed (rad/s) at which the reference's Floquet integration resolves the
+    monodromy within its step budget (10 modes: 34 to 57 rad/s for the paper's cases)."""
+    return Floquet().min_speed(reference_system(mech))
+
+
+def reference_growth_where_resolved(mech: Mechanism, speeds, damping: float = 0.0) -> np.ndarray:
+    """Growth per revolution of the reference at ``speeds``, NaN below its lowest resolved speed
+    (no verdict there rather than one the integration cannot support)."""
+    speeds = np.asarray(speeds, dtype=float)
+    out = np.full(speeds.shape, np.nan)
+    ok = speeds >= reference_min_speed(mech)
+    if np.any(ok):
+        out[ok] = reference_growth(mech, speeds[ok], damping).growth_per_revolution
+    return out
 
 
 # ---------------------------------------------------------------------------- frequencies
@@ -120,13 +138,25 @@ class SelectedSpeed:
 
 
 def select_speeds(
-    analysis: StabilityAnalysis, n_unstable: int = 5, n_stable: int = 3, lowest: float | None = None
+    analysis: StabilityAnalysis,
+    n_unstable: int = 5,
+    n_stable: int = 3,
+    lowest: float | None = None,
+    reference=None,
 ) -> list[SelectedSpeed]:
     """Crank speeds for the Exudyn cross-check, from fem_core's own stability analysis: the
     midpoints of the widest unstable ranges whose midpoint multiplier exceeds 1.1 (growth large
     enough to resolve) and of the widest stable gaps, all above ``lowest`` (default: a sixth of
     the mean first natural frequency; lower speeds need many steps per revolution in Exudyn).
-    An unbounded range is sampled 10 % above its lower bound."""
+    An unbounded range is sampled 10 % above its lower bound.
+
+    ``reference``: growth per revolution of the converged reference at given speeds (e.g.
+    ``lambda w: reference_growth(mech, w).growth_per_revolution``). With it, the stable gaps
+    whose midpoint the reference also finds stable come first, so that a stable sample tests a
+    stable verdict (a gap of the 2-mode setting can hold a weak tongue of a higher mode, growth
+    0.08 per revolution in case 1 at 107.2 rad/s, which an Exudyn run of the cross-check's
+    length does not resolve); the others follow in order of width.
+    """
     if lowest is None:
         lowest = float(np.mean(np.sqrt(analysis.modal.lam[:, 0, 0]))) / 6.0
     chosen = []
@@ -134,6 +164,10 @@ def select_speeds(
     unstable.sort(key=lambda iv: -(iv.width if iv.width is not None else 0.1 * iv.lower))
     stable = [iv for iv in analysis.stable_gaps if iv.upper is not None and iv.lower >= lowest]
     stable.sort(key=lambda iv: -iv.width)
+    if reference is not None and stable:
+        growth = np.asarray(reference([iv.midpoint for iv in stable]), dtype=float)
+        both = [iv for iv, g in zip(stable, growth, strict=True) if reference_verdict(g) == "stable"]
+        stable = both + [iv for iv in stable if not any(iv is b for b in both)]
     for kind, pool, count in (("unstable range", unstable, n_unstable), ("stable gap", stable, n_stable)):
         for iv in pool[:count]:
             speed = iv.midpoint if iv.upper is not None else 1.1 * iv.lower

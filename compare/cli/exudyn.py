@@ -7,6 +7,8 @@ exits with status 1.
 
 from __future__ import annotations
 
+import numpy as np
+
 from .args import (
     UNITS,
     Formatter,
@@ -150,17 +152,22 @@ def growth_exudyn(args) -> int:
 
 
 def cmd_validity(args) -> int:
-    from compare.crosscheck import REFERENCE_COEF_HARMONICS, REFERENCE_MODES, reference_growth
+    from compare.crosscheck import (
+        REFERENCE_COEF_HARMONICS,
+        REFERENCE_MODES,
+        reference_growth_where_resolved,
+        reference_verdict,
+    )
 
     mech = load_case(args)
     writable_file(args.results, "results")
     writable_file(args.csv, "csv")
     speeds = sampled_speeds(args, default_count=6)
     records, settings = exudyn_sweep(args, mech, speeds, False, f"{mech.name} Exudyn full model")
-    linear = reference_growth(mech, speeds, args.damping)
+    linear = reference_growth_where_resolved(mech, speeds, args.damping)
     u, tag = UNITS[args.units], args.units.replace("/", "_")
     rows = []
-    for r, g_lin, st in zip(records, linear.growth_per_revolution, linear.stable, strict=True):
+    for r, g_lin in zip(records, linear, strict=True):
         ok = r.get("status") == "ok"
         rows.append(
             {
@@ -172,7 +179,8 @@ def cmd_validity(args) -> int:
                 "small_deflection": r.get("small") if ok else None,
                 "growth_per_revolution": r.get("growth_per_revolution") if ok else None,
                 "fem_core_growth_per_revolution": float(g_lin),
-                "fem_core_verdict": "stable" if st else "unstable",
+                # below the reference's lowest resolved speed there is no linear verdict
+                "fem_core_verdict": reference_verdict(g_lin) if np.isfinite(g_lin) else "unresolved",
                 "status": r.get("status"),
             }
         )
@@ -196,8 +204,8 @@ def cmd_validity(args) -> int:
                 "status": get("status"),
                 "fem_core": {
                     "settings": {"modes": REFERENCE_MODES, "coef_harmonics": REFERENCE_COEF_HARMONICS},
-                    "growth_per_revolution": linear.growth_per_revolution.tolist(),
-                    "stable": linear.stable.tolist(),
+                    "growth_per_revolution": linear.tolist(),
+                    "verdict": get("fem_core_verdict"),
                 },
             }
         )
