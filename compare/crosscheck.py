@@ -166,7 +166,8 @@ def select_speeds(
     stable.sort(key=lambda iv: -iv.width)
     if reference is not None and stable:
         growth = np.asarray(reference([iv.midpoint for iv in stable]), dtype=float)
-        both = [iv for iv, g in zip(stable, growth, strict=True) if reference_verdict(g) == "stable"]
+        # NaN: below the reference's lowest resolved speed, so not verified stable
+        both = [iv for iv, g in zip(stable, growth, strict=True) if np.isfinite(g) and reference_verdict(g) == "stable"]
         stable = both + [iv for iv in stable if not any(iv is b for b in both)]
     for kind, pool, count in (("unstable range", unstable, n_unstable), ("stable gap", stable, n_stable)):
         for iv in pool[:count]:

@@ -668,22 +668,24 @@ class Report:
         items = []
         for name in (c for c in GROWTH_CASES if c in self.cases):
             mech, an = self.mechs[name], self.analyses[name]
+            w1 = float(np.mean(np.sqrt(an.modal.lam[:, 0, 0])))
+            resolved = 1.02 * crosscheck.reference_min_speed(mech)  # the reference resolves speeds above it
             chosen = crosscheck.select_speeds(
                 an,
                 prof.unstable_speeds,
                 prof.stable_speeds,
-                reference=lambda w, m=mech: crosscheck.reference_growth(m, w).growth_per_revolution,
+                lowest=max(w1 / 6.0, resolved),
+                reference=lambda w, m=mech: crosscheck.reference_growth_where_resolved(m, w),
             )
             if name == "case4" and prof.paper_gap_speeds:
                 chosen += self._paper_gap_speeds(mech, prof.paper_gap_speeds)
             chosen.sort(key=lambda s: s.speed)
             values = [s.speed for s in chosen]
             # from a quarter of the mean first natural frequency (below it the tongues are of
-            # order 8 and higher, narrow and weak) to past the fastest chosen speed
-            w1 = float(np.mean(np.sqrt(an.modal.lam[:, 0, 0])))
+            # order 8 and higher, narrow and weak) to past the fastest chosen speed; the
+            # reference's Floquet curve only where its integration resolves the monodromy
             lo, hi = min(w1 / 4.0, 0.8 * min(values)), 1.1 * max(values)
-            # the reference's Floquet curve only where its integration resolves the monodromy
-            curve = np.geomspace(max(lo, 1.02 * crosscheck.reference_min_speed(mech)), hi, prof.curve_speeds)
+            curve = np.geomspace(max(lo, resolved), hi, prof.curve_speeds)
             valid = np.geomspace(lo, hi, prof.validity_speeds)
             plan[name] = {"chosen": chosen, "curve": curve, "validity": valid}
             items += [SpeedTask(mech, s.speed, RunSettings()) for s in chosen]

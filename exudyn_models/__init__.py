@@ -1,4 +1,5 @@
 """The four-bar in Exudyn with ANCF beam elements: the independent referee of ``fem_core``.
+(docs/formulation.md section 18)
 
 It shares no mechanics code with ``fem_core``: only the :class:`~fem_core.mechanism.Mechanism`
 description and the rigid-body position analysis (the loop-closure angles).

@@ -2,7 +2,7 @@
 
 Each moving link is assembled in its own rigid-body frame (x along the link, origin at its
 reference point O12, O23 or O41) from the elements of :mod:`fem_core.elements`; a rigid link is
-one :class:`~fem_core.elements.RigidLinkElement`. The joints of FORMULATION.md section 4 (paper
+one :class:`~fem_core.elements.RigidLinkElement`. The joints of docs/formulation.md section 4 (paper
 Table 1) are linear constraints A(phi2) q_full = 0:
 
 * O12, crank clamped to the shaft: u = v = theta = 0 at the crank root;

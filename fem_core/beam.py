@@ -59,7 +59,7 @@ class SingleBeam:
         ``spin``: constant rotation rate W (rad/s) of the beam's frame about its root, in the
         plane of bending; adds the centrifugal stiffening W^2 K_d2 (tension of a rotating
         cantilever, N(x) = 1/2 rhoA W^2 (L^2 - x^2)) and the in-plane softening -W^2 M, and the
-        gyroscopic 2 W G (solved as a quadratic eigenproblem). FORMULATION.md section 2.
+        gyroscopic 2 W G (solved as a quadratic eigenproblem). docs/formulation.md section 2.
         """
         mass, gyro, stiff, kd0, _, kd2 = self.matrices()
         rho_a, length = self.link.mass_per_length, self.link.length

@@ -3,7 +3,7 @@
 Free vibration at a frozen configuration drops the motion terms: K_r(phi2) X = w_n^2 M_r(phi2) X
 (the paper's eq. 24-26). Over the cycle the modes are solved at N_FFT configurations
 phi2_k = 2 pi k / N_FFT, mass-normalised, made sign-continuous and tracked through close
-approaches by their overlap rather than by frequency order (FORMULATION.md section 6). The
+approaches by their overlap rather than by frequency order (docs/formulation.md section 6). The
 natural frequencies and modes are then 2 pi-periodic and their FFT gives the harmonic
 compositions of the paper's Table 4.
 

@@ -2,7 +2,7 @@
 
 An element declares its nodes (positions as fractions of the element length), its DOF layout
 and its shape functions; :meth:`BeamElement.matrices` integrates the element matrices of
-FORMULATION.md section 3 from those shape functions by Gauss-Legendre quadrature, exact for
+docs/formulation.md section 3 from those shape functions by Gauss-Legendre quadrature, exact for
 polynomial shape functions. Assembly lives in :mod:`fem_core.assembly` and knows nothing about
 the element beyond this interface, so a new formulation is one class here plus one
 :func:`register_element` call.
@@ -60,7 +60,7 @@ class ShapeFunctions:
 
 @dataclass(frozen=True)
 class ElementMatrices:
-    """Element matrices of FORMULATION.md section 2-3 (all n_dof x n_dof).
+    """Element matrices of docs/formulation.md section 2-3 (all n_dof x n_dof).
 
     mass : M_e = int rhoA (N_u^T N_u + N_v^T N_v)
     gyroscopic : G_e = int rhoA (N_v^T N_u - N_u^T N_v)  (skew; qdot^T G q = int rhoA (u vdot - v udot))

@@ -1,4 +1,4 @@
-"""Rigid-body dynamic force analysis at constant crank speed (FORMULATION.md section 5).
+"""Rigid-body dynamic force analysis at constant crank speed (docs/formulation.md section 5).
 
 Links 2-4 and the pin masses are treated as rigid. Newton-Euler for the crank, coupler and
 rocker (3 equations each) and for the two pin particles (2 each) gives 13 linear equations in the

@@ -1,4 +1,4 @@
-"""Rigid-body kinematics of the four-bar at constant crank speed (FORMULATION.md section 1).
+"""Rigid-body kinematics of the four-bar at constant crank speed (docs/formulation.md section 1).
 
 Ground pivot O12 at the origin, O41 at (L1, 0); crank pin O23 = L2 (cos phi2, sin phi2). The
 coupler O23 -> O34 and rocker O41 -> O34 close the loop. All velocities scale with w2 and all

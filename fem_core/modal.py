@@ -1,6 +1,6 @@
 """Motion-dependent matrices and the modal reduction (paper eq. 22 and 28-32).
 
-At constant crank speed w2 each link obeys, in its rotating frame (FORMULATION.md section 2),
+At constant crank speed w2 each link obeys, in its rotating frame (docs/formulation.md section 2),
 
     M q'' + w2 Gbar q' + (K + w2^2 Kbar) q = 0        (time derivatives)
     Gbar = 2 w~ G,   Kbar = S (Pbar_o K_d0 + abar_ox K_d1 - w~^2 K_d2) - w~^2 M + g G

@@ -1,7 +1,7 @@
 """Exact eigenanalysis over many configurations by substructuring (dynamic stiffness).
 
 Why: the reduced matrices K_r(phi2), M_r(phi2) change with the crank angle only through the
-2 x 2 rotations C1, C2 that join the links at O23 and O34 (FORMULATION.md section 4). Each link
+2 x 2 rotations C1, C2 that join the links at O23 and O34 (docs/formulation.md section 4). Each link
 is constant in its own frame. So each link is condensed once, exactly, onto the DOFs that the
 joints touch (its boundary), by its fixed-interface modes (Craig-Bampton with *all* interior
 modes kept, so nothing is truncated):

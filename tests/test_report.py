@@ -10,6 +10,8 @@ import pytest
 
 from compare.cli import main
 
+PRINTED = {}  # what the report printed on stdout
+
 
 @pytest.fixture(scope="module")
 def quick_report(tmp_path_factory):
@@ -17,14 +19,15 @@ def quick_report(tmp_path_factory):
     printed = io.StringIO()
     with contextlib.redirect_stdout(printed):
         rc = main(["report", "--quick", "--out", str(out), "--workers", "2", "--json"])
-    quick_report.printed = printed.getvalue()
+    PRINTED["report --json"] = printed.getvalue()
     return rc, out
 
 
 def test_report_json_prints_the_summary_it_wrote(quick_report):
     _, out = quick_report
-    assert quick_report.printed.count("\n") == 1
-    assert json.loads(quick_report.printed) == json.loads((out / "summary.json").read_text())
+    printed = PRINTED["report --json"]
+    assert printed.count("\n") == 1
+    assert json.loads(printed) == json.loads((out / "summary.json").read_text())
 
 
 def test_quick_report_scans_every_interval_and_lists_combination_bands(quick_report):

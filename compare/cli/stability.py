@@ -379,7 +379,7 @@ def cmd_growth(args) -> int:
         modal = modal_model(system, args.modes, args.nfft, args.derivative, args.axial_force_scale)
         result = Floquet().stability(modal.periodic_system(args.coef_harmonics), speeds, damping=args.damping)
     else:
-        result = NodalFloquet(system, args.axial_force_scale, damping=args.damping).stability(speeds)
+        result = _nodal_stability(NodalFloquet(system, args.axial_force_scale, damping=args.damping), speeds, mech)
     u = UNITS[args.units]
     rows = [
         {
@@ -427,6 +427,27 @@ def cmd_growth(args) -> int:
     )
     euler_warning(mech, speeds, args.units)
     return 0
+
+
+def _nodal_stability(nodal, speeds, mech):
+    """The nodal route with its cost stated first (it is seconds to minutes per speed) and a
+    progress bar over its steps; speeds beyond its budgets are refused before any integration."""
+    costs = [nodal.check(w) for w in speeds]
+    note(
+        f"floquet-nodal: {len(costs)} speed(s), about {sum(c.seconds for c in costs):.3g} s in all "
+        f"(largest: {max(costs, key=lambda c: c.seconds).describe()})"
+    )
+    with Progress(f"{mech.name}: floquet-nodal", unit="step") as bar:
+        state = {"update": None, "done": 0}
+
+        def progress(done, total):
+            if state["update"] is None:
+                state["update"] = bar.start(total)
+            state["update"](done - state["done"])
+            state["done"] = done
+
+        nodal.progress = progress
+        return nodal.stability(speeds)
 
 
 # ------------------------------------------------------------------------------ chart

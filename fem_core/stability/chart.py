@@ -1,4 +1,5 @@
 """The stability chart (the paper's Fig. 6): critical speeds against the fictitious parameter e.
+(docs/formulation.md section 14)
 
 For each e in [0, 1] the harmonic balance gives the critical speeds of both periods inside a
 speed window, and every interval between consecutive ones is classified by the Floquet

@@ -1,4 +1,5 @@
 """Physical diagnostics behind the stability results: how strong the parametric excitation is.
+(docs/formulation.md section 17)
 
 Used to explain where and why the results differ from the paper's Tables 6 and 7: the size of
 the rigid-body axial force against the Euler load, and the one-mode Mathieu parameters.

@@ -1,4 +1,5 @@
-"""Floquet analysis: the monodromy matrix of eq. (32) over one crank revolution (section 9).
+"""Floquet analysis: the monodromy matrix of eq. (32) over one crank revolution
+(docs/formulation.md section 9).
 
 For a Lagrangian system (c skew, skew(p) = c'/2, as eq. 32 is; see
 :func:`fem_core.modal.enforce_lagrangian`) the state is taken in canonical coordinates

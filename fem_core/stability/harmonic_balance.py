@@ -1,4 +1,4 @@
-"""Critical speeds by harmonic balance (Bolotin; FORMULATION.md section 8), and Hill's method.
+"""Critical speeds by harmonic balance (Bolotin; docs/formulation.md section 8), and Hill's method.
 
 On a stability boundary of eq. (32) the solution is periodic with period 2 pi or 4 pi:
 

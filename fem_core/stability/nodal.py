@@ -1,4 +1,5 @@
 """Floquet multipliers of the full nodal equations (the paper's eq. 22), no modal reduction.
+(docs/formulation.md section 16)
 
     M_r q'' + Gbar_r q' + (K_r / w^2 + Kbar_r) q = 0        (' = d/dphi2, e = 1)
 

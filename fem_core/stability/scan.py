@@ -1,4 +1,5 @@
-"""The Floquet scan of every interval between critical speeds (combination resonances).
+"""The Floquet scan of every interval between critical speeds (combination resonances;
+docs/formulation.md section 12).
 
 Harmonic balance finds the speeds at which eq. (32) has a 2 pi- or 4 pi-periodic solution: the
 boundaries where a Floquet multiplier leaves the unit circle through +1 or -1. A multiplier can
