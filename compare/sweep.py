@@ -327,4 +327,4 @@ def _progress(label: str | None, total: int, initial: int):
         return None
     from tqdm import tqdm
 
-    return tqdm(total=total, initial=initial, desc=label, unit="task", leave=False, dynamic_ncols=True)
+    return tqdm(total=total, initial=initial, desc=label, unit="task", leave=False, dynamic_ncols=True, disable=None)
