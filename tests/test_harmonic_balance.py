@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import scipy.special
 
-from fem_core.stability import Floquet, HarmonicBalance, PeriodicSystem, floquet, harmonic_balance
+from fem_core.stability import Floquet, HarmonicBalance, PeriodicSystem, critical_speeds, floquet_multipliers
 
 N = 64
 PHI = 2 * np.pi * np.arange(N) / N
@@ -20,7 +20,7 @@ def mathieu(q):
 @pytest.mark.parametrize("q", [0.5, 2.0, 6.0])
 def test_mathieu_characteristic_values(q):
     lam, c, p = mathieu(q)
-    res = harmonic_balance(lam, c, p, n_harmonics=33, n_coef_harmonics=1)
+    res = critical_speeds(lam, c, p, n_harmonics=33, n_coef_harmonics=1)
     # period pi in t = 2 pi in phi: even orders; period 2 pi in t = 4 pi in phi: odd orders
     even = [scipy.special.mathieu_a(m, q) for m in range(0, 20, 2)] + [
         scipy.special.mathieu_b(m, q) for m in range(2, 20, 2)
@@ -39,15 +39,15 @@ def test_floquet_multipliers_at_mathieu_boundaries_are_plus_minus_one():
     q = 2.0
     lam, c, p = mathieu(q)
     a2, a3 = scipy.special.mathieu_a(2, q), scipy.special.mathieu_b(3, q)
-    mu2 = floquet(lam, c, p, a2**-0.5)
-    mu3 = floquet(lam, c, p, a3**-0.5)
+    mu2 = floquet_multipliers(lam, c, p, a2**-0.5)
+    mu3 = floquet_multipliers(lam, c, p, a3**-0.5)
     # a double multiplier at +1 / -1: sqrt-sensitive, so 1e-5 for a ~1e-10 monodromy error
     assert np.max(np.abs(mu2 - 1.0)) < 1e-4 and np.max(np.abs(mu3 + 1.0)) < 1e-4
     # inside the first tongue (between b1 and a1) the motion grows; below a0... stable
     a1, b1 = scipy.special.mathieu_a(1, q), scipy.special.mathieu_b(1, q)
-    inside = floquet(lam, c, p, (0.5 * (a1 + b1)) ** -0.5)
+    inside = floquet_multipliers(lam, c, p, (0.5 * (a1 + b1)) ** -0.5)
     assert np.max(np.abs(inside)) > 1.5
-    between = floquet(lam, c, p, (0.5 * (a1 + scipy.special.mathieu_b(2, q))) ** -0.5)
+    between = floquet_multipliers(lam, c, p, (0.5 * (a1 + scipy.special.mathieu_b(2, q))) ** -0.5)
     assert abs(np.max(np.abs(between)) - 1.0) < 1e-12  # symplectic: exactly on the unit circle
 
 

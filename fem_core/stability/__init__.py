@@ -8,7 +8,9 @@ Two interchangeable methods behind one small interface (``critical_speeds`` and
 * :class:`Floquet` - multipliers from the monodromy matrix, critical speeds by scanning.
 
 The two public functions below take plain sampled arrays, so they apply to any periodic system,
-not only four-bars.
+not only four-bars: :func:`critical_speeds` (harmonic balance) and :func:`floquet_multipliers`.
+Their names differ from the submodules :mod:`.harmonic_balance` and :mod:`.floquet`, so that
+every module stays importable by its dotted name.
 """
 
 from __future__ import annotations
@@ -18,10 +20,10 @@ import numpy as np
 from .floquet import Floquet
 from .harmonic_balance import HarmonicBalance
 from .periodic import PeriodicSystem
-from .results import STABILITY_TOLERANCE, CriticalSpeeds, StabilityResult
+from .results import STABILITY_TOLERANCE, CriticalSpeeds, StabilityMethod, StabilityResult
 
 
-def harmonic_balance(
+def critical_speeds(
     lam,
     c,
     p,
@@ -43,9 +45,9 @@ def harmonic_balance(
     return method.critical_speeds(PeriodicSystem(lam, c, p), e)
 
 
-def floquet(lam, c, p, w, e: float = 1.0, n_harmonics: int | None = None) -> np.ndarray:
+def floquet_multipliers(lam, c, p, w, e: float = 1.0, n_harmonics: int | None = None) -> np.ndarray:
     """Floquet multipliers over one period 2 pi of phi, complex array of shape (2n,) for a scalar
-    ``w`` or (len(w), 2n) for an array, of the same system as :func:`harmonic_balance`.
+    ``w`` or (len(w), 2n) for an array, of the same system as :func:`critical_speeds`.
 
     Between samples the coefficients are their trigonometric interpolant, truncated after
     ``n_harmonics`` harmonics if given.
@@ -61,7 +63,8 @@ __all__ = [
     "Floquet",
     "HarmonicBalance",
     "PeriodicSystem",
+    "StabilityMethod",
     "StabilityResult",
-    "floquet",
-    "harmonic_balance",
+    "critical_speeds",
+    "floquet_multipliers",
 ]
