@@ -133,10 +133,6 @@ class LinkModel:
         """(n_dof,): the row giving theta = dv/dx at link coordinate x."""
         return self.shape_functions([x])[3][0]
 
-    def kinetic_energy_mass(self) -> np.ndarray:
-        """The mass matrix used for kinetic-energy shares (the link's M, point masses included)."""
-        return self.matrices.mass
-
 
 #: Default memory budget (bytes) of one assembly or eigen sweep: 4 GiB. Override per call
 #: (``memory_limit=`` of :class:`ReducedSystem`, :func:`fem_core.eigen.eigen_sweep`,
@@ -314,7 +310,10 @@ class ReducedSystem:
         as2[7:9, sl["coupler"]] = -_J @ e3
         # Shape functions evaluated at nodes carry round-off in the non-nodal columns.
         parts[np.abs(parts) < 1e-12 * np.max(np.abs(parts))] = 0.0
-        self._constraint_parts = parts
+        #: (5, 9, n_full): A0, Ac1, As1, Ac2, As2 of the joint constraints A(phi) q_full = 0,
+        #: A = A0 + cos a1 Ac1 + sin a1 As1 + cos a2 Ac2 + sin a2 As2 (a1, a2 the crank's and the
+        #: coupler's angles); public for the substructure solver, which builds its joins from it
+        self.constraint_parts = parts
         self._map_cache = None  # (key, maps) of the last dependent_map call: sweeps reuse it
 
         def columns(link_name, rows):
@@ -384,7 +383,7 @@ class ReducedSystem:
     def _constraint_matrix(self, phi2, order: int = 0):
         phi2 = np.atleast_1d(np.asarray(phi2, dtype=float))
         coef, _ = self._angle_coefficients(phi2, order)
-        return np.einsum("dkn,kij->dnij", coef, self._constraint_parts)
+        return np.einsum("dkn,kij->dnij", coef, self.constraint_parts)
 
     def dependent_map(self, phi2, order: int = 0) -> list[np.ndarray]:
         """S(phi2) and its phi2-derivatives: the dependent DOFs are q_d = S q_r.

@@ -2,7 +2,9 @@
 
 Used to verify element formulations against Euler-Bernoulli frequencies (cantilever,
 pinned-pinned), the Euler buckling load through K_d0, and (with rotation) Southwell's
-rotating-cantilever coefficient.
+rotating-cantilever coefficient. Public, not test-only, on purpose: whoever registers a new
+element (:func:`fem_core.elements.register_element`) checks it here against these closed forms
+before running ``fourbar regress`` on the mechanism.
 """
 
 from __future__ import annotations

@@ -34,6 +34,7 @@ import numpy as np
 import scipy.linalg
 
 from .assembly import ReducedSystem
+from .dense import dense_solve
 
 _SERIES_TERMS = 16
 
@@ -73,7 +74,7 @@ class SubstructureSolver:
 
     def __init__(self, system: ReducedSystem):
         self.system = system
-        parts = system._constraint_parts
+        parts = system.constraint_parts
         in_constraint = np.any(np.abs(parts) > 0.0, axis=(0, 1))
         boundary, interior_blocks = [], []
         k_hat, m_hat, m_beta, thetas = [], [], [], []
@@ -270,8 +271,6 @@ class SubstructureSolver:
         With ``link_vectors`` the modes in link coordinates psi = T(phi2) X, (N, n_full,
         n_modes), are returned as a third array (the solver builds them anyway).
         """
-        from .eigen import dense_solve
-
         phi2 = np.atleast_1d(np.asarray(phi2, dtype=float))
         n = phi2.size
         if self.n_z == 0 or n <= 2 * anchors:
