@@ -49,10 +49,9 @@ import numpy as np
 
 from ..errors import FourbarInputError
 from ..threads import single_threaded_blas
+from .magnus import GAUSS3, magnus_alphas, magnus_steps
 from .periodic import PeriodicSystem
-from .results import CriticalSpeeds, StabilityResult, stability_tolerance
-
-_GAUSS3 = (0.5 - np.sqrt(15.0) / 10.0, 0.5, 0.5 + np.sqrt(15.0) / 10.0)
+from .results import GENERAL_STABILITY_TOLERANCE, CriticalSpeeds, StabilityResult, stability_tolerance
 
 #: Numbers (float64) in one batch of step arrays: 16 MB.
 _BATCH_NUMBERS = 2e6
@@ -84,7 +83,7 @@ def _check_damping(system: PeriodicSystem, damping) -> float:
     return damping
 
 
-def _check_speeds(speeds) -> np.ndarray:
+def checked_speeds(speeds) -> np.ndarray:
     try:
         speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
     except (TypeError, ValueError):
@@ -97,18 +96,13 @@ def _check_speeds(speeds) -> np.ndarray:
 
 def _scales(system: PeriodicSystem):
     """Largest eigenvalue of sym(lam) at each sample (N,), and max ||c||_2, max ||p||_2 (cached)."""
-    cached = system.__dict__.get("_floquet_scales")
-    if cached is None:
+    cache = system.solver_cache
+    if "floquet scales" not in cache:
         lam_top = np.linalg.eigvalsh(0.5 * (system.lam + np.swapaxes(system.lam, 1, 2)))[:, -1]
         c_max = float(np.max(np.linalg.norm(system.c, ord=2, axis=(1, 2))))
         p_max = float(np.max(np.linalg.norm(system.p, ord=2, axis=(1, 2))))
-        cached = (lam_top, c_max, p_max)
-        object.__setattr__(system, "_floquet_scales", cached)
-    return cached
-
-
-def _commutator(a, b):
-    return a @ b - b @ a
+        cache["floquet scales"] = (lam_top, c_max, p_max)
+    return cache["floquet scales"]
 
 
 class Floquet:
@@ -145,7 +139,7 @@ class Floquet:
     # ------------------------------------------------------------------ step count
     def steps(self, system: PeriodicSystem, speeds, e: float = 1.0) -> np.ndarray:
         """First guess of the steps per revolution for each speed (powers of two)."""
-        speeds = _check_speeds(speeds)
+        speeds = checked_speeds(speeds)
         lam_top, c_max, p_max = _scales(system)
         lam_max = np.max(lam_top)
         norm = np.sqrt(np.maximum(lam_max, 0.0) / speeds**2 + abs(e) * p_max) + abs(e) * c_max + 1.0
@@ -206,7 +200,7 @@ class Floquet:
     def check_speeds(self, system: PeriodicSystem, speeds, e: float = 1.0, rtol=None) -> np.ndarray:
         """The speeds as an array, or a FourbarInputError for the first one that is not finite
         and positive, below :meth:`min_speed` or above :meth:`max_speed`."""
-        speeds = _check_speeds(speeds)
+        speeds = checked_speeds(speeds)
         e_max = float(np.max(np.abs(e)))
         top = self.max_speed(system, e_max)
         high = np.nonzero(speeds > top)[0]
@@ -245,7 +239,7 @@ class Floquet:
         ``self.last_change`` records the last relative change of each monodromy matrix.
         """
         damping = _check_damping(system, damping)
-        speeds = _check_speeds(speeds)
+        speeds = checked_speeds(speeds)
         tol = np.broadcast_to(np.asarray(self.rtol if rtol is None else rtol, dtype=float), speeds.shape)
         e = np.broadcast_to(np.asarray(e, dtype=float), speeds.shape)  # one value per speed allowed
         out = np.empty((speeds.size, 2 * system.n, 2 * system.n))
@@ -341,13 +335,13 @@ class Floquet:
         canonical = canonical and not damped
         count = n_steps if count is None else min(count, n_steps - start)
         key = ("parts", n_steps, canonical, damped, start, count)
-        store = system.__dict__.setdefault("_floquet_cache", {})
+        store = system.solver_cache.setdefault("floquet steps", {})
         if cache and key in store:
             return store[key]
         n = system.n
         h = 2.0 * np.pi / n_steps
         starts = (start + np.arange(count)) * h
-        phi = np.concatenate([starts + c * h for c in _GAUSS3])
+        phi = np.concatenate([starts + c * h for c in GAUSS3])
         lam, c, p = system.evaluate(phi)
         parts = np.zeros((5 if damped else 4, 3 * count, 2 * n, 2 * n))
         if damped:
@@ -366,9 +360,7 @@ class Floquet:
             parts[1, :, n:, :n] = -p
             parts[1, :, n:, n:] = -c
         g1, g2, g3 = parts[:, :count], parts[:, count : 2 * count], parts[:, 2 * count :]
-        combos = np.stack(
-            [h * g2, (np.sqrt(15.0) * h / 3.0) * (g3 - g1), (10.0 * h / 3.0) * (g3 - 2.0 * g2 + g1)], axis=1
-        )  # (4 or 5, 3, count, 2n, 2n)
+        combos = np.stack(magnus_alphas(g1, g2, g3, h), axis=1)  # (4 or 5, 3, count, 2n, 2n)
         if cache:
             store.clear()  # one step count at a time keeps memory bounded
             store[key] = combos
@@ -383,15 +375,7 @@ class Floquet:
         coef = np.column_stack(columns)  # (S, 4 or 5)
         alphas = (coef @ combos.reshape(n_parts, -1)).reshape(s, 3, n_steps, n2, n2)
         a1, a2, a3 = alphas[:, 0], alphas[:, 1], alphas[:, 2]
-        c12 = _commutator(a1, a2)
-        omega = a1 + a3 / 12.0 + _commutator(-20.0 * a1 - a3 + c12, a2 - _commutator(a1, 2.0 * a3 + c12) / 60.0) / 240.0
-        omega2 = omega @ omega
-        even = omega2 / 10.0
-        even += np.eye(n2)
-        odd = omega2 @ omega
-        odd /= 120.0
-        odd += 0.5 * omega
-        steps = np.linalg.solve(even - odd, even + odd)
+        steps = magnus_steps(a1, a2, a3)
         # Product as a balanced tree of batched products.
         eye = np.eye(n2)
         while steps.shape[1] > 1:
@@ -412,7 +396,7 @@ class Floquet:
         speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
         mult = self.multipliers(system, speeds, e, n_steps=n_steps, rtol=rtol, damping=damping)
         canonical = self.canonical is not False and not damping
-        tolerance = stability_tolerance(system) if canonical else 1e-6
+        tolerance = stability_tolerance(system) if canonical else GENERAL_STABILITY_TOLERANCE
         return StabilityResult(speeds=speeds, multipliers=mult, e=e, method=self.name, tolerance=tolerance)
 
     # ------------------------------------------------------------------ boundaries by scanning

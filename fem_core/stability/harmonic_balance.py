@@ -122,16 +122,15 @@ class HarmonicBalance:
         return to_real(d), to_real(b), to_real(ell), j
 
     def _reduced(self, system: PeriodicSystem, period: str, n2: int):
-        """(L^-1 D, L^-1 B, j), cached per system: only their combination depends on e."""
-        key = (id(system), period, n2, self.n_coef_harmonics)
-        cache = self.__dict__.setdefault("_cache", {})
-        if key not in cache or cache[key][0] is not system:
+        """(L^-1 D, L^-1 B, j), kept with the system: only their combination depends on e."""
+        key = ("harmonic balance", period, n2, self.n_coef_harmonics)
+        cache = system.solver_cache
+        if key not in cache:
             d, b, ell, j = self._matrices(system, period, n2)
             lu = np.linalg.solve(ell, np.hstack([d, b]))
             size = d.shape[1]
-            cache[key] = (system, lu[:, :size], lu[:, size:], j)
-        _, ld, lb, j = cache[key]
-        return ld, lb, j
+            cache[key] = (lu[:, :size], lu[:, size:], j)
+        return cache[key]
 
     def _solve(self, system: PeriodicSystem, period: str, n2: int, e: float):
         """Positive real lam = 1 / w^2 with eigenvectors (real basis), sorted by w."""

@@ -14,7 +14,7 @@ obeys the Hamiltonian system
 
     z' = [[-M^-1 N, M^-1], [-V + N M^-1 N, -N M^-1]] z,    V = K_r / w^2 + sym(Kbar_r),
 
-which the sixth-order Magnus / (3,3) Pade integrator of :mod:`.floquet` keeps symplectic.
+which the sixth-order Magnus / (3,3) Pade integrator of :mod:`.magnus` keeps symplectic.
 
 Stiffness-proportional material damping D = beta K (``damping`` = beta, s) acts on the link
 DOFs: T^T D (T q' + T' q) w / w^2 adds (beta / w) (K_r q' + T^T K T' q) to the equation, i.e.
@@ -40,8 +40,9 @@ from ..assembly import ReducedSystem
 from ..errors import FourbarInputError, ResourceLimitError
 from ..modal import reduced_motion_matrices
 from ..threads import single_threaded_blas
-from .floquet import _GAUSS3, _check_speeds, _commutator
-from .results import STABILITY_TOLERANCE, StabilityResult
+from .floquet import checked_speeds
+from .magnus import GAUSS3, magnus_alphas, magnus_steps
+from .results import GENERAL_STABILITY_TOLERANCE, STABILITY_TOLERANCE, StabilityResult
 
 #: Seconds per integration step per (2n)^3 (n independent DOFs): measured 2.6e-8 .. 6.3e-8 on
 #: the steel crank-rocker and case 1 (n = 60) and case 4 with rigid crank and rocker (n = 12).
@@ -112,7 +113,7 @@ class NodalFloquet:
 
     def steps(self, speed: float) -> int:
         """Steps per revolution at ``speed`` (a power of two, at least 256), not capped."""
-        (speed,) = _check_speeds([speed])
+        (speed,) = checked_speeds([speed])
         need = 2 * np.pi * (self.w_max / speed) / self.step_norm
         if not need < 2.0**62:
             raise ResourceLimitError(
@@ -146,7 +147,7 @@ class NodalFloquet:
 
     def check(self, speed: float, n_steps: int | None = None) -> NodalCost:
         """The cost at ``speed``, or a FourbarInputError (ResourceLimitError for the budgets)."""
-        (speed,) = _check_speeds([speed])
+        (speed,) = checked_speeds([speed])
         if speed > self.max_speed:
             raise FourbarInputError(
                 f"speed = {speed:g} rad/s: above the highest speed the model resolves ({self.max_speed:.3g} rad/s, "
@@ -207,23 +208,13 @@ class NodalFloquet:
         for start in range(0, n_steps, self.chunk):
             k = min(self.chunk, n_steps - start)
             base = (start + np.arange(k)) * h
-            phi = np.concatenate([base + c * h for c in _GAUSS3])
+            phi = np.concatenate([base + c * h for c in GAUSS3])
             fixed, stiff_part, damp_part = self._generator_parts(phi)
             a = fixed + inv_w2 * stiff_part
             if damp_part is not None:
                 a += (self.damping / speed) * damp_part
             g1, g2, g3 = a[:k], a[k : 2 * k], a[2 * k :]
-            a1 = h * g2
-            a2 = (np.sqrt(15.0) * h / 3.0) * (g3 - g1)
-            a3 = (10.0 * h / 3.0) * (g3 - 2.0 * g2 + g1)
-            c12 = _commutator(a1, a2)
-            omega = (
-                a1 + a3 / 12.0 + _commutator(-20.0 * a1 - a3 + c12, a2 - _commutator(a1, 2.0 * a3 + c12) / 60.0) / 240.0
-            )
-            omega2 = omega @ omega
-            even = np.eye(n2) + omega2 / 10.0
-            odd = 0.5 * omega + (omega2 @ omega) / 120.0
-            steps = np.linalg.solve(even - odd, even + odd)
+            steps = magnus_steps(*magnus_alphas(g1, g2, g3, h))
             for i in range(k):
                 total = steps[i] @ total
             report(k)
@@ -253,10 +244,10 @@ class NodalFloquet:
 
     def stability(self, speeds, n_steps: int | None = None) -> StabilityResult:
         """Multipliers at ``speeds``; every speed is checked against the budgets first."""
-        speeds = _check_speeds(speeds)
+        speeds = checked_speeds(speeds)
         costs = [self.check(w, n_steps) for w in speeds]
         report = self._reporter(sum(c.steps for c in costs))
         mult = np.array([np.linalg.eigvals(self.monodromy(w, n_steps, _report=report)) for w in speeds])
         report(None)
-        tolerance = STABILITY_TOLERANCE if not self.damping else 1e-6
+        tolerance = STABILITY_TOLERANCE if not self.damping else GENERAL_STABILITY_TOLERANCE
         return StabilityResult(speeds=speeds, multipliers=mult, e=1.0, method=self.name, tolerance=tolerance)

@@ -14,6 +14,7 @@ to the Floquet method, not stored here.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -55,24 +56,29 @@ class PeriodicSystem:
         if self.n_harmonics is not None and not (0 <= self.n_harmonics <= nyq):
             raise FourbarInputError(f"n_coef_harmonics = {self.n_harmonics}: must be between 0 and {nyq}")
 
-    @property
+    @cached_property
     def is_lagrangian(self) -> bool:
         """True when lam is symmetric, c skew and skew(p) = c'/2 (to 1e-9 relative): the
         structure of an equation derived from a Lagrangian, which the Floquet integrator then
         preserves exactly."""
-        cached = self.__dict__.get("_lagrangian")
-        if cached is None:
-            from ..fourier import derivative
+        from ..fourier import derivative
 
-            scale = lambda a: max(float(np.max(np.abs(a))), 1e-300)  # noqa: E731
-            lam_ok = np.max(np.abs(self.lam - np.swapaxes(self.lam, 1, 2))) <= 1e-9 * scale(self.lam)
-            c_ok = np.max(np.abs(self.c + np.swapaxes(self.c, 1, 2))) <= 1e-9 * scale(self.c)
-            skew_p = 0.5 * (self.p - np.swapaxes(self.p, 1, 2))
-            dc = derivative(self.c, 1, "spectral") if self.c.any() else np.zeros_like(self.c)
-            p_ok = np.max(np.abs(skew_p - 0.5 * dc)) <= 1e-9 * max(scale(self.p), scale(dc))
-            cached = bool(lam_ok and c_ok and p_ok)
-            object.__setattr__(self, "_lagrangian", cached)
-        return cached
+        def scale(a):
+            return max(float(np.max(np.abs(a))), 1e-300)
+
+        lam_ok = np.max(np.abs(self.lam - np.swapaxes(self.lam, 1, 2))) <= 1e-9 * scale(self.lam)
+        c_ok = np.max(np.abs(self.c + np.swapaxes(self.c, 1, 2))) <= 1e-9 * scale(self.c)
+        skew_p = 0.5 * (self.p - np.swapaxes(self.p, 1, 2))
+        dc = derivative(self.c, 1, "spectral") if self.c.any() else np.zeros_like(self.c)
+        p_ok = np.max(np.abs(skew_p - 0.5 * dc)) <= 1e-9 * max(scale(self.p), scale(dc))
+        return bool(lam_ok and c_ok and p_ok)
+
+    @cached_property
+    def solver_cache(self) -> dict:
+        """Derived data the solvers keep with the system they belong to (Floquet's step arrays
+        of the last step count and its scale estimates, harmonic balance's reduced matrices),
+        dropped with it: the system is immutable, so nothing here can go stale."""
+        return {}
 
     @property
     def n(self) -> int:
@@ -86,18 +92,14 @@ class PeriodicSystem:
     def max_harmonic(self) -> int:
         return self.n_samples // 2 if self.n_harmonics is None else self.n_harmonics
 
-    @property
+    @cached_property
     def bandwidth(self) -> int:
         """Highest harmonic carrying more than 1e-10 of the largest coefficient of lam, c or p
         (at most ``max_harmonic``): what the Floquet step count has to resolve."""
-        cached = self.__dict__.get("_bandwidth")
-        if cached is None:
-            h = self.max_harmonic
-            mags = [np.abs(np.fft.rfft(getattr(self, k), axis=0))[: h + 1].max(axis=(1, 2)) for k in ("lam", "c", "p")]
-            above = [np.nonzero(m[1:] > 1e-10 * m.max())[0] for m in mags if m.max() > 0]
-            cached = int(max([a[-1] + 1 for a in above if a.size] or [0]))
-            object.__setattr__(self, "_bandwidth", cached)
-        return cached
+        h = self.max_harmonic
+        mags = [np.abs(np.fft.rfft(getattr(self, k), axis=0))[: h + 1].max(axis=(1, 2)) for k in ("lam", "c", "p")]
+        above = [np.nonzero(m[1:] > 1e-10 * m.max())[0] for m in mags if m.max() > 0]
+        return int(max([a[-1] + 1 for a in above if a.size] or [0]))
 
     def coefficients(self, name: str, n_harmonics: int | None = None) -> np.ndarray:
         """Complex Fourier coefficients A_m, m = -H..H, of ``name``: (2H + 1, n, n), index m + H.
