@@ -1,0 +1,110 @@
+"""The code's structure (issue 10, section 2): numerics load neither matplotlib nor Exudyn,
+every module is importable by its dotted name, fem_core's modules import each other without a
+circle, and the stability methods are interchangeable behind one interface."""
+
+import ast
+import importlib
+import pkgutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("fem_core", "exudyn_models", "compare")
+
+
+def modules(package: str) -> list[str]:
+    pkg = importlib.import_module(package)
+    return [package] + [m.name for m in pkgutil.walk_packages(pkg.__path__, package + ".")]
+
+
+def test_importing_fem_core_loads_neither_matplotlib_nor_exudyn():
+    code = (
+        "import sys, fem_core, fem_core.stability, fem_core.stability.analysis, fem_core.eigen; "
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in ('matplotlib', 'exudyn')))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+@pytest.mark.parametrize("package", PACKAGES)
+def test_every_module_is_importable_by_its_dotted_name(package):
+    for name in modules(package):
+        if name.endswith("__main__"):
+            continue
+        module = importlib.import_module(name)
+        parent, _, child = name.rpartition(".")
+        if parent:  # the package attribute is the module, not a function shadowing it
+            assert getattr(importlib.import_module(parent), child) is module, name
+
+
+def _fem_core_imports(path: Path, name: str) -> set[str]:
+    """fem_core modules that ``name`` imports anywhere in its file (function-local included)."""
+    tree = ast.parse(path.read_text())
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                parts = package.split(".")
+                base = ".".join(parts[: len(parts) - node.level + 1] + ([base] if base else []))
+            for alias in node.names:
+                candidate = f"{base}.{alias.name}"
+                out.add(candidate if importlib.util.find_spec(base) and _is_module(candidate) else base)
+        elif isinstance(node, ast.Import):
+            out.update(alias.name for alias in node.names)
+    return {m for m in out if m.startswith("fem_core") and m != name}
+
+
+def _is_module(name: str) -> bool:
+    try:
+        return importlib.util.find_spec(name) is not None
+    except (ModuleNotFoundError, ValueError):
+        return False
+
+
+def test_fem_core_has_no_import_circle():
+    graph = {}
+    for name in modules("fem_core"):
+        spec = importlib.util.find_spec(name)
+        graph[name] = _fem_core_imports(Path(spec.origin), name)
+    state = {}
+
+    def visit(node, path):
+        state[node] = "open"
+        for nxt in graph.get(node, ()):
+            if state.get(nxt) == "open":
+                raise AssertionError(" -> ".join([*path, node, nxt]))
+            if nxt in graph and nxt not in state:
+                visit(nxt, [*path, node])
+        state[node] = "done"
+
+    for node in graph:
+        if node not in state:
+            visit(node, [])
+
+
+def test_stability_methods_are_interchangeable():
+    from fem_core.stability import Floquet, HarmonicBalance, PeriodicSystem, StabilityMethod
+    from fem_core.stability.results import StabilityResult
+
+    # the Mathieu equation y'' + (a - 2 q cos 2t) y = 0 in the form of eq. (32), q = 1
+    n, q = 64, 1.0
+    phi = 2 * np.pi * np.arange(n) / n
+    system = PeriodicSystem(np.full((n, 1, 1), 0.25), np.zeros((n, 1, 1)), (-(q / 2) * np.cos(phi))[:, None, None])
+    # a = 1 / w^2 = 1: inside the first tongue (b_1(1) = -0.11 < a < a_1(1) = 1.86); a = 2.5:
+    # stable, between a_1(1) and b_2(1) = 3.92 (scipy.special.mathieu_a / mathieu_b)
+    speeds = [1.0, 2.5**-0.5]
+    results = []
+    for method in (HarmonicBalance(), Floquet()):
+        assert isinstance(method, StabilityMethod)
+        result = method.stability(system, speeds)
+        assert isinstance(result, StabilityResult)
+        results.append(result.growth_per_revolution)
+    # Hill's method and Floquet agree (1e-6 relative, the README's tolerance)
+    np.testing.assert_allclose(results[0], results[1], rtol=1e-6, atol=1e-9)
+    assert results[1][0] > 0.1 and results[1][1] < 1e-9
