@@ -29,7 +29,7 @@ def test_frequencies_hermite_element(capsys):
     np.testing.assert_allclose(data["frequencies_hz"][0], [23.366, 48.114, 64.255], rtol=2e-4)
 
 
-def test_sweep_writes_csvs_and_figure(tmp_path, capsys):
+def test_sweep_writes_csvs_and_figure(tmp_path, capsys, tables):
     assert main(["sweep", "case1", "--nfft", "64", "--modes", "3", "--out", str(tmp_path), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
     rows = list(csv.reader(open(summary["files"]["frequencies_csv"])))
@@ -39,8 +39,9 @@ def test_sweep_writes_csvs_and_figure(tmp_path, capsys):
     assert harm[0][:3] == ["order", "f1_cos_hz", "f1_sin_hz"] and len(harm) == 34
     png = open(summary["files"]["figure_png"], "rb").read(8)
     assert png.startswith(b"\x89PNG")
-    # mean of the first frequency with 64 configurations is already the 1024 value to 0.01 Hz
-    assert abs(summary["mean_hz"][0] - 33.621) < 0.01
+    # the mean of the first frequency against the paper's Table 4 (33.6 Hz, printed rounded):
+    # 0.03 Hz, the Table 4 tolerance; 64 configurations already give the 1024-angle mean
+    assert abs(summary["mean_hz"][0] - tables["table4"]["f1_cos"][0]) < 0.03
 
 
 def test_output_piped_into_a_reader_that_stops_early_is_not_an_error():

@@ -2,7 +2,6 @@
 
 import json
 
-import numpy as np
 import pytest
 
 from compare.cli import main
@@ -58,12 +57,17 @@ def test_growth_json(capsys):
     data = json.loads(out)
     assert data["method"] == "floquet-modal" and data["speeds_rad_s"] == [95.0, 120.0]
     assert data["stable"] == [True, False]
-    assert data["growth_rate_per_s"][1] == pytest.approx(39.76, rel=1e-3)
-    np.testing.assert_allclose(
-        np.log(data["max_multiplier"]) * np.array(data["speeds_rad_s"]) / (2 * np.pi),
-        data["growth_rate_per_s"],
-        rtol=1e-12,
-    )
+    # a second method on the same equations: Hill's method (the harmonic-balance determinant's
+    # characteristic exponents), which agrees with Floquet to 1e-6 relative in growth
+    from fem_core.assembly import ReducedSystem
+    from fem_core.mechanism import load_mechanism
+    from fem_core.modal import modal_model
+    from fem_core.stability import HarmonicBalance, PeriodicSystem
+
+    modal = modal_model(ReducedSystem(load_mechanism("case4")), 2)
+    hill = HarmonicBalance().stability(PeriodicSystem(modal.lam, modal.c, modal.p, 16), [95.0, 120.0])
+    assert hill.stable.tolist() == [True, False]
+    assert data["growth_rate_per_s"][1] == pytest.approx(float(hill.growth_rate_per_s[1]), rel=1e-6)
 
 
 def test_chart_writes_files(tmp_path, capsys):

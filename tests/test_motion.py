@@ -9,6 +9,7 @@ from fem_core.assembly import ReducedSystem
 from fem_core.beam import SingleBeam
 from fem_core.mechanism import load_mechanism
 from fem_core.modal import modal_model, reduced_motion_matrices
+from fem_core.stability.periodic import PeriodicSystem
 
 
 @pytest.mark.parametrize("element", ["yu-cleghorn-3node", "hermite-2node"])
@@ -49,10 +50,14 @@ def test_reduced_nodal_equations_are_lagrangian(label, mech):
 
 @pytest.mark.parametrize("name", ["case2", "case3", "case4"])
 def test_modal_coefficients_are_lagrangian_before_the_projection(name):
-    # The numerical mode derivatives leave a defect of order their round-off (~1e-5); the
-    # projection onto the exact identities only removes that.
+    # The five-point mode derivatives leave a defect of their truncation error: measured 1.7e-4
+    # (case 2), 5.6e-6 (case 3), 5.7e-5 (case 4); bound 5e-4, three times the largest. The
+    # projection onto the exact identities only removes that, so it moves P by as little.
     mm = modal_model(ReducedSystem(load_mechanism(name)), 2, lagrangian=False)
-    assert 0.0 < mm.lagrangian_defect < 1e-3
+    assert 0.0 < mm.lagrangian_defect < 5e-4
     projected = modal_model(ReducedSystem(load_mechanism(name)), 2, sweep=mm.sweep)
-    assert np.max(np.abs(projected.p - mm.p)) <= 1e-3 * np.max(np.abs(mm.p))
-    assert np.max(np.abs(projected.c + np.swapaxes(projected.c, 1, 2))) == 0.0
+    assert np.max(np.abs(projected.p - mm.p)) <= 5e-4 * np.max(np.abs(mm.p))
+    # and the result passes the independent check of the structure (spectral derivative of C,
+    # 1e-9 relative), which the raw coefficients fail
+    assert PeriodicSystem(projected.lam, projected.c, projected.p).is_lagrangian
+    assert not PeriodicSystem(mm.lam, mm.c, mm.p).is_lagrangian

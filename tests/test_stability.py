@@ -26,7 +26,9 @@ def test_table5_critical_speeds(analyses):
     assert t5["max_diff_paper_percent"] < 0.6
     assert t5["max_diff_cleghorn_percent"] < 0.15
     diffs = np.array([r["diff_cleghorn_percent"] for r in t5["rows"]])
-    assert 0.05 < diffs.min() and diffs.max() < 0.08  # uniformly offset, not scattered
+    # one systematic offset, not scatter: the twenty differences spread over less than a fifth
+    # of the 0.15 % tolerance
+    assert np.ptp(diffs) < 0.03
     # all twenty are bounds of 2 pi periodic solutions of even order 12..22
     assert {r["period"] for r in t5["rows"]} == {"2pi"}
     assert sorted({r["order"] for r in t5["rows"]}) == [12, 14, 16, 18, 20, 22]
@@ -140,9 +142,7 @@ def test_floquet_in_bounded_blocks_gives_the_whole_revolution_result(monkeypatch
     # at 16384 steps needed 2.5 GB in one piece). Forcing blocks of 8 steps on a 6-mode system,
     # with a step count that is not a multiple of the block, must reproduce the monodromy
     # matrices of the one-piece integration to round-off of the product (1e-10 relative).
-    import importlib
-
-    floquet_module = importlib.import_module("fem_core.stability.floquet")  # the package exports floquet()
+    import fem_core.stability.floquet as floquet_module
 
     system = modal_model(ReducedSystem(load_mechanism("case4")), 6).periodic_system(16)
     speeds = np.array([60.7, 120.0, 250.0])
