@@ -72,31 +72,12 @@ class ForceAnalysis:
         )
 
 
-def force_analysis(mech: Mechanism, phi2, pin_mass_carriers=None) -> ForceAnalysis:
-    """Rigid-body force analysis at crank angles ``phi2`` (rad), per w2^2.
-
-    ``pin_mass_carriers``: None (default) treats each pin mass as a particle between the two
-    links; ("crank" | "coupler", "coupler" | "rocker") instead lumps each pin mass into that
-    link's rigid body (its mass centre and inertia). Both describe the same mechanism, so the
-    axial forces inside the links come out the same; a test checks it.
-    """
-    phi2 = np.atleast_1d(np.asarray(phi2, dtype=float))
-    n = phi2.size
-    kin = kinematics(mech, phi2)
+def _rigid_bodies(mech: Mechanism, e2, e3, e4, pin_mass_carriers):
+    """Mass, mass centre (relative to the point used for moments) and inertia there of each
+    link, and the pin particles; ``pin_mass_carriers`` lumps the pin masses into links."""
     l2, l3, l4 = mech.crank.length, mech.coupler.length, mech.rocker.length
     m2, m3, m4 = mech.crank.mass, mech.coupler.mass, mech.rocker.mass
     m23, m34 = mech.pin_masses.crank_coupler, mech.pin_masses.coupler_rocker
-    e2, e3, e4 = _e(kin.phi2), _e(kin.phi3), _e(kin.phi4)
-    p3 = _perp(kin.phi3)
-    w3, w4, g3, g4 = kin.w3, kin.w4, kin.g3, kin.g4
-    # Positions relative to O12 and accelerations (per w2^2; crank: w~ = 1, g = 0).
-    r_a = l2 * e2
-    r_b = r_a + l3 * e3
-    r_o41 = np.array([mech.ground_length, 0.0])
-    acc_a = -l2 * e2
-    rel3 = lambda s: s * (g3[:, None] * p3 - (w3**2)[:, None] * e3)  # noqa: E731
-    acc_b = acc_a + rel3(l3)
-    # Rigid bodies: mass, mass centre (relative to the point used for moments), inertia there.
     bodies = {
         "crank": dict(m=m2, c=0.5 * l2 * e2, i=m2 * l2**2 / 3.0),  # about O12
         "coupler": dict(m=m3, c=0.5 * l3 * e3, i=m3 * l3**2 / 3.0),  # about O23
@@ -114,25 +95,31 @@ def force_analysis(mech: Mechanism, phi2, pin_mass_carriers=None) -> ForceAnalys
         for carrier, joint, mass in ((c23, "O23", m23), (c34, "O34", m34)):
             if mass == 0.0:
                 continue
-            b = bodies[carrier]
+            body = bodies[carrier]
             off = offsets[(carrier, joint)]
-            total = b["m"] + mass
-            b["c"] = (b["m"] * b["c"] + mass * off) / total
-            b["i"] = b["i"] + mass * np.sum(off * off, axis=-1)
-            b["m"] = total
+            total = body["m"] + mass
+            body["c"] = (body["m"] * body["c"] + mass * off) / total
+            body["i"] = body["i"] + mass * np.sum(off * off, axis=-1)
+            body["m"] = total
             particles[joint] = 0.0
+    return bodies, particles
 
-    # Accelerations of the mass centres: crank and rocker turn about fixed pivots; the coupler
-    # moves with O23 plus rotation.
-    def acc_about(body_c, w, g, base):
-        perp_c = np.stack([-body_c[:, 1], body_c[:, 0]], axis=-1)
-        return base + g[:, None] * perp_c - (w**2)[:, None] * body_c
 
+def _acc_about(body_c, w, g, base):
+    """Acceleration of a body point at ``body_c`` from a point with acceleration ``base``."""
+    perp_c = np.stack([-body_c[:, 1], body_c[:, 0]], axis=-1)
+    return base + g[:, None] * perp_c - (w**2)[:, None] * body_c
+
+
+def _equilibrium(kin, bodies, particles, r_a, lb, lr, acc_a, acc_b):
+    """The 13 equations of motion of the three links and two pin particles, A x = b, for the
+    unknowns F12(2) F23c(2) F23l(2) F34l(2) F34r(2) F41(2) tau(1) (per w2^2)."""
+    n = r_a.shape[0]
     ones, zeros = np.ones(n), np.zeros(n)
-    acc_c2 = acc_about(bodies["crank"]["c"], ones, zeros, 0.0)
-    acc_c3 = acc_about(bodies["coupler"]["c"], w3, g3, acc_a)
-    acc_c4 = acc_about(bodies["rocker"]["c"], w4, g4, 0.0)
-    # Unknowns: F12(2) F23c(2) F23l(2) F34l(2) F34r(2) F41(2) tau(1)
+    w3, w4, g3, g4 = kin.w3, kin.w4, kin.g3, kin.g4
+    acc_c2 = _acc_about(bodies["crank"]["c"], ones, zeros, 0.0)
+    acc_c3 = _acc_about(bodies["coupler"]["c"], w3, g3, acc_a)
+    acc_c4 = _acc_about(bodies["rocker"]["c"], w4, g4, 0.0)
     a = np.zeros((n, 13, 13))
     b = np.zeros((n, 13))
     eye = np.eye(2)
@@ -143,12 +130,10 @@ def force_analysis(mech: Mechanism, phi2, pin_mass_carriers=None) -> ForceAnalys
     a[:, 2, 2] = -r_a[:, 1]
     a[:, 2, 3] = r_a[:, 0]
     a[:, 2, 12] = 1.0
-    b[:, 2] = 0.0
     # coupler: F23l + F34l = m a_c ; about O23 (moving): (r_b - r_a) x F34l = I_O23 g3 + m c x a_O23
     a[:, 3:5, 4:6] = eye
     a[:, 3:5, 6:8] = eye
     b[:, 3:5] = bodies["coupler"]["m"] * acc_c3
-    lb = r_b - r_a
     a[:, 5, 6] = -lb[:, 1]
     a[:, 5, 7] = lb[:, 0]
     b[:, 5] = bodies["coupler"]["i"] * g3 + bodies["coupler"]["m"] * _cross(bodies["coupler"]["c"], acc_a)
@@ -156,7 +141,6 @@ def force_analysis(mech: Mechanism, phi2, pin_mass_carriers=None) -> ForceAnalys
     a[:, 6:8, 8:10] = eye
     a[:, 6:8, 10:12] = eye
     b[:, 6:8] = bodies["rocker"]["m"] * acc_c4
-    lr = r_b - r_o41
     a[:, 8, 8] = -lr[:, 1]
     a[:, 8, 9] = lr[:, 0]
     b[:, 8] = bodies["rocker"]["i"] * g4
@@ -167,6 +151,45 @@ def force_analysis(mech: Mechanism, phi2, pin_mass_carriers=None) -> ForceAnalys
     a[:, 11:13, 6:8] = -eye
     a[:, 11:13, 8:10] = -eye
     b[:, 11:13] = particles["O34"] * acc_b
+    return a, b
+
+
+def _kinetic_energy(mech: Mechanism, kin, bodies, particles, p3):
+    """Kinetic energy (per w2^2) of the bodies about their own points and of the particles."""
+    l2, l3 = mech.crank.length, mech.coupler.length
+    w3, w4 = kin.w3, kin.w4
+    v_a = l2 * _perp(kin.phi2)
+    kinetic = 0.5 * bodies["crank"]["i"] + 0.5 * bodies["rocker"]["i"] * w4**2
+    c3 = bodies["coupler"]["c"]
+    v_c3 = v_a + w3[:, None] * np.stack([-c3[:, 1], c3[:, 0]], axis=-1)
+    i_c3 = bodies["coupler"]["i"] - bodies["coupler"]["m"] * np.sum(c3 * c3, axis=-1)
+    kinetic = kinetic + 0.5 * bodies["coupler"]["m"] * np.sum(v_c3**2, axis=-1) + 0.5 * i_c3 * w3**2
+    v_b = v_a + l3 * w3[:, None] * p3
+    return kinetic + 0.5 * particles["O23"] * np.sum(v_a**2, axis=-1) + 0.5 * particles["O34"] * np.sum(v_b**2, axis=-1)
+
+
+def force_analysis(mech: Mechanism, phi2, pin_mass_carriers=None) -> ForceAnalysis:
+    """Rigid-body force analysis at crank angles ``phi2`` (rad), per w2^2.
+
+    ``pin_mass_carriers``: None (default) treats each pin mass as a particle between the two
+    links; ("crank" | "coupler", "coupler" | "rocker") instead lumps each pin mass into that
+    link's rigid body (its mass centre and inertia). Both describe the same mechanism, so the
+    axial forces inside the links come out the same; a test checks it.
+    """
+    phi2 = np.atleast_1d(np.asarray(phi2, dtype=float))
+    kin = kinematics(mech, phi2)
+    l2, l3 = mech.crank.length, mech.coupler.length
+    m23 = mech.pin_masses.crank_coupler
+    e2, e3, e4 = _e(kin.phi2), _e(kin.phi3), _e(kin.phi4)
+    p3 = _perp(kin.phi3)
+    # Positions relative to O12 and accelerations (per w2^2; crank: w~ = 1, g = 0).
+    r_a = l2 * e2
+    r_b = r_a + l3 * e3
+    r_o41 = np.array([mech.ground_length, 0.0])
+    acc_a = -l2 * e2
+    acc_b = acc_a + l3 * (kin.g3[:, None] * p3 - (kin.w3**2)[:, None] * e3)
+    bodies, particles = _rigid_bodies(mech, e2, e3, e4, pin_mass_carriers)
+    a, b = _equilibrium(kin, bodies, particles, r_a, r_b - r_a, r_b - r_o41, acc_a, acc_b)
     x = np.linalg.solve(a, b[..., None])[..., 0]
     forces = {
         "O12": x[:, 0:2],
@@ -176,7 +199,6 @@ def force_analysis(mech: Mechanism, phi2, pin_mass_carriers=None) -> ForceAnalys
         "O34 rocker": x[:, 8:10],
         "O41": x[:, 10:12],
     }
-    tau = x[:, 12]
     # Tensile axial force at each link's reference point: minus the axial component of the
     # force applied there (equilibrium of the segment [0, x]).
     axial_force = {
@@ -184,32 +206,19 @@ def force_analysis(mech: Mechanism, phi2, pin_mass_carriers=None) -> ForceAnalys
         "coupler": -np.sum(forces["O23 coupler"] * e3, axis=-1),
         "rocker": -np.sum(forces["O41"] * e4, axis=-1),
     }
-    if pin_mass_carriers is not None:
+    if pin_mass_carriers is not None and pin_mass_carriers[0] == "coupler" and m23 > 0.0:
         # With a lumped pin mass at a link's reference end, the force "at the reference point"
         # acts on the particle; the link material just inside feels it minus the particle's
         # inertia. Report the force inside the material, comparable with the particle model.
-        c23, c34 = pin_mass_carriers
-        if c23 == "coupler" and m23 > 0.0:
-            axial_force["coupler"] = -np.sum((forces["O23 coupler"] - m23 * acc_a) * e3, axis=-1)
-    axial_acceleration = {"crank": zeros, "coupler": np.sum(acc_a * e3, axis=-1), "rocker": zeros}
-    # Kinetic energy (per w2^2) of bodies about their own points and of the particles.
-    v_a = l2 * _perp(kin.phi2)
-    kinetic = 0.5 * bodies["crank"]["i"] + 0.5 * bodies["rocker"]["i"] * w4**2
-    c3 = bodies["coupler"]["c"]
-    v_c3 = v_a + w3[:, None] * np.stack([-c3[:, 1], c3[:, 0]], axis=-1)
-    i_c3 = bodies["coupler"]["i"] - bodies["coupler"]["m"] * np.sum(c3 * c3, axis=-1)
-    kinetic = kinetic + 0.5 * bodies["coupler"]["m"] * np.sum(v_c3**2, axis=-1) + 0.5 * i_c3 * w3**2
-    v_b = v_a + l3 * w3[:, None] * p3
-    kinetic = (
-        kinetic + 0.5 * particles["O23"] * np.sum(v_a**2, axis=-1) + 0.5 * particles["O34"] * np.sum(v_b**2, axis=-1)
-    )
+        axial_force["coupler"] = -np.sum((forces["O23 coupler"] - m23 * acc_a) * e3, axis=-1)
+    zeros = np.zeros(phi2.size)
     return ForceAnalysis(
         phi2=phi2,
         axial_force=axial_force,
-        axial_acceleration=axial_acceleration,
+        axial_acceleration={"crank": zeros, "coupler": np.sum(acc_a * e3, axis=-1), "rocker": zeros},
         rates=dict(zip(LINK_NAMES, kin.rates, strict=True)),
         accelerations=dict(zip(LINK_NAMES, kin.accelerations, strict=True)),
         joint_forces=forces,
-        crank_torque=tau,
-        kinetic_energy=kinetic,
+        crank_torque=x[:, 12],
+        kinetic_energy=_kinetic_energy(mech, kin, bodies, particles, p3),
     )

@@ -185,15 +185,28 @@ def euler_warning(mech, speeds_rad_s, units: str) -> None:
 
 # ------------------------------------------------------------------------------ critical-speeds
 def cmd_critical_speeds(args) -> int:
+    mech, system = stability_inputs(args)
+    writable_file(args.csv, "csv")
+    analysis, out = critical_speeds_result(args, mech, system)
+    u = UNITS[args.units]
+    write_csv(args.csv, [_band_row(iv, u, args.units) for iv in analysis.intervals])
+    if args.json:
+        print_json(out)
+        return 0
+    _print_critical_speeds(args, system, analysis, out)
+    if analysis.unstable_ranges:
+        euler_warning(mech, [iv.lower for iv in analysis.unstable_ranges], args.units)
+    return 0
+
+
+def critical_speeds_result(args, mech, system):
+    """The stability analysis of ``critical-speeds`` and its JSON object."""
     from compare import paper
     from fem_core.stability.analysis import stability_analysis
     from fem_core.stability.diagnostics import axial_force_margin, mathieu_parameters
     from fem_core.stability.scan import ScanSettings
 
-    mech, system = stability_inputs(args)
-    writable_file(args.csv, "csv")
     window = speed_window(args)
-    scan = ScanSettings(resolution=args.scan_resolution / 100.0)
     with Progress(f"{mech.name}: Floquet scan") as bar:
         analysis = stability_analysis(
             system,
@@ -204,13 +217,17 @@ def cmd_critical_speeds(args) -> int:
             args.derivative,
             args.axial_force_scale,
             speed_range=window,
-            scan=scan,
+            scan=ScanSettings(resolution=args.scan_resolution / 100.0),
             progress=bar.start,
         )
-    inside = (lambda w: True) if window is None else (lambda w: window[0] <= w <= window[1])
+
+    def inside(w):
+        return window is None or window[0] <= w <= window[1]
+
     crit = analysis.critical
-    ranges, gaps = analysis.unstable_ranges, analysis.stable_gaps
     margin = axial_force_margin(mech)
+    probe = np.array([40.0, 60.0, 90.0, 120.0, 200.0, 465.0])
+    a, q = mathieu_parameters(analysis.modal, probe)
     out = {
         "case": mech.name,
         "settings": {**analysis.settings, "lagrangian_defect": analysis.modal.lagrangian_defect},
@@ -219,37 +236,36 @@ def cmd_critical_speeds(args) -> int:
             "2pi": [float(w) for w in crit.period_2pi if inside(w)],
             "4pi": [float(w) for w in crit.period_4pi if inside(w)],
         },
-        "unstable_ranges": [iv.as_dict() for iv in ranges],
-        "stable_gaps": [iv.as_dict() for iv in gaps],
+        "unstable_ranges": [iv.as_dict() for iv in analysis.unstable_ranges],
+        "stable_gaps": [iv.as_dict() for iv in analysis.stable_gaps],
+        "diagnostics": {
+            "coupler_peak_compression_per_w2_N_s2": margin.peak_compression_per_w2,
+            "coupler_euler_load_N": margin.euler_load,
+            "coupler_euler_speed_rad_s": margin.euler_speed,
+            "mathieu_mode1": [
+                {"speed_rad_s": float(w), "a": float(ai), "q": float(qi)} for w, ai, qi in zip(probe, a, q, strict=True)
+            ],
+        },
     }
-    probe = np.array([40.0, 60.0, 90.0, 120.0, 200.0, 465.0])
-    a, q = mathieu_parameters(analysis.modal, probe)
-    out["diagnostics"] = {
-        "coupler_peak_compression_per_w2_N_s2": margin.peak_compression_per_w2,
-        "coupler_euler_load_N": margin.euler_load,
-        "coupler_euler_speed_rad_s": margin.euler_speed,
-        "mathieu_mode1": [
-            {"speed_rad_s": float(w), "a": float(ai), "q": float(qi)} for w, ai, qi in zip(probe, a, q, strict=True)
-        ],
-    }
-    if mech.name == "case2" and window is None and mech == _builtin("case2"):
+    # the paper's tables, for the paper's own mechanisms (any mesh): the whole description, not the name
+    if window is None and _is_paper_case(mech, "case2"):
         out["paper_table5"] = paper.table5_comparison(analysis)
-    if mech.name == "case4" and window is None and mech == _builtin("case4"):
+    if window is None and _is_paper_case(mech, "case4"):
         out["paper_table7"] = paper.table7_comparison(analysis)
+    return analysis, out
+
+
+def _print_critical_speeds(args, system, analysis, out) -> None:
     u = UNITS[args.units]
-    write_csv(args.csv, [_band_row(iv, u, args.units) for iv in analysis.intervals])
-    if args.json:
-        print_json(out)
-        return 0
+    ranges = analysis.unstable_ranges
     print(
         f"{system.describe()}; {args.modes} modes, N_FFT {args.nfft}, N2 = {args.harmonics}, "
         f"N1 = {args.coef_harmonics}, axial-force scale {args.axial_force_scale:g}"
     )
-    n_comb = len(analysis.combination_ranges)
     print(
         f"critical speeds: {len(out['critical_speeds_rad_s']['2pi'])} of period 2 pi, "
         f"{len(out['critical_speeds_rad_s']['4pi'])} of period 4 pi; {len(ranges)} unstable ranges "
-        f"({n_comb} found by the Floquet scan only), {len(gaps)} stable gaps"
+        f"({len(analysis.combination_ranges)} found by the Floquet scan only), {len(analysis.stable_gaps)} stable gaps"
     )
     print(f"checked: {analysis.describe_check()}")
     print(f"\nUnstable ranges ({args.units}):")
@@ -281,15 +297,13 @@ def cmd_critical_speeds(args) -> int:
     print(
         "  " + ", ".join(f"w2 = {m['speed_rad_s']:g}: a = {m['a']:.3g}, q = {m['q']:.3g}" for m in d["mathieu_mode1"])
     )
-    if ranges:
-        euler_warning(mech, [iv.lower for iv in ranges], args.units)
-    return 0
 
 
-def _builtin(name: str):
+def _is_paper_case(mech, name: str) -> bool:
     from fem_core.mechanism import load_mechanism
 
-    return load_mechanism(name)
+    case = load_mechanism(name)
+    return mech.with_mesh(case.mesh) == case
 
 
 def _range_row(iv, u: float) -> dict:
