@@ -32,7 +32,7 @@ from fem_core.elements import DEFAULT_ELEMENT, get_element
 from fem_core.errors import FourbarInputError
 from fem_core.mechanism import BUILTIN_CASES, load_mechanism
 from fem_core.modal import modal_model
-from fem_core.stability import Floquet
+from fem_core.stability import Floquet, PeriodicSystem
 from fem_core.stability.analysis import stability_analysis
 
 REGRESSION_MESH = (8, 16, 16)
@@ -80,7 +80,7 @@ def compute_quantities(element: str = DEFAULT_ELEMENT) -> dict:
             for label, values in (("2pi", critical.period_2pi), ("4pi", critical.period_4pi)):
                 out["critical_speeds"][f"case2 {label}"] = values[(values >= lo) & (values <= hi)].tolist()
         if name in GROWTH_SPEEDS:
-            periodic = modal_model(system, 2, N_FFT).periodic_system(16)
+            periodic = PeriodicSystem.from_modal(modal_model(system, 2, N_FFT), 16)
             speeds = GROWTH_SPEEDS[name]
             growth = Floquet().stability(periodic, speeds).growth_per_revolution
             for w, g in zip(speeds, growth, strict=True):

@@ -22,7 +22,7 @@ from fem_core.assembly import ReducedSystem
 from fem_core.eigen import eigen_sweep
 from fem_core.mechanism import load_mechanism
 from fem_core.modal import modal_model
-from fem_core.stability import Floquet
+from fem_core.stability import Floquet, PeriodicSystem
 from fem_core.stability.analysis import stability_analysis
 from fem_core.stability.chart import default_window, stability_chart
 from fem_core.threads import blas_threads, current_blas_threads, single_threaded_blas
@@ -125,7 +125,7 @@ def run_benchmarks(repeats: int = 5, exudyn: bool = True) -> dict[str, object]:
     case3 = ReducedSystem(load_mechanism("case3"))
     case2 = ReducedSystem(load_mechanism("case2"))
     modal2 = modal_model(case2, 2)
-    periodic2 = modal2.periodic_system(16)
+    periodic2 = PeriodicSystem.from_modal(modal2, 16)
     speeds = np.linspace(30.0, 300.0, 50)
     floquet = Floquet()
     few = max(1, repeats // 2)

@@ -23,7 +23,7 @@ from fem_core.assembly import ReducedSystem
 from fem_core.eigen import eigen_sweep, natural_frequencies
 from fem_core.mechanism import Mechanism
 from fem_core.modal import modal_model
-from fem_core.stability import Floquet
+from fem_core.stability import Floquet, PeriodicSystem
 from fem_core.stability.analysis import StabilityAnalysis
 
 from .sweep import Executor, run_sweep
@@ -67,7 +67,7 @@ def compare_verdicts(exudyn_verdict: str, reference_growth_per_revolution: float
 @functools.lru_cache(maxsize=8)
 def reference_system(mech: Mechanism):
     """fem_core's converged linear reference (modes, coefficient harmonics) as a PeriodicSystem."""
-    return modal_model(ReducedSystem(mech), REFERENCE_MODES).periodic_system(REFERENCE_COEF_HARMONICS)
+    return PeriodicSystem.from_modal(modal_model(ReducedSystem(mech), REFERENCE_MODES), REFERENCE_COEF_HARMONICS)
 
 
 def reference_growth(mech: Mechanism, speeds, damping: float = 0.0):

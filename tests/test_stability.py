@@ -123,8 +123,8 @@ def test_material_damping_modal_and_nodal_agree():
     mm = modal_model(system, 6)
     np.testing.assert_allclose(mm.damping_c, mm.lam, atol=1e-9 * np.abs(mm.lam).max())  # K-orthogonal modes
     beta, speeds = 2e-4, [95.0, 120.0]
-    modal = Floquet().stability(mm.periodic_system(32), speeds, damping=beta)
-    undamped = Floquet().stability(mm.periodic_system(32), speeds)
+    modal = Floquet().stability(PeriodicSystem.from_modal(mm, 32), speeds, damping=beta)
+    undamped = Floquet().stability(PeriodicSystem.from_modal(mm, 32), speeds)
     nodal = NodalFloquet(system, damping=beta).stability([120.0])
     assert modal.growth_per_revolution[1] == pytest.approx(nodal.growth_per_revolution[0], rel=1e-4)
     assert modal.growth_per_revolution[0] < -0.05 and modal.stable[0]
@@ -144,7 +144,7 @@ def test_floquet_in_bounded_blocks_gives_the_whole_revolution_result(monkeypatch
     # matrices of the one-piece integration to round-off of the product (1e-10 relative).
     import fem_core.stability.floquet as floquet_module
 
-    system = modal_model(ReducedSystem(load_mechanism("case4")), 6).periodic_system(16)
+    system = PeriodicSystem.from_modal(modal_model(ReducedSystem(load_mechanism("case4")), 6), 16)
     speeds = np.array([60.7, 120.0, 250.0])
     whole = Floquet().monodromy(system, speeds, n_steps=1000)
     monkeypatch.setattr(floquet_module, "_CACHE_NUMBERS", 0.0)

@@ -12,7 +12,7 @@ from fem_core import threads
 from fem_core.eigen import eigen_sweep, natural_frequencies
 from fem_core.errors import FourbarInputError
 from fem_core.modal import modal_model
-from fem_core.stability import Floquet, HarmonicBalance
+from fem_core.stability import Floquet, HarmonicBalance, PeriodicSystem
 from fem_core.stability.chart import stability_chart
 from fem_core.stability.nodal import NodalFloquet
 from fem_core.substructure import SubstructureSolver
@@ -46,7 +46,7 @@ def spy(monkeypatch, owner, name, seen: list):
 
 @pytest.fixture(scope="module")
 def periodic2(case1_mesh2):
-    return modal_model(case1_mesh2, 2, n_fft=64).periodic_system(8)
+    return PeriodicSystem.from_modal(modal_model(case1_mesh2, 2, n_fft=64), 8)
 
 
 def test_each_entry_point_runs_its_hot_loop_single_threaded(monkeypatch, two_threads, case1_mesh2, periodic2):

@@ -18,7 +18,7 @@ from fem_core.eigen import eigen_sweep, natural_frequencies
 from fem_core.errors import FourbarInputError, IllConditionedError, ResourceLimitError
 from fem_core.mechanism import load_mechanism
 from fem_core.modal import modal_model
-from fem_core.stability import Floquet
+from fem_core.stability import Floquet, PeriodicSystem
 from fem_core.stability.nodal import NodalFloquet
 
 STEEL = Path(__file__).parent / "data" / "steel.toml"
@@ -31,7 +31,7 @@ def steel():
 
 @pytest.fixture(scope="module")
 def steel_periodic(steel):
-    return modal_model(ReducedSystem(steel), 2, 256).periodic_system(16)
+    return PeriodicSystem.from_modal(modal_model(ReducedSystem(steel), 2, 256), 16)
 
 
 # ---------------------------------------------------------------- A: Floquet at low speed

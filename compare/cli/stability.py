@@ -382,7 +382,7 @@ def cmd_growth(args) -> int:
 
         return growth_exudyn(args)
     from fem_core.modal import modal_model
-    from fem_core.stability import Floquet
+    from fem_core.stability import Floquet, PeriodicSystem
     from fem_core.stability.nodal import NodalFloquet
 
     refuse_unused(args, EXUDYN_ONLY, f"by --method {args.method} (Exudyn options)")
@@ -391,7 +391,9 @@ def cmd_growth(args) -> int:
     speeds = sampled_speeds(args, default_count=11)
     if args.method == "floquet-modal":
         modal = modal_model(system, args.modes, args.nfft, args.derivative, args.axial_force_scale)
-        result = Floquet().stability(modal.periodic_system(args.coef_harmonics), speeds, damping=args.damping)
+        result = Floquet().stability(
+            PeriodicSystem.from_modal(modal, args.coef_harmonics), speeds, damping=args.damping
+        )
     else:
         result = _nodal_stability(NodalFloquet(system, args.axial_force_scale, damping=args.damping), speeds, mech)
     u = UNITS[args.units]
@@ -474,7 +476,7 @@ def cmd_chart(args) -> int:
     mech, system = stability_inputs(args)
     out_dir = case_output_dir(args, mech)
     modal = modal_model(system, args.modes, args.nfft, args.derivative, args.axial_force_scale)
-    periodic = PeriodicSystem(modal.lam, modal.c, modal.p, args.coef_harmonics)
+    periodic = PeriodicSystem.from_modal(modal, args.coef_harmonics)
     window = speed_window(args) or default_window(modal.lam)
     e_values = np.linspace(0.0, 1.0, args.e_steps) if args.e_steps > 1 else np.array([1.0])
     with Progress(f"{mech.name}: chart", unit="e") as bar:

@@ -138,6 +138,12 @@ class PeriodicSystem:
             out.append(np.tensordot(basis, coef, axes=(1, 0)).real)
         return tuple(out)
 
+    @classmethod
+    def from_modal(cls, modal, n_harmonics: int | None = 16) -> PeriodicSystem:
+        """The system of eq. (32) of a :class:`~fem_core.modal.ModalModel`, its series truncated
+        after ``n_harmonics`` harmonics (the paper's N1 = 16), damping matrices included."""
+        return cls(modal.lam, modal.c, modal.p, n_harmonics, modal.damping_c, modal.damping_p)
+
     def truncated(self, n_harmonics: int) -> PeriodicSystem:
         """The same system with its series truncated after ``n_harmonics`` harmonics."""
         return PeriodicSystem(self.lam, self.c, self.p, n_harmonics, self.damping_c, self.damping_p)
