@@ -159,6 +159,14 @@ def load_case(args) -> Mechanism:
     return mech
 
 
+def model_inputs(args):
+    """The mechanism of ``CASE`` (with ``--mesh``) and its fem_core model with ``--element``."""
+    from fem_core.assembly import ReducedSystem
+
+    mech = load_case(args)
+    return mech, ReducedSystem(mech, given(args, "element", DEFAULT_ELEMENT))
+
+
 # ------------------------------------------------------------------------------ output paths
 def writable_dir(path: Path, option: str = "out") -> Path:
     """Create ``path`` if needed and check that files can be written there, before computing."""

@@ -17,6 +17,7 @@ from .args import (
     checked,
     given,
     load_case,
+    model_inputs,
     refuse_unused,
     writable_file,
 )
@@ -118,13 +119,11 @@ def cmd_frequencies(args) -> int:
 
 def cmd_sweep(args) -> int:
     from compare import plots
-    from fem_core.assembly import ReducedSystem
     from fem_core.eigen import eigen_sweep
 
-    mech = load_case(args)
-    element = given(args, "element", DEFAULT_ELEMENT)
+    mech, system = model_inputs(args)
+    element = system.element_name
     out = case_output_dir(args, mech)
-    system = ReducedSystem(mech, element)
     sweep = eigen_sweep(system, args.nfft, args.modes)
     freqs = sweep.frequencies_hz
     phi_deg = np.degrees(sweep.phi2)
@@ -177,14 +176,11 @@ def cmd_sweep(args) -> int:
 
 def cmd_modes(args) -> int:
     from compare import plots
-    from fem_core.assembly import ReducedSystem
     from fem_core.eigen import natural_frequencies
     from fem_core.shapes import mode_shape_geometry
 
-    mech = load_case(args)
-    element = given(args, "element", DEFAULT_ELEMENT)
+    mech, system = model_inputs(args)
     out = case_output_dir(args, mech)
-    system = ReducedSystem(mech, element)
     phi2 = float(np.radians(args.phi2))
     omega, modes = natural_frequencies(system, [phi2], args.modes)
     freqs = omega[0] / (2 * np.pi)

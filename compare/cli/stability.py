@@ -6,8 +6,6 @@ from pathlib import Path
 
 import numpy as np
 
-from fem_core.elements import DEFAULT_ELEMENT
-
 from .args import (
     UNITS,
     Formatter,
@@ -18,8 +16,7 @@ from .args import (
     add_units,
     case_output_dir,
     checked,
-    given,
-    load_case,
+    model_inputs,
     refuse_unused,
     sampled_speeds,
     speed_window,
@@ -161,13 +158,6 @@ def add_exudyn_options(p, revolutions: int) -> None:
     )
 
 
-def stability_inputs(args):
-    from fem_core.assembly import ReducedSystem
-
-    mech = load_case(args)
-    return mech, ReducedSystem(mech, given(args, "element", DEFAULT_ELEMENT))
-
-
 def euler_warning(mech, speeds_rad_s, units: str) -> None:
     """A warning line where speeds exceed the one at which the coupler's peak rigid-body
     compression reaches its Euler load: beyond it the small-deflection theory is doubtful."""
@@ -185,7 +175,7 @@ def euler_warning(mech, speeds_rad_s, units: str) -> None:
 
 # ------------------------------------------------------------------------------ critical-speeds
 def cmd_critical_speeds(args) -> int:
-    mech, system = stability_inputs(args)
+    mech, system = model_inputs(args)
     writable_file(args.csv, "csv")
     analysis, out = critical_speeds_result(args, mech, system)
     u = UNITS[args.units]
@@ -386,7 +376,7 @@ def cmd_growth(args) -> int:
     from fem_core.stability.nodal import NodalFloquet
 
     refuse_unused(args, EXUDYN_ONLY, f"by --method {args.method} (Exudyn options)")
-    mech, system = stability_inputs(args)
+    mech, system = model_inputs(args)
     writable_file(args.csv, "csv")
     speeds = sampled_speeds(args, default_count=11)
     if args.method == "floquet-modal":
@@ -473,7 +463,7 @@ def cmd_chart(args) -> int:
     from fem_core.stability import PeriodicSystem
     from fem_core.stability.chart import default_window, stability_chart
 
-    mech, system = stability_inputs(args)
+    mech, system = model_inputs(args)
     out_dir = case_output_dir(args, mech)
     modal = modal_model(system, args.modes, args.nfft, args.derivative, args.axial_force_scale)
     periodic = PeriodicSystem.from_modal(modal, args.coef_harmonics)
