@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import exudyn_models.growth as growth
+import exudyn_models.integrator as integrator
 from exudyn_models.builder import Motion, build_fourbar
 from exudyn_models.validity import ValidityPoint, validity_point
 from fem_core.kinematics import kinematics
@@ -119,7 +120,8 @@ def test_newton_tolerance_lies_above_the_measured_round_off_floor(steel):
 def test_with_the_old_fixed_tolerance_the_steel_ramp_up_fails_and_says_so(steel, monkeypatch):
     # The cause, reproduced: a tolerance of 1e-7 N below the floor. The run must come back as
     # failed, with the Newton residual and where, and without a bounded / small verdict.
-    monkeypatch.setattr(growth, "ROUNDOFF_MARGIN", 0.0)
+    # newton_tolerance reads ROUNDOFF_MARGIN where it is defined (exudyn_models.integrator)
+    monkeypatch.setattr(integrator, "ROUNDOFF_MARGIN", 0.0)
     point = validity_point(
         steel, 5.0, steps_per_revolution=512, revolutions=3, ramp_revolutions=1.0, settle_revolutions=0.0
     )
