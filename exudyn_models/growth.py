@@ -24,7 +24,7 @@ import numpy as np
 
 from fem_core.mechanism import Mechanism
 
-from .benettin import NOMINAL_DRIFT, GrowthRun, SeparationNorm, perturbation, renormalise, run_growth
+from .benettin import NOMINAL_DRIFT, GrowthRun, run_growth
 from .integrator import (
     MIN_STEPS,
     MODES_RESOLVED,
@@ -39,14 +39,9 @@ from .integrator import (
     simulation_mechanism,
     simulation_settings,
 )
-from .recorder import Peaks, Recorder, euler_load, measure_quietly
+from .recorder import euler_load
 from .settings import STABLE_GROWTH, RunSettings
-from .solver import SolverFailure, message, set_state, solve
-
-# the names this module held before the split, private ones included (tests reach them)
-_Peaks, _Recorder, _SeparationNorm = Peaks, Recorder, SeparationNorm
-_perturbation, _renormalise, _measure_quietly = perturbation, renormalise, measure_quietly
-_solve, _set_state, _message = solve, set_state, message
+from .solver import SolverFailure
 
 __all__ = [
     "MIN_STEPS",

@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import exudyn_models.growth as growth
 import exudyn_models.integrator as integrator
+import exudyn_models.solver as solver
 from exudyn_models.builder import Motion, build_fourbar
 from exudyn_models.validity import ValidityPoint, validity_point
 from fem_core.kinematics import kinematics
@@ -85,20 +85,20 @@ def _stalled_residual(mech, elements_per_link: int = 8):
     speed = 5.0
     period = 2.0 * math.pi / speed
     model = build_fourbar(
-        growth.simulation_mechanism(mech),
+        integrator.simulation_mechanism(mech),
         0.0,
         elements_per_link,
         motion=Motion(speed=speed, ramp_time=3.0 * period),
         copies=2,
     )
     zero = np.zeros(model.mbs.systemData.ODE2Size())
-    growth._set_state(model.mbs, zero, zero)
+    solver.set_state(model.mbs, zero, zero)
     h = period / 17565
-    settings = growth.simulation_settings(h, 0.0, h, absolute_tolerance=1e-14)
+    settings = integrator.simulation_settings(h, 0.0, h, absolute_tolerance=1e-14)
     settings.timeIntegration.newton.useModifiedNewton = False
     settings.timeIntegration.newton.maxIterations = 12
-    with pytest.raises(growth.SolverFailure, match="Newton did not converge"):
-        growth._solve(model.mbs, settings)
+    with pytest.raises(solver.SolverFailure, match="Newton did not converge"):
+        solver.solve(model.mbs, settings)
     return float(model.mbs.sys["dynamicSolver"].conv.residual), model
 
 
@@ -109,18 +109,25 @@ def test_newton_tolerance_lies_above_the_measured_round_off_floor(steel):
     # [0.1, 1] of it is the band asserted, and the tolerance, twice the estimate, lies above.
     floor, model = _stalled_residual(steel)
     estimate = model.residual_roundoff()
-    assert estimate == pytest.approx(2.704e-7, rel=1e-3)
+    # the estimate against its closed form, from tests/data/steel.toml's numbers (E b t, not the
+    # model's own stiffness): eps sqrt(sum over 2 copies, 3 links, 9 nodes of (EA / l_e R)^2),
+    # R = max(offset + x, l_e) with offsets 0, L2 and L1 (2.70e-7); round-off apart
+    total = 0.0
+    for length, thickness, offset in ((0.10, 8e-3, 0.0), (0.35, 4e-3, 0.10), (0.30, 4e-3, 0.35)):
+        le = length / 8
+        radius = np.maximum(offset + np.linspace(0.0, length, 9), le)
+        total += 2 * float(np.sum((200e9 * 20e-3 * thickness / le * radius) ** 2))
+    assert estimate == pytest.approx(np.finfo(float).eps * math.sqrt(total), rel=1e-12)
     assert 0.1 * estimate < floor < estimate
-    assert growth.newton_tolerance(model) == pytest.approx(2.0 * estimate)
+    assert integrator.newton_tolerance(model) == pytest.approx(2.0 * estimate)
     # case 4 (only the coupler flexible, aluminium) keeps the previous 1e-7
-    case4 = build_fourbar(growth.simulation_mechanism(load_mechanism("case4")), 0.0, 8, copies=2)
-    assert growth.newton_tolerance(case4) == growth.NEWTON_TOLERANCE == 1e-7
+    case4 = build_fourbar(integrator.simulation_mechanism(load_mechanism("case4")), 0.0, 8, copies=2)
+    assert integrator.newton_tolerance(case4) == integrator.NEWTON_TOLERANCE == 1e-7
 
 
 def test_with_the_old_fixed_tolerance_the_steel_ramp_up_fails_and_says_so(steel, monkeypatch):
     # The cause, reproduced: a tolerance of 1e-7 N below the floor. The run must come back as
     # failed, with the Newton residual and where, and without a bounded / small verdict.
-    # newton_tolerance reads ROUNDOFF_MARGIN where it is defined (exudyn_models.integrator)
     monkeypatch.setattr(integrator, "ROUNDOFF_MARGIN", 0.0)
     point = validity_point(
         steel, 5.0, steps_per_revolution=512, revolutions=3, ramp_revolutions=1.0, settle_revolutions=0.0
