@@ -2,10 +2,13 @@
 results file that a rerun resumes from, validity, and one-line errors."""
 
 import json
+import math
 
 import pytest
 
 from compare.cli import main
+from compare.crosscheck import reference_growth
+from fem_core.mechanism import load_mechanism
 
 
 def run(argv, capsys):
@@ -29,9 +32,16 @@ def test_growth_with_exudyn_writes_and_resumes_a_results_file(tmp_path, capsys):
     rc, out, _ = run(argv, capsys)
     first = json.loads(out)
     assert rc == 0 and first["method"] == "exudyn" and first["verdict"] == ["unstable"]
-    # fem_core (8 modes): 1.2434 per revolution at 110 rad/s
-    assert first["growth_per_revolution"][0] == pytest.approx(1.2434, rel=1e-2)
-    assert first["max_multiplier"][0] == pytest.approx(2.7183 ** first["growth_per_revolution"][0], rel=1e-4)
+    # fem_core's converged reference (10 modes, 64 coefficient harmonics) computed here, not
+    # copied: Exudyn with 8 ANCF elements per link integrates every mode, so it is compared with
+    # a converged linear result. Tolerance 1 %: the size of the effect of the ANCF-against-paper-
+    # element frequency differences at these speeds (measured 0.04 % at 120 rad/s), well above
+    # the run's own spread (1e-4).
+    reference = reference_growth(load_mechanism("case4"), [110.0])
+    assert first["growth_per_revolution"][0] == pytest.approx(reference.growth_per_revolution[0], rel=1e-2)
+    # the multiplier column is per revolution: against the reference's max |mu| (the eigenvalue
+    # of its monodromy matrix, not exp of anything the CLI computed), in log the same 1 %
+    assert math.log(first["max_multiplier"][0]) == pytest.approx(math.log(reference.max_multiplier[0]), rel=1e-2)
     record = json.loads(path.read_text().splitlines()[0])
     for key in (
         "speed_rad_s",

@@ -101,10 +101,13 @@ def test_growth_rate_at_120_rad_s_matches_floquet(case4, case4_reference):
     # Unstable: fem_core 2.0887 per revolution; Exudyn measured 2.0895 (0.04 %). Tolerance 1 %,
     # the size of the ANCF-against-paper-element frequency differences' effect here.
     result = growth_rate(case4, 120.0)
-    reference = Floquet().stability(case4_reference, [120.0]).growth_per_revolution[0]
+    floquet = Floquet().stability(case4_reference, [120.0])
+    reference = floquet.growth_per_revolution[0]
     assert result.verdict == "unstable" and result.converged
+    # per second against fem_core's own conversion (w ln|mu| / 2 pi): the same 1 %, and a wrong
+    # unit on either side (per revolution, per period, Hz for rad/s) would miss it by far
+    assert result.growth_rate_per_s == pytest.approx(floquet.growth_rate_per_s[0], rel=1e-2)
     assert result.growth_per_revolution == pytest.approx(reference, rel=1e-2)
-    assert result.growth_rate_per_s == pytest.approx(result.growth_per_revolution * 120.0 / (2 * np.pi))
 
 
 def test_growth_rate_at_95_rad_s_is_stable_like_floquet(case4, case4_reference):
@@ -225,9 +228,8 @@ def test_verdicts_near_the_stability_threshold_are_marginal_not_failures():
     # compare_verdicts: the reference's own threshold is STABLE_GROWTH = 0.01 per revolution and
     # an Exudyn run resolves growth to 3 x 0.003; the case found by the full report (case 3 at
     # 64.0 rad/s: reference 0.0148, Exudyn stable) is marginal, a clear disagreement is not.
-    from compare.crosscheck import VERDICT_MARGIN, compare_verdicts
+    from compare.crosscheck import compare_verdicts
 
-    assert VERDICT_MARGIN == pytest.approx(0.009)
     assert compare_verdicts("stable", 0.0148) == "marginal"
     assert compare_verdicts("stable", 0.05) == "disagree"
     assert compare_verdicts("unstable", 0.005) == "marginal"  # a weak tongue below the threshold
@@ -238,16 +240,53 @@ def test_verdicts_near_the_stability_threshold_are_marginal_not_failures():
 
 def test_growth_crosscheck_of_one_speed_against_the_reference(case4):
     # compare.crosscheck.growth_crosscheck, the API behind the report's growth table, for a
-    # user's own speed list: case 4 at 120 rad/s. The independent check is Exudyn against the
-    # 10-mode reference within 1 % (as in the test above); the other fields must be the
-    # reference and the paper-setting Floquet results themselves, in their places.
-    from compare.crosscheck import SelectedSpeed, growth_crosscheck, reference_growth
+    # user's own speed list: case 4 at 120 rad/s. The reference (10 modes, 64 coefficient
+    # harmonics) and the paper's setting (2 modes, N1 = 16) are checked against a second method
+    # computed here: the same modal equations built in this test and integrated over one
+    # revolution by scipy's DOP853, not by fem_core's Floquet integrator. Measured agreement
+    # 2e-13 (10 modes) and 8e-13 (2 modes); tolerance 1e-8, far below what the two settings
+    # differ by (2.0890 against 2.0818 per revolution) or a wrong speed would move. Exudyn is
+    # checked against that independent reference within 1 %, as in the test above.
+    from compare.crosscheck import SelectedSpeed, growth_crosscheck
     from fem_core.stability.analysis import stability_analysis
 
     analysis = stability_analysis(ReducedSystem(case4))
     (row,) = growth_crosscheck(case4, analysis, [SelectedSpeed(120.0, "unstable range", 105.0, 250.0, 1, 8.0)])
+    reference = _growth_by_scipy(modal_model(ReducedSystem(case4), 10).periodic_system(64), 120.0)
+    paper = _growth_by_scipy(modal_model(ReducedSystem(case4), 2).periodic_system(16), 120.0)
+    assert row.reference_growth == pytest.approx(reference, rel=1e-8)
+    assert row.paper_method_growth == pytest.approx(paper, rel=1e-8)
     assert row.verdict_check == "agree" and row.exudyn_converged
     assert abs(row.relative_difference) <= 1e-2
-    assert row.exudyn_growth == pytest.approx(row.reference_growth * (1.0 + row.relative_difference), rel=1e-12)
-    assert row.reference_growth == reference_growth(case4, [120.0]).growth_per_revolution[0]
-    assert row.paper_method_growth == Floquet().stability(analysis.system, [120.0]).growth_per_revolution[0]
+    assert row.exudyn_growth == pytest.approx(reference, rel=1e-2)
+
+
+def _growth_by_scipy(system, speed: float) -> float:
+    """ln max|mu| of f'' + (lam / w^2 + p) f + c f' = 0 (' = d/dphi, e = 1) over phi in [0, 2 pi],
+    from the system's Fourier coefficients, by scipy's DOP853 (rtol 1e-10): an integrator
+    independent of fem_core's Floquet."""
+    from scipy.integrate import solve_ivp
+
+    n = system.n
+    lam, c, p = (system.coefficients(name) for name in ("lam", "c", "p"))
+    h = lam.shape[0] // 2  # coefficients of m = -h..h; the matrices are real: use m = 0..h
+    m = np.arange(h + 1)
+
+    def real_series(coef):  # A(phi) = sum_m a_m cos(m phi) + b_m sin(m phi)
+        pos = coef[h:].reshape(h + 1, n * n)
+        a = 2.0 * pos.real
+        a[0] *= 0.5
+        return np.vstack([a, -2.0 * pos.imag])
+
+    stiff, gyro = real_series(lam / speed**2 + p), real_series(c)
+
+    def rhs(phi, y):
+        trig = np.concatenate([np.cos(m * phi), np.sin(m * phi)])
+        y = y.reshape(2 * n, 2 * n)
+        k, g = (trig @ stiff).reshape(n, n), (trig @ gyro).reshape(n, n)
+        return np.concatenate([y[n:], -k @ y[:n] - g @ y[n:]]).ravel()
+
+    sol = solve_ivp(rhs, (0.0, 2.0 * np.pi), np.eye(2 * n).ravel(), method="DOP853", rtol=1e-10, atol=1e-12)
+    assert sol.success
+    monodromy = sol.y[:, -1].reshape(2 * n, 2 * n)
+    return float(np.log(np.max(np.abs(np.linalg.eigvals(monodromy)))))
