@@ -109,8 +109,11 @@ class ProcessExecutor:
     def terminate(self) -> None:
         """Kill the workers instead of waiting for their tasks (an Exudyn run takes seconds)."""
         if self._pool is not None:
-            for process in list(getattr(self._pool, "_processes", {}).values()):
-                process.terminate()
+            processes = list(getattr(self._pool, "_processes", {}).values())
+            for process in processes:
+                process.kill()
+            for process in processes:
+                process.join(timeout=5)
             self._pool.shutdown(wait=False, cancel_futures=True)
             self._pool = None
 

@@ -76,5 +76,16 @@ def main(argv=None) -> int:
         return 0
 
 
+def entry() -> None:
+    """The ``fourbar`` console command: :func:`main`, and after Ctrl-C an immediate exit (130)
+    once the message is out, so that no interpreter shutdown waits on a killed worker pool."""
+    code = main()
+    if code == 130:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(130)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()
