@@ -1,0 +1,183 @@
+"""The report run: three stages (fem_core against the paper, Exudyn frequencies, the Exudyn
+growth sweep) that fill the sections, then ``report.md``, ``summary.json`` and ``report.json``."""
+
+from __future__ import annotations
+
+import platform
+import time
+from dataclasses import asdict, dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+
+from fem_core.assembly import ReducedSystem
+from fem_core.mechanism import BUILTIN_CASES, load_mechanism
+from fem_core.stability.analysis import stability_analysis
+
+from ..reference import paper_tables
+from ..sweep import Executor, SerialExecutor
+from . import plan as growth_plan
+from .checks import Check
+from .profile import PROFILES, Profile
+from .sections import SECTION_TITLES, chart, critical_speeds, exudyn_crosscheck, frequencies, mode_shapes
+from .writer import ReportWriter, dumps
+
+
+@dataclass
+class Report:
+    """What the sections read (profile, cases, mechanisms, analyses) and fill (checks, data, the
+    writer's files and Markdown)."""
+
+    out: Path
+    profile: Profile
+    cases: tuple
+    executor: Executor
+    fresh: bool = False
+    checks: list = field(default_factory=list)
+    data: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.writer = ReportWriter(self.out, SECTION_TITLES, self.fresh)
+        self.mechs = {name: load_mechanism(name) for name in self.cases}
+        self.analyses = {}
+
+    @property
+    def files(self) -> list[str]:
+        return self.writer.files
+
+    # ------------------------------------------------------------------ summary rows
+    def check(self, name, tolerance, measured, passed, section) -> None:
+        """A pass / fail check."""
+        self.checks.append(Check.measured_check(name, tolerance, measured, passed, section))
+
+    def info(self, name, tolerance, measured, section) -> None:
+        """A measured figure: a row that cannot fail."""
+        self.checks.append(Check.info(name, tolerance, measured, section))
+
+    def paper_difference(self, name, tolerance, measured, section) -> None:
+        """An explained difference from the paper: a row that cannot fail."""
+        self.checks.append(Check.paper_difference(name, tolerance, measured, section))
+
+    # ------------------------------------------------------------------ stages
+    def paper_reproduction(self, bar) -> None:
+        """Stage 1: fem_core against the paper (sections 1-4)."""
+        tables = paper_tables()
+        for name in self.cases:
+            self.analyses[name] = stability_analysis(ReducedSystem(self.mechs[name]))
+            bar.update(1)
+        if "case1" in self.cases:
+            frequencies.table3(self, tables)
+            bar.update(1)
+            frequencies.table4(self, tables)
+            bar.update(1)
+        frequencies.fig5(self)
+        bar.update(1)
+        if "case3" in self.cases:
+            mode_shapes.fig7(self)
+        bar.update(1)
+        if "case2" in self.cases:
+            critical_speeds.table5(self)
+            chart.fig6(self)
+        bar.update(1)
+        if "case4" in self.cases:
+            critical_speeds.table7(self)
+        bar.update(1)
+
+    def exudyn_frequencies(self, bar) -> None:
+        """Stage 2: Exudyn's frequencies against fem_core's (section 5)."""
+        exudyn_crosscheck.frequencies(self, bar)
+
+    def exudyn_growth(self, progress: bool) -> None:
+        """Stage 3: the Exudyn and Floquet sweep, growth rates (section 5), validity (section 6)."""
+        plan, by_task = growth_plan.growth_sweep(self, progress)
+        exudyn_crosscheck.growth(self, plan, by_task)
+        if "case4" in self.cases:
+            exudyn_crosscheck.damping_check(self, by_task)
+
+    # ------------------------------------------------------------------ output
+    def _reuse_note(self) -> str:
+        reused, total = self.data.get("sweep_tasks_reused", 0), self.data.get("sweep_tasks", 0)
+        stale = self.data.get("sweep_tasks_stale", 0)
+        note = f", {reused} of {total} sweep tasks reused from an earlier run in this folder" if reused else ""
+        if stale:
+            note += f", {stale} earlier records recomputed because their mechanism or settings differ"
+        return note
+
+    def _summary_markdown(self, wall_time: float) -> list[str]:
+        import exudyn
+
+        failed = [c for c in self.checks if c.passed is False]
+        lines = [
+            "# Flexible four-bar: validation report",
+            "",
+            f"Generated {datetime.now(UTC).strftime('%Y-%m-%d %H:%M UTC')} by `fourbar report "
+            f"--{self.profile.name}` in {wall_time:.0f} s on {platform.machine()} ({self.executor.workers} "
+            f"worker(s)){self._reuse_note()}; numpy {np.__version__}, Exudyn {exudyn.__version__}; "
+            f"cases {', '.join(self.cases)}.",
+            "",
+            "fem_core implements Yu & Cleghorn (2002); exudyn_models builds the same mechanisms in Exudyn with "
+            "ANCF cable elements. Tables reproduce the paper where it is right and say where and why it is not.",
+            "",
+            "## Summary",
+            "",
+            f"**{sum(c.passed is True for c in self.checks)} checks pass, {len(failed)} fail; "
+            f"{sum(c.passed is None for c in self.checks)} rows are measured figures or explained differences "
+            "from the paper.**",
+            "",
+            "| check | tolerance | measured | status | section |",
+            "|---|---|---|---|---|",
+        ]
+        for c in self.checks:
+            lines.append(f"| {c.name} | {c.tolerance} | {c.measured} | {c.status} | {c.section} |")
+        lines.append("")
+        return lines
+
+    def write(self, wall_time: float) -> Path:
+        """``report.md`` (summary, sections in order, files), ``summary.json``, ``report.json``."""
+        lines = self._summary_markdown(wall_time) + self.writer.sections_markdown() + self.writer.files_markdown()
+        path = self.out / "report.md"
+        path.write_text("\n".join(lines))
+        summary = {
+            "profile": self.profile.name,
+            "cases": list(self.cases),
+            "wall_time_s": wall_time,
+            "workers": self.executor.workers,
+            "checks": [{**asdict(c), "status": c.status} for c in self.checks],
+            "failed": sum(c.passed is False for c in self.checks),
+        }
+        (self.out / "summary.json").write_text(dumps(summary))
+        (self.out / "report.json").write_text(dumps({"summary": summary, **self.data}))
+        return path
+
+
+def run_report(
+    out: Path,
+    profile: str = "default",
+    cases=BUILTIN_CASES,
+    executor: Executor | None = None,
+    fresh: bool = False,
+    progress: bool = True,
+) -> Report:
+    """Compute everything and write ``out/report.md``; returns the report (its ``checks``)."""
+    from tqdm import tqdm
+
+    t0 = time.perf_counter()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    report = Report(out, PROFILES[profile], tuple(cases), executor or SerialExecutor(), fresh)
+    timings = report.data.setdefault("timings_s", {})
+    with tqdm(
+        total=len(report.cases) + 6, desc="fem_core: paper tables and figures", disable=not progress, leave=False
+    ) as bar:
+        report.paper_reproduction(bar)
+    timings["paper_reproduction"] = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    with tqdm(total=len(report.cases), desc="Exudyn: frequencies", disable=not progress, leave=False) as bar:
+        report.exudyn_frequencies(bar)
+    timings["exudyn_frequencies"] = time.perf_counter() - t1
+    t1 = time.perf_counter()
+    report.exudyn_growth(progress)
+    timings["sweep_and_growth_sections"] = time.perf_counter() - t1
+    report.write(time.perf_counter() - t0)
+    return report

@@ -1,0 +1,164 @@
+"""Stage 3's work list: the Exudyn growth speeds chosen from fem_core's own ranges and gaps, the
+full model's validity speeds, the Floquet curve chunks and the damping runs, all run through one
+executor by :func:`compare.sweep.run_sweep` (records in ``sweep.jsonl``, resumable)."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from exudyn_models.tasks import RECORD_FORMAT, SpeedTask, run_task, settings_fingerprint
+from fem_core.assembly import ReducedSystem
+from fem_core.mechanism import Mechanism
+
+from .. import crosscheck
+from ..sweep import key_text, run_sweep
+
+
+@dataclass
+class FloquetCurveTask:
+    """fem_core's converged-reference and paper-setting growth at a chunk of speeds."""
+
+    mechanism: Mechanism
+    speeds: tuple
+
+    def key(self) -> dict:
+        """Readable fields and the fingerprint of everything that determines the result (the
+        whole mechanism, both Floquet settings, the record format)."""
+        settings = {
+            "reference": [crosscheck.REFERENCE_MODES, crosscheck.REFERENCE_COEF_HARMONICS],
+            "paper_method": [2, 16],
+        }
+        return {
+            "case": self.mechanism.name,
+            "model": "floquet-curve",
+            "speeds_rad_s": list(self.speeds),
+            "mechanism_sha256": self.mechanism.fingerprint(),
+            "settings_sha256": settings_fingerprint(settings),
+            "record_format": RECORD_FORMAT,
+        }
+
+
+def run_item(item) -> dict:
+    """One sweep item in a worker: a Floquet curve chunk here, an Exudyn run in exudyn_models."""
+    if isinstance(item, FloquetCurveTask):
+        from fem_core.modal import modal_model
+        from fem_core.stability import Floquet
+
+        t0 = time.perf_counter()
+        ref = crosscheck.reference_growth(item.mechanism, item.speeds)
+        paper_setting = modal_model(ReducedSystem(item.mechanism), 2).periodic_system(16)
+        pm = Floquet().stability(paper_setting, np.asarray(item.speeds)).growth_per_revolution
+        return {
+            "reference": ref.growth_per_revolution.tolist(),
+            "paper_method": pm.tolist(),
+            "status": "ok",
+            "wall_time_s": time.perf_counter() - t0,
+        }
+    return run_task(item)
+
+
+def item_key(item) -> dict:
+    return item.key()
+
+
+def task_key(item) -> str:
+    """The text a record is looked up by."""
+    return key_text(item.key())
+
+
+@dataclass
+class CasePlan:
+    """One case's speeds: Exudyn growth (``chosen``), Floquet curve, full-model validity."""
+
+    chosen: list
+    curve: np.ndarray
+    validity: np.ndarray
+
+    def floquet_speeds(self) -> np.ndarray:
+        """The Floquet curve's speeds and the Exudyn speeds, in one sorted array."""
+        speeds = [float(w) for w in self.curve] + [s.speed for s in self.chosen]
+        return np.array(sorted(set(speeds)))
+
+
+def curve_tasks(profile, mech, speeds) -> list[FloquetCurveTask]:
+    chunk = max(1, int(math.ceil(speeds.size / profile.curve_chunks)))
+    return [
+        FloquetCurveTask(mech, tuple(float(w) for w in speeds[i : i + chunk])) for i in range(0, speeds.size, chunk)
+    ]
+
+
+def paper_gap_speeds(gaps, count):
+    """Midpoints of the paper's case-4 stable gaps that fem_core's reference finds unstable."""
+    out = []
+    for g in gaps:
+        lo, hi = g["paper_stable_gap_rad_s"]
+        mid = 0.5 * (lo + hi)
+        if g["fraction_unstable_ours"] > 0.5 and len(out) < count:
+            out.append(crosscheck.SelectedSpeed(mid, "paper's stable gap", lo, hi, 0, g["max_multiplier_ours"]))
+    return out
+
+
+def case_plan(report, name: str) -> CasePlan:
+    prof = report.profile
+    mech, an = report.mechs[name], report.analyses[name]
+    w1 = float(np.mean(np.sqrt(an.modal.lam[:, 0, 0])))
+    resolved = 1.02 * crosscheck.reference_min_speed(mech)  # the reference resolves speeds above it
+    chosen = crosscheck.select_speeds(
+        an,
+        prof.unstable_speeds,
+        prof.stable_speeds,
+        lowest=max(w1 / 6.0, resolved),
+        reference=lambda w, m=mech: crosscheck.reference_growth_where_resolved(m, w),
+    )
+    if name == "case4" and prof.paper_gap_speeds:
+        chosen += paper_gap_speeds(report.data.get("case4_paper_gaps", []), prof.paper_gap_speeds)
+    chosen.sort(key=lambda s: s.speed)
+    values = [s.speed for s in chosen]
+    # from a quarter of the mean first natural frequency (below it the tongues are of
+    # order 8 and higher, narrow and weak) to past the fastest chosen speed; the
+    # reference's Floquet curve only where its integration resolves the monodromy
+    lo, hi = min(w1 / 4.0, 0.8 * min(values)), 1.1 * max(values)
+    curve = np.geomspace(max(lo, resolved), hi, prof.curve_speeds)
+    valid = np.geomspace(lo, hi, prof.validity_speeds)
+    return CasePlan(chosen, curve, valid)
+
+
+def damping_tasks(profile, mech) -> tuple[SpeedTask, SpeedTask]:
+    """Case 4 at the damping speed, without and with material damping (short runs)."""
+    return (
+        SpeedTask(mech, profile.damping_speed, profile.damping_settings(0.0), check_convergence=False),
+        SpeedTask(mech, profile.damping_speed, profile.damping_settings(profile.damping_beta), check_convergence=False),
+    )
+
+
+def growth_sweep(report, progress: bool) -> tuple[dict, dict]:
+    """Plan every case, run the sweep; returns (plans by case, records by :func:`task_key`)."""
+    prof = report.profile
+    plan, items = {}, []
+    for name in (c for c in prof.growth_cases if c in report.cases):
+        mech = report.mechs[name]
+        p = plan[name] = case_plan(report, name)
+        items += [SpeedTask(mech, s.speed, prof.growth_settings()) for s in p.chosen]
+        items += [SpeedTask(mech, float(w), prof.validity_settings()) for w in p.validity]
+        items += curve_tasks(prof, mech, p.floquet_speeds())
+    if "case4" in report.cases:
+        items += damping_tasks(prof, report.mechs["case4"])
+    t_sweep = time.perf_counter()
+    records = run_sweep(
+        run_item,
+        items,
+        item_key,
+        report.writer.results_file("sweep.jsonl"),
+        report.executor,
+        progress="Exudyn runs and Floquet curves" if progress else None,
+    )
+    report.data.setdefault("timings_s", {})["sweep"] = time.perf_counter() - t_sweep
+    report.data["sweep_tasks"] = len(items)
+    report.data["sweep_tasks_reused"] = records.reused
+    report.data["sweep_tasks_stale"] = records.stale
+    by_task = {task_key(it): rec for it, rec in zip(items, records, strict=True)}
+    return plan, by_task

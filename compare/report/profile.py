@@ -1,0 +1,58 @@
+"""How much a report computes: every run setting of every stage, in one place."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from exudyn_models.growth import RunSettings
+
+
+@dataclass(frozen=True)
+class Profile:
+    """How much each stage computes. The positional fields differ between profiles; the ones
+    with defaults are the same for all of them but belong here too, so that no stage keeps a
+    run setting of its own."""
+
+    name: str
+    unstable_speeds: int  # Exudyn growth speeds per case inside fem_core's unstable ranges
+    stable_speeds: int  # ... and in its stable gaps
+    paper_gap_speeds: int  # case 4: speeds in the paper's stable gaps that fem_core finds unstable
+    validity_speeds: int  # full-model speeds per case
+    validity_revolutions: int
+    curve_speeds: int  # Floquet curve points per case
+    chart_e_steps: int
+    marker_angles: int  # Exudyn frequency markers over the cycle
+    growth_cases: tuple = ("case1", "case3", "case4")  # cases of the Exudyn growth cross-check
+    fig5_modes: int = 3  # frequency curves drawn over the cycle (Fig. 5)
+    fig5_samples: int = 128  # crank angles of those curves
+    table4_samples: int = 1024  # crank angles of the eigen sweep behind Table 4's harmonics
+    curve_chunks: int = 4  # Floquet curve tasks per case: keeps the workers busy, few model rebuilds
+    damping_speed: float = 120.0  # rad/s, case 4's material-damping check
+    damping_beta: float = 2e-4  # s
+    damping_revolutions: int = 6
+
+    def growth_settings(self) -> RunSettings:
+        """Exudyn's linear-stability growth runs at the chosen speeds."""
+        return RunSettings()
+
+    def validity_settings(self) -> RunSettings:
+        """The full model's run settings, one place for the sweep and the record lookup."""
+        return RunSettings(
+            linear_stability=False,
+            revolutions=self.validity_revolutions,
+            max_revolutions=self.validity_revolutions,
+            transient=2,
+        )
+
+    def damping_settings(self, damping: float) -> RunSettings:
+        """The damping check's short runs, without and with material damping."""
+        return RunSettings(
+            revolutions=self.damping_revolutions, max_revolutions=self.damping_revolutions, damping=damping
+        )
+
+
+PROFILES = {
+    "quick": Profile("quick", 2, 1, 0, 3, 4, 20, 26, 8),
+    "default": Profile("default", 5, 3, 2, 8, 8, 48, 101, 12),
+    "full": Profile("full", 8, 4, 3, 16, 12, 96, 201, 24),
+}

@@ -1,0 +1,158 @@
+"""Typed rows of the report's CSV tables: one dataclass per table, its fields are the CSV
+columns in order (the header is the field names), so no table is a positional list indexed by
+number next to a separate header list."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+
+def csv_value(value):
+    """The report's CSV rule: None as an empty field, floats (numpy's too) to 10 significant
+    digits, everything else as the csv module writes it (``str``)."""
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return f"{value:.10g}"
+    return value
+
+
+class Row:
+    """Base of the table rows (the subclasses are dataclasses)."""
+
+    @classmethod
+    def header(cls) -> list[str]:
+        return [f.name for f in fields(cls)]
+
+    def values(self) -> list:
+        """The raw values in column order (what report.json holds for a table)."""
+        return [getattr(self, f.name) for f in fields(self)]
+
+    def csv_dict(self) -> dict:
+        return {f.name: csv_value(getattr(self, f.name)) for f in fields(self)}
+
+
+@dataclass(frozen=True)
+class Table3Row(Row):
+    """Table 3: case 1's natural frequencies (Hz), paper, fem_core, Hermite, ANSYS, Exudyn."""
+
+    phi2_deg: int
+    mode: int
+    paper_mesh1: float
+    ours_mesh1: float
+    paper_mesh2: float
+    ours_mesh2: float
+    hermite_mesh1: float
+    hermite_mesh2: float
+    ansys: float
+    ours_10_10_10: float
+    exudyn_8: float
+    d_ours_mesh2_pct: float
+    d_hermite_mesh2_pct: float
+    d_ours10_ansys_pct: float
+    d_exudyn_ours10_pct: float
+
+
+@dataclass(frozen=True)
+class Table4Row(Row):
+    """Table 4: harmonics of f1 and f2 over the cycle (Hz), the paper's and ours."""
+
+    order: int
+    f1_cos_paper: float
+    f1_cos_ours: float
+    f1_sin_paper: float
+    f1_sin_ours_same_order: float
+    f1_sin_ours_next_order: float
+    f2_cos_paper: float
+    f2_cos_ours: float
+    f2_sin_paper: float
+    f2_sin_ours_same_order: float
+    f2_sin_ours_next_order: float
+
+    def harmonic(self, key: str, column: str) -> float:
+        """``key`` "f1" or "f2", ``column`` e.g. "cos_paper"."""
+        return getattr(self, f"{key}_{column}")
+
+
+@dataclass(frozen=True)
+class Table5Row(Row):
+    """Table 5: case 2's critical running speeds (rad/s)."""
+
+    paper_rad_s: float
+    cleghorn_rad_s: float
+    ours_rad_s: float
+    period: str
+    order: int
+    paper_link: str
+    d_paper_pct: float
+    d_cleghorn_pct: float
+
+
+@dataclass(frozen=True)
+class CriticalSpeedRow(Row):
+    """One stable or unstable band of a case's Floquet-classified critical speeds."""
+
+    order: int
+    lower_rad_s: float
+    upper_rad_s: float
+    lower_period: str
+    upper_period: str
+    width_rad_s: float
+    predominant_link: str
+    midpoint_rad_s: float
+    midpoint_multiplier: float
+    state: str
+    type: str
+    max_multiplier_scanned: float
+    peak_rad_s: float
+
+
+@dataclass(frozen=True)
+class FrequencyCrosscheckRow(Row):
+    """Exudyn's frequencies (8 and 16 ANCF elements per link) against fem_core's."""
+
+    case: str
+    phi2_deg: float
+    mode: int
+    fem_core_hz: float
+    exudyn_8_hz: float
+    exudyn_16_hz: float
+    d8_pct: float
+    d16_pct: float
+
+
+@dataclass(frozen=True)
+class GrowthRow(Row):
+    """Exudyn's growth per revolution at one chosen speed against fem_core's Floquet figures."""
+
+    case: str
+    speed_rad_s: float
+    chosen_from: str
+    fem_core_paper_setting: float
+    fem_core_reference: float
+    exudyn: float | None
+    exudyn_uncertainty: float | None
+    exudyn_spread: float | None
+    exudyn_verdict: str
+    reference_verdict: str
+    verdict_check: str
+    converged: bool
+    difference_pct: float | None
+    peak_deflection_m: float | None
+    status: str
+    wall_time_s: float | None
+
+
+@dataclass(frozen=True)
+class ValidityRow(Row):
+    """The full model at one speed: deflection, compression, bounded or not."""
+
+    case: str
+    speed_rad_s: float
+    peak_deflection_m: float | None
+    peak_deflection_ratio: float | None
+    peak_compression_ratio: float | None
+    bounded: bool | None
+    small: bool | None
+    growth_per_revolution: float | None
+    status: str | None
