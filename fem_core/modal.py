@@ -135,14 +135,6 @@ class ModalModel:
     def n_modes(self) -> int:
         return self.c.shape[1]
 
-    def periodic_system(self, n_harmonics: int | None = 16):
-        """The :class:`~fem_core.stability.periodic.PeriodicSystem` of eq. (32), its series
-        truncated after ``n_harmonics`` harmonics (the paper's N1 = 16), damping matrices
-        included."""
-        from .stability.periodic import PeriodicSystem
-
-        return PeriodicSystem(self.lam, self.c, self.p, n_harmonics, self.damping_c, self.damping_p)
-
 
 def lagrangian_defect(c: np.ndarray, p: np.ndarray) -> float:
     """How far (C, P) are from an exactly Lagrangian system: the larger of

@@ -19,7 +19,7 @@ from fem_core.forces import force_analysis
 from fem_core.kinematics import kinematics
 from fem_core.mechanism import BUILTIN_CASES, load_mechanism
 from fem_core.modal import modal_model
-from fem_core.stability import Floquet
+from fem_core.stability import Floquet, PeriodicSystem
 
 PHI = np.linspace(0.0, 2 * np.pi, 13, endpoint=False) + 0.1
 
@@ -32,7 +32,7 @@ def case4():
 @pytest.fixture(scope="module")
 def case4_reference(case4):
     """fem_core's converged linear reference: 8 modes, 64 coefficient harmonics."""
-    return modal_model(ReducedSystem(case4), 8).periodic_system(64)
+    return PeriodicSystem.from_modal(modal_model(ReducedSystem(case4), 8), 64)
 
 
 @pytest.mark.parametrize("name", BUILTIN_CASES)
@@ -252,8 +252,8 @@ def test_growth_crosscheck_of_one_speed_against_the_reference(case4):
 
     analysis = stability_analysis(ReducedSystem(case4))
     (row,) = growth_crosscheck(case4, analysis, [SelectedSpeed(120.0, "unstable range", 105.0, 250.0, 1, 8.0)])
-    reference = _growth_by_scipy(modal_model(ReducedSystem(case4), 10).periodic_system(64), 120.0)
-    paper = _growth_by_scipy(modal_model(ReducedSystem(case4), 2).periodic_system(16), 120.0)
+    reference = _growth_by_scipy(PeriodicSystem.from_modal(modal_model(ReducedSystem(case4), 10), 64), 120.0)
+    paper = _growth_by_scipy(PeriodicSystem.from_modal(modal_model(ReducedSystem(case4), 2), 16), 120.0)
     assert row.reference_growth == pytest.approx(reference, rel=1e-8)
     assert row.paper_method_growth == pytest.approx(paper, rel=1e-8)
     assert row.verdict_check == "agree" and row.exudyn_converged

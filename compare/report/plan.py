@@ -46,11 +46,11 @@ def run_item(item) -> dict:
     """One sweep item in a worker: a Floquet curve chunk here, an Exudyn run in exudyn_models."""
     if isinstance(item, FloquetCurveTask):
         from fem_core.modal import modal_model
-        from fem_core.stability import Floquet
+        from fem_core.stability import Floquet, PeriodicSystem
 
         t0 = time.perf_counter()
         ref = crosscheck.reference_growth(item.mechanism, item.speeds)
-        paper_setting = modal_model(ReducedSystem(item.mechanism), 2).periodic_system(16)
+        paper_setting = PeriodicSystem.from_modal(modal_model(ReducedSystem(item.mechanism), 2), 16)
         pm = Floquet().stability(paper_setting, np.asarray(item.speeds)).growth_per_revolution
         return {
             "reference": ref.growth_per_revolution.tolist(),
