@@ -18,6 +18,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from exudyn_models.growth import STABLE_GROWTH, RunSettings
+from exudyn_models.records import SpeedRecord
 from exudyn_models.tasks import SpeedTask, run_task, task_key
 from fem_core.assembly import ReducedSystem
 from fem_core.eigen import eigen_sweep, natural_frequencies
@@ -218,17 +219,16 @@ def growth_crosscheck(
     ref = reference_growth(mech, values, settings.damping)
     paper = Floquet().stability(analysis.system, values, damping=0.0).growth_per_revolution
     return [
-        compare_growth(sel, rec, float(g_ref), float(g_paper))
+        compare_growth(sel, SpeedRecord.from_json(rec), float(g_ref), float(g_paper))
         for sel, rec, g_ref, g_paper in zip(speeds, records, ref.growth_per_revolution, paper, strict=True)
     ]
 
 
-def compare_growth(sel: SelectedSpeed, record: dict, reference: float, paper_method: float) -> GrowthComparison:
+def compare_growth(sel: SelectedSpeed, record: SpeedRecord, reference: float, paper_method: float) -> GrowthComparison:
     """One speed of the growth cross-check: an Exudyn sweep record (:func:`exudyn_models.run_task`)
     against fem_core's reference and paper-setting growth per revolution at that speed."""
-    g = record.get("growth_per_revolution")
-    g = float("nan") if g is None else float(g)
-    verdict = record.get("verdict", "failed")
+    g = _float(record.growth_per_revolution)
+    verdict = record.verdict or "failed"
     resolved = reference > math.log(1.1)
     rel = (g / reference - 1.0) if resolved and math.isfinite(g) else None
     return GrowthComparison(
@@ -237,38 +237,19 @@ def compare_growth(sel: SelectedSpeed, record: dict, reference: float, paper_met
         reference_growth=reference,
         paper_method_growth=paper_method,
         exudyn_growth=g,
-        exudyn_uncertainty=_float(record.get("growth_uncertainty")),
-        exudyn_spread=_float(record.get("spread")),
+        exudyn_uncertainty=_float(record.growth_uncertainty),
+        exudyn_spread=_float(record.spread),
         exudyn_verdict=verdict,
-        exudyn_converged=bool(record.get("converged", False)),
+        exudyn_converged=bool(record.converged),
         reference_verdict=reference_verdict(reference),
         verdicts_agree=verdict == reference_verdict(reference),
         verdict_check=compare_verdicts(verdict, reference),
         relative_difference=rel,
         within_goal=None if rel is None else abs(rel) <= GROWTH_TOLERANCE,
-        peak_deflection=_float(record.get("peak_deflection_m")),
-        status=str(record.get("status", "")),
-        wall_time=_float(record.get("wall_time_s")),
+        peak_deflection=_float(record.peak_deflection_m),
+        status=str(record.status),
+        wall_time=_float(record.wall_time_s),
     )
-
-
-def validity_map(
-    mech: Mechanism,
-    speeds,
-    executor: Executor | None = None,
-    results=None,
-    settings: RunSettings | None = None,
-    progress: str | None = None,
-) -> list[dict]:
-    """The full Exudyn model at ``speeds`` next to the reference's linear verdict."""
-    settings = settings or RunSettings(linear_stability=False, revolutions=8, max_revolutions=8, transient=2)
-    tasks = [SpeedTask(mech, float(w), settings) for w in speeds]
-    records = run_sweep(run_task, tasks, task_key, results, executor, progress)
-    ref = reference_growth(mech, [float(w) for w in speeds])
-    for rec, g_ref in zip(records, ref.growth_per_revolution, strict=True):
-        rec["reference_growth_per_revolution"] = float(g_ref)
-        rec["reference_verdict"] = reference_verdict(float(g_ref))
-    return records
 
 
 def _float(value) -> float:

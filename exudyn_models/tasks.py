@@ -11,6 +11,7 @@ from dataclasses import asdict, dataclass, field
 from fem_core.mechanism import Mechanism
 
 from .growth import RunSettings, growth_rate
+from .records import SpeedRecord
 from .validity import validity_point
 
 #: Version of what a record means: raise it whenever a change to the models, the integrator or
@@ -63,39 +64,44 @@ def task_key(task: SpeedTask) -> dict:
 
 
 def run_task(task: SpeedTask) -> dict:
-    """The record of one speed. Solver failures are results, reported in ``status``."""
+    """The record of one speed (:class:`~exudyn_models.records.SpeedRecord` as JSON). Solver
+    failures are results, reported in ``status``."""
+    base = {"case": task.mechanism.name, "model": task.model, "speed_rad_s": float(task.speed)}
     if not task.settings.linear_stability:
         point = validity_point(task.mechanism, task.speed, task.settings)
-        return {
-            "peak_deflection_m": point.peak_deflection,
-            "peak_deflection_ratio": point.peak_deflection_ratio,
-            "peak_compression_ratio": point.peak_compression_ratio,
-            "failed": point.failed,
-            "verdict": point.verdict,
-            "bounded": point.bounded,  # None when the run failed: no physical verdict
-            "small": point.small,
-            "growth_per_revolution": point.growth_per_revolution,
-            "growth_uncertainty": point.growth_uncertainty,
-            "revolutions": point.revolutions,
-            "steps_per_revolution": point.steps_per_revolution,
-            "status": point.status,
-            "wall_time_s": point.wall_time,
-        }
+        record = SpeedRecord(
+            **base,
+            peak_deflection_m=point.peak_deflection,
+            peak_deflection_ratio=point.peak_deflection_ratio,
+            peak_compression_ratio=point.peak_compression_ratio,
+            failed=point.failed,
+            verdict=point.verdict,
+            bounded=point.bounded,  # None when the run failed: no physical verdict
+            small=point.small,
+            growth_per_revolution=point.growth_per_revolution,
+            growth_uncertainty=point.growth_uncertainty,
+            revolutions=point.revolutions,
+            steps_per_revolution=point.steps_per_revolution,
+            status=point.status,
+            wall_time_s=point.wall_time,
+        )
+        return record.to_json()
     result = growth_rate(task.mechanism, task.speed, task.settings, check_convergence=task.check_convergence)
     g = result.growth_per_revolution
-    return {
-        "growth_rate_per_s": result.growth_rate_per_s,
-        "growth_per_revolution": g,
-        "growth_uncertainty": result.growth_uncertainty,
-        "multiplier_per_revolution": math.exp(g) if math.isfinite(g) else float("nan"),
-        "verdict": result.verdict,
-        "converged": result.converged,
-        "spread": result.spread,
-        "peak_deflection_m": result.peak_deflection,
-        "peak_deflection_ratio": result.peak_deflection_ratio,
-        "peak_compression_ratio": result.peak_compression_ratio,
-        "axial_force_deviation": result.axial_force_deviation,
-        "runs": {
+    record = SpeedRecord(
+        **base,
+        growth_rate_per_s=result.growth_rate_per_s,
+        growth_per_revolution=g,
+        growth_uncertainty=result.growth_uncertainty,
+        multiplier_per_revolution=math.exp(g) if math.isfinite(g) else float("nan"),
+        verdict=result.verdict,
+        converged=result.converged,
+        spread=result.spread,
+        peak_deflection_m=result.peak_deflection,
+        peak_deflection_ratio=result.peak_deflection_ratio,
+        peak_compression_ratio=result.peak_compression_ratio,
+        axial_force_deviation=result.axial_force_deviation,
+        runs={
             name: {
                 "steps_per_revolution": run.steps_per_revolution,
                 "perturbation_m": run.perturbation,
@@ -107,6 +113,7 @@ def run_task(task: SpeedTask) -> dict:
             }
             for name, run in result.runs.items()
         },
-        "status": result.status,
-        "wall_time_s": result.wall_time,
-    }
+        status=result.status,
+        wall_time_s=result.wall_time,
+    )
+    return record.to_json()

@@ -53,6 +53,7 @@ def exudyn_sweep(args, mech, speeds, linear_stability: bool, label: str):
     reusing the records of ``--results`` whose whole key matches."""
     from compare.sweep import make_executor, run_sweep
     from exudyn_models.growth import RunSettings
+    from exudyn_models.records import SpeedRecord
     from exudyn_models.tasks import SpeedTask, run_task, task_key
 
     revolutions = given(args, "revolutions", 12 if linear_stability else 8)
@@ -83,7 +84,7 @@ def exudyn_sweep(args, mech, speeds, linear_stability: bool, label: str):
         executor.close()
     if args.results is not None:
         note(records.reuse_note(args.results))
-    return records, settings
+    return [SpeedRecord.from_json(r) for r in records], settings
 
 
 def growth_exudyn(args) -> int:
@@ -98,20 +99,23 @@ def growth_exudyn(args) -> int:
     u, tag = UNITS[args.units], args.units.replace("/", "_")
     rows = [
         {
-            f"speed_{tag}": r["speed_rad_s"] * u,
-            "growth_rate_per_s": r.get("growth_rate_per_s"),
-            "growth_per_revolution": r.get("growth_per_revolution"),
-            "converged": r.get("converged"),
-            "peak_deflection_m": r.get("peak_deflection_m"),
-            "verdict": r.get("verdict") if r.get("status") == "ok" else "failed",
-            "status": r.get("status"),
+            f"speed_{tag}": r.speed_rad_s * u,
+            "growth_rate_per_s": r.growth_rate_per_s,
+            "growth_per_revolution": r.growth_per_revolution,
+            "converged": r.converged,
+            "peak_deflection_m": r.peak_deflection_m,
+            "verdict": r.verdict if r.ok else "failed",
+            "status": r.status,
         }
         for r in records
     ]
     write_csv(args.csv, rows)
-    failed = sum(r.get("status") != "ok" for r in records)
+    failed = sum(not r.ok for r in records)
     if args.json:
-        get = lambda key: [r.get(key) for r in records]  # noqa: E731
+
+        def get(key):
+            return [getattr(r, key) for r in records]
+
         print_json(
             {
                 "case": mech.name,
@@ -168,20 +172,20 @@ def cmd_validity(args) -> int:
     u, tag = UNITS[args.units], args.units.replace("/", "_")
     rows = []
     for r, g_lin in zip(records, linear, strict=True):
-        ok = r.get("status") == "ok"
+        ok = r.ok
         rows.append(
             {
-                f"speed_{tag}": r["speed_rad_s"] * u,
-                "state": ("bounded" if r.get("bounded") else "unbounded") if ok else "failed",
-                "peak_deflection_m": r.get("peak_deflection_m") if ok else None,
-                "deflection_ratio": r.get("peak_deflection_ratio") if ok else None,
-                "compression_ratio": r.get("peak_compression_ratio") if ok else None,
-                "small_deflection": r.get("small") if ok else None,
-                "growth_per_revolution": r.get("growth_per_revolution") if ok else None,
+                f"speed_{tag}": r.speed_rad_s * u,
+                "state": ("bounded" if r.bounded else "unbounded") if ok else "failed",
+                "peak_deflection_m": r.peak_deflection_m if ok else None,
+                "deflection_ratio": r.peak_deflection_ratio if ok else None,
+                "compression_ratio": r.peak_compression_ratio if ok else None,
+                "small_deflection": r.small if ok else None,
+                "growth_per_revolution": r.growth_per_revolution if ok else None,
                 "fem_core_growth_per_revolution": float(g_lin),
                 # below the reference's lowest resolved speed there is no linear verdict
                 "fem_core_verdict": reference_verdict(g_lin) if np.isfinite(g_lin) else "unresolved",
-                "status": r.get("status"),
+                "status": r.status,
             }
         )
     write_csv(args.csv, rows)
@@ -233,5 +237,5 @@ def cmd_validity(args) -> int:
 
 def _report_failures(records) -> None:
     for r in records:
-        if r.get("status") != "ok":
-            note(f"failed at {r['speed_rad_s']:.6g} rad/s: {r.get('status')}")
+        if not r.ok:
+            note(f"failed at {r.speed_rad_s:.6g} rad/s: {r.status}")

@@ -9,6 +9,7 @@ import math
 from dataclasses import dataclass, field
 
 from exudyn_models.growth import STABLE_GROWTH
+from exudyn_models.records import SpeedRecord
 from exudyn_models.tasks import SpeedTask
 
 from ... import crosscheck, plots
@@ -128,8 +129,8 @@ class GrowthTally:
         if rel is not None and abs(rel) > abs(self.worst_rel):
             self.worst_rel, self.worst_case = rel, f"{name} at {c.speed:.1f} rad/s"
         if c.reference_verdict == "stable" and c.exudyn_verdict == "stable":
-            self.straight_defl = max(self.straight_defl, float(rec.get("peak_deflection_ratio") or 0.0))
-            self.axial_dev = max(self.axial_dev, float(rec.get("axial_force_deviation") or 0.0))
+            self.straight_defl = max(self.straight_defl, float(rec.peak_deflection_ratio or 0.0))
+            self.axial_dev = max(self.axial_dev, float(rec.axial_force_deviation or 0.0))
 
 
 def _floquet_curves(report, name, p, by_task) -> tuple[dict, dict]:
@@ -176,7 +177,8 @@ def _case_growth(report, name, p, by_task, tally) -> tuple[list[GrowthRow], list
     }
     points, rows = [], []
     for sel in p.chosen:
-        rec = by_task[task_key(SpeedTask(mech, sel.speed, report.profile.growth_settings()))]
+        task = SpeedTask(mech, sel.speed, report.profile.growth_settings())
+        rec = SpeedRecord.from_json(by_task[task_key(task)])
         c = crosscheck.compare_growth(sel, rec, float(reference[sel.speed]), float(paper_method[sel.speed]))
         tally.add(name, c, rec)
         points.append((c.speed, c.exudyn_growth, c.exudyn_spread))
@@ -322,11 +324,11 @@ def growth(report, plan, by_task) -> None:
 def damping_check(report, by_task) -> None:
     prof = report.profile
     a, b = damping_tasks(prof, report.mechs["case4"])
-    ra, rb = by_task[task_key(a)], by_task[task_key(b)]
+    ra, rb = (SpeedRecord.from_json(by_task[task_key(t)]) for t in (a, b))
     ref0 = crosscheck.reference_growth(report.mechs["case4"], [prof.damping_speed])
     ref1 = crosscheck.reference_growth(report.mechs["case4"], [prof.damping_speed], prof.damping_beta)
     drop_fem = float(ref0.growth_per_revolution[0] - ref1.growth_per_revolution[0])
-    ga, gb = ra.get("growth_per_revolution"), rb.get("growth_per_revolution")
+    ga, gb = ra.growth_per_revolution, rb.growth_per_revolution
     drop_exu = (ga - gb) if ga is not None and gb is not None else float("nan")
     rel = drop_exu / drop_fem - 1 if drop_fem else float("nan")
     report.check(

@@ -3,6 +3,7 @@ evenly spaced speeds: deflection, compression, bounded or not."""
 
 from __future__ import annotations
 
+from exudyn_models.records import SpeedRecord
 from exudyn_models.tasks import SpeedTask
 
 from ..plan import task_key
@@ -15,18 +16,18 @@ TITLE = "6 Validity of the linear theory (full model)"
 def validity_rows(report, name: str, speeds, by_task) -> list[ValidityRow]:
     mech, rows = report.mechs[name], []
     for w in speeds:
-        rec = by_task[task_key(SpeedTask(mech, float(w), report.profile.validity_settings()))]
+        rec = SpeedRecord.from_json(by_task[task_key(SpeedTask(mech, float(w), report.profile.validity_settings()))])
         rows.append(
             ValidityRow(
                 case=name,
                 speed_rad_s=float(w),
-                peak_deflection_m=rec.get("peak_deflection_m"),
-                peak_deflection_ratio=rec.get("peak_deflection_ratio"),
-                peak_compression_ratio=rec.get("peak_compression_ratio"),
-                bounded=rec.get("bounded"),
-                small=rec.get("small"),
-                growth_per_revolution=rec.get("growth_per_revolution"),
-                status=rec.get("status"),
+                peak_deflection_m=rec.peak_deflection_m,
+                peak_deflection_ratio=rec.peak_deflection_ratio,
+                peak_compression_ratio=rec.peak_compression_ratio,
+                bounded=rec.bounded,
+                small=rec.small,
+                growth_per_revolution=rec.growth_per_revolution,
+                status=rec.status,
             )
         )
     return rows
