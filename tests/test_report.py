@@ -61,14 +61,26 @@ def test_quick_report_refers_only_to_files_it_wrote(quick_report):
 
 def test_quick_report_growth_table_agrees_with_its_summary(quick_report):
     _, out = quick_report
-    rows = (out / "growth_crosscheck.csv").read_text().splitlines()[1:]
+    lines = (out / "growth_crosscheck.csv").read_text().splitlines()
+    rows = lines[1:]
+    assert lines[0].split(",")[8:13] == [
+        "exudyn_verdict",
+        "reference_verdict",
+        "verdict_check",
+        "converged",
+        "difference_pct",
+    ]
     assert len(rows) == 9  # 3 speeds (2 unstable, 1 stable) for each of cases 1, 3 and 4
     for r in rows:
         fields = r.split(",")
         assert fields[8] == fields[9]  # Exudyn's verdict, fem_core reference's verdict
         assert fields[10] == "agree"
         if fields[12]:  # difference in %, where the reference multiplier exceeds 1.1
-            assert abs(float(fields[12])) <= 15.0
+            # The report's goal for users is 15 %; what the physics supports is tighter: the
+            # ANCF and paper elements differ by 0.03 % in frequency, and the converged runs
+            # agree within 0.1 % (case 4) to 3.4 % (case 1, flexible clamped crank, whose
+            # weakly damped higher modes the generalized-alpha integrator damps). 5 % here.
+            assert abs(float(fields[12])) <= 5.0
 
 
 def test_report_rejects_an_unknown_case(capsys):
