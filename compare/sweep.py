@@ -155,7 +155,7 @@ class DaskExecutor:
         else:
             try:
                 self._client = Client(address, timeout=10)
-            except OSError as exc:
+            except (OSError, ValueError, TypeError) as exc:  # refused, or not an address at all
                 raise FourbarInputError(f"scheduler = {address!r}: cannot connect ({exc})") from None
         self.workers = max(1, sum(w.get("nthreads", 1) for w in self._client.scheduler_info()["workers"].values()))
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from fem_core.errors import FourbarInputError
 from fem_core.mechanism import Mechanism
 
 from .builder import build_fourbar
@@ -20,7 +21,7 @@ def exudyn_frequencies(mech: Mechanism, phi2, n_modes: int = 10, elements_per_li
     """Natural frequencies (Hz), shape (len(phi2), n_modes), of the constrained Exudyn model
     straight at the rigid-body configuration of each crank angle phi2 (rad)."""
     if n_modes < 1:
-        raise ValueError(f"n_modes = {n_modes}: must be at least 1")
+        raise FourbarInputError(f"modes = {n_modes}: must be at least 1")
     phi2 = np.atleast_1d(np.asarray(phi2, dtype=float))
     out = np.empty((phi2.size, n_modes))
     for i, angle in enumerate(phi2):
@@ -33,7 +34,7 @@ def exudyn_frequencies(mech: Mechanism, phi2, n_modes: int = 10, elements_per_li
                 "a mechanism DOF is not constrained"
             )
         if values.size < n_modes:
-            raise ValueError(f"n_modes = {n_modes}: the model has only {values.size} modes")
+            raise FourbarInputError(f"modes = {n_modes}: the Exudyn model has only {values.size} modes")
         out[i] = np.sqrt(values[:n_modes]) / (2.0 * np.pi)
     return out
 

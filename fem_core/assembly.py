@@ -33,7 +33,7 @@ from .elements import (
     Section,
     get_element,
 )
-from .errors import FourbarInputError, IllConditionedError, ResourceLimitError
+from .errors import FourbarInputError, IllConditionedError, MechanismError, ResourceLimitError
 from .kinematics import kinematics
 from .mechanism import LINK_NAMES, Mechanism
 
@@ -336,7 +336,14 @@ class ReducedSystem:
         else:  # both rigid: their rotations are dependent
             take([sl["coupler"].start + 2, sl["rocker"].start + 2])
         if len(dependent) != 9:
-            raise RuntimeError(f"joint elimination chose {len(dependent)} dependent DOFs, expected 9")
+            # only an ill-conditioned geometry gets here (links of wildly different lengths
+            # whose joint columns fall below the pivoting threshold)
+            mech = self.mechanism
+            lengths = ", ".join(f"{n}.length = {getattr(mech, n).length!r}" for n in ("crank", "coupler", "rocker"))
+            raise MechanismError(
+                f"{lengths}, ground_length = {mech.ground_length!r}: the joint constraints are numerically "
+                f"degenerate for these proportions ({len(dependent)} dependent DOFs found, 9 needed)"
+            )
         self.dependent = np.array(dependent)
         mask = np.ones(n, dtype=bool)
         mask[self.dependent] = False
