@@ -19,6 +19,7 @@ import math
 import exudyn
 import numpy as np
 
+from fem_core.errors import FourbarInputError
 from fem_core.mechanism import LINK_NAMES, Mechanism
 
 from .frequencies import exudyn_frequencies
@@ -39,6 +40,11 @@ ROUNDOFF_MARGIN = 2.0
 
 #: Steps per period of the highest of the first MODES_RESOLVED constrained modes.
 STEPS_PER_PERIOD = 64
+#: Steps per revolution beyond which a run is refused rather than started: at about 0.6 ms per
+#: step (two copies, 8 elements per link) 20000 steps are 12 s per revolution, minutes per run
+#: (the steel linkage of the quick start at 5 rad/s needs 17565); below the speed this sets, a
+#: run would not finish in useful time (1e-5 rad/s: 1e10 steps per revolution).
+MAX_STEPS_PER_REVOLUTION = 20000
 MODES_RESOLVED = 3
 MIN_STEPS = 128
 
@@ -78,6 +84,21 @@ def default_steps(mech: Mechanism, speed: float, elements_per_link: int = 8, phi
     then 8e-4 for that mode and less for the lower ones), at least MIN_STEPS."""
     omega = float(modal_scales(mech, elements_per_link, phi2)[-1])
     return int(max(MIN_STEPS, math.ceil(STEPS_PER_PERIOD * omega / speed)))
+
+
+def check_speeds(mech: Mechanism, speeds, elements_per_link: int = 8, phi2: float = 0.0) -> None:
+    """Refuse speeds whose default step count exceeds MAX_STEPS_PER_REVOLUTION (the step count
+    grows as 1 / speed), with the lowest speed that fits, before any run starts."""
+    lowest = float(min(speeds))
+    steps = default_steps(mech, lowest, elements_per_link, phi2)
+    if steps > MAX_STEPS_PER_REVOLUTION:
+        omega = float(modal_scales(mech, elements_per_link, phi2)[-1])
+        floor = STEPS_PER_PERIOD * omega / MAX_STEPS_PER_REVOLUTION
+        raise FourbarInputError(
+            f"speed = {lowest:.6g} rad/s: an Exudyn run would need {steps:.3g} steps per revolution "
+            f"({STEPS_PER_PERIOD} per period of mode {MODES_RESOLVED}, {omega / (2 * math.pi):.4g} Hz), above the "
+            f"{MAX_STEPS_PER_REVOLUTION} it allows; the lowest speed within it is {floor:.4g} rad/s"
+        )
 
 
 def newton_tolerance(model: FourBarModel) -> float:

@@ -146,3 +146,62 @@ def test_ctrl_c_stops_the_sweep_keeps_what_is_written_and_exits_130(tmp_path):
     assert "Traceback" not in err and "interrupted; results written so far are kept in" in err
     assert stopped_in < 15  # not waiting for the remaining Exudyn runs
     assert written >= 1 and results.read_text().count("\n") >= written
+
+
+def _variant(tmp_path, name, **changes):
+    """steel.toml with ``section.key = value`` changes, as a new file."""
+    text = Path(STEEL).read_text()
+    for dotted, value in changes.items():
+        section, key = dotted.split("__")
+        head, sep, rest = text.partition(f"[{section}]")
+        block, nxt, tail = rest.partition("\n[")
+        lines = [f"{key} = {value}" if line.startswith(f"{key} =") else line for line in block.splitlines()]
+        text = head + sep + "\n".join(lines) + ("\n" + nxt + tail if nxt else "")
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text)
+    return str(path)
+
+
+def test_the_euler_warning_names_the_first_link_to_buckle_whichever_it_is(tmp_path, capsys):
+    from fem_core.mechanism import load_mechanism
+    from fem_core.stability.diagnostics import axial_force_margin
+
+    thin = _variant(tmp_path, "thin-rocker", rocker__thickness="2.5e-3")
+    margins = {n: axial_force_margin(load_mechanism(thin), n) for n in ("crank", "coupler", "rocker")}
+    first = min(margins.values(), key=lambda m: m.euler_speed)
+    # the rocker's Euler load is the closed form pi^2 E I / L^2 of a 2.5 x 20 mm, 0.30 m bar
+    assert first.link == "rocker" and first.euler_load == pytest.approx(
+        math.pi**2 * 200e9 * 0.02 * 2.5e-3**3 / 12 / 0.30**2, rel=1e-12
+    )
+    rc, _, err = run(["growth", thin, "--speeds", str(1.05 * first.euler_speed), "--json"], capsys)
+    assert rc == 0 and f"warning: above {first.euler_speed:.4g} rad/s the rocker's" in err
+    # critical-speeds warns too, with --json, when its window reaches beyond
+    window = f"{0.9 * first.euler_speed:.6g}:{1.1 * first.euler_speed:.6g}"
+    rc, _, err = run(["critical-speeds", thin, "--speed-range", window, "--json"], capsys)
+    assert rc == 0 and "the rocker's peak rigid-body compression" in err
+
+
+@pytest.mark.parametrize(
+    "argv, expected",
+    [
+        (["critical-speeds", STEEL, "--speed-range", "1:20"], "below the lowest speed Floquet resolves"),
+        (["chart", STEEL, "--speed-range", "1e-5:20", "--e-steps", "2"], "below the lowest speed Floquet resolves"),
+        (["growth", STEEL, "--method", "exudyn", "--speeds", "1e-5"], "the lowest speed within it is"),
+        (["validity", STEEL, "--speeds", "1e-5"], "the lowest speed within it is"),
+        (["growth", STEEL, "--method", "floquet-nodal", "--speeds", "100", "--modes", "4"], "--modes: not used"),
+        (["growth", STEEL, "--method", "exudyn", "--speeds", "100", "--scheduler", "bogus"], "scheduler = 'bogus'"),
+        (["frequencies", STEEL, "--engine", "exudyn", "--modes", "500", "--phi2", "0"], "the Exudyn model has only"),
+        (["growth", STEEL, "--method", "exudyn", "--speeds", "100", "--results", STEEL], "not a results file"),
+    ],
+)
+def test_what_the_methods_cannot_support_is_refused_in_one_line(argv, expected, capsys):
+    before = Path(STEEL).read_text()
+    rc, _, err = run(argv, capsys)
+    assert rc == 2 and expected in err and "Traceback" not in err and err.count("\n") == 1, err
+    assert Path(STEEL).read_text() == before  # --results never appends to a file that is not a results file
+
+
+def test_degenerate_link_proportions_are_refused(tmp_path, capsys):
+    huge = _variant(tmp_path, "huge", coupler__length="1e4", rocker__length="1e4")
+    rc, _, err = run(["frequencies", huge], capsys)
+    assert rc == 2 and "numerically degenerate" in err and "Traceback" not in err

@@ -195,6 +195,30 @@ def writable_file(path: Path | None, option: str) -> Path | None:
     return path
 
 
+def results_file(path: Path | None) -> Path | None:
+    """``--results``: writable, and if it exists a results file (JSON lines, one object each),
+    never another file that a typo would append to (a mechanism's TOML, say)."""
+    import json
+
+    path = writable_file(path, "results")
+    if path is None or not path.exists():
+        return path
+    with open(path, encoding="utf-8", errors="replace") as fh:
+        lines = [(n, line) for n, line in enumerate(fh, 1) if line.strip()]
+    for k, (number, line) in enumerate(lines):
+        try:
+            ok = isinstance(json.loads(line), dict)
+        except json.JSONDecodeError:
+            # an interrupted write can leave a partial last line after valid records
+            ok = k == len(lines) - 1 and k > 0
+        if not ok:
+            raise FourbarInputError(
+                f"results = {str(path)!r}: line {number} is not a JSON record; not a results file, so nothing "
+                "is appended to it (give a new file or a .jsonl file of earlier results)"
+            )
+    return path
+
+
 def case_output_dir(args, mech: Mechanism) -> Path:
     """``--out``, or results/NAME: the mechanism's name is a checked slug, so the folder stays
     inside results/."""

@@ -20,6 +20,7 @@ from .args import (
     given,
     load_case,
     refuse_unused,
+    results_file,
     sampled_speeds,
     writable_file,
 )
@@ -53,6 +54,7 @@ def exudyn_sweep(args, mech, speeds, linear_stability: bool, label: str):
     reusing the records of ``--results`` whose whole key matches."""
     from compare.sweep import make_executor, run_sweep
     from exudyn_models.growth import RunSettings
+    from exudyn_models.integrator import check_speeds
     from exudyn_models.records import SpeedRecord
     from exudyn_models.tasks import SpeedTask, run_task, task_key
 
@@ -73,6 +75,7 @@ def exudyn_sweep(args, mech, speeds, linear_stability: bool, label: str):
             max_revolutions=revolutions,
             transient=min(2, max(revolutions - 3, 0)),
         )
+    check_speeds(mech, speeds, settings.elements_per_link)  # refuse what would not finish, before starting
     tasks = [SpeedTask(mech, float(w), settings) for w in speeds]
     executor = make_executor(args.workers, args.scheduler)
     try:
@@ -88,11 +91,13 @@ def exudyn_sweep(args, mech, speeds, linear_stability: bool, label: str):
 
 
 def growth_exudyn(args) -> int:
+    from exudyn_models.settings import STABLE_GROWTH
+
     from .stability import FEM_CORE_ONLY, euler_warning
 
     refuse_unused(args, FEM_CORE_ONLY, "by --method exudyn (it integrates its own ANCF model)")
     mech = load_case(args)
-    writable_file(args.results, "results")
+    results_file(args.results)
     writable_file(args.csv, "csv")
     speeds = sampled_speeds(args, default_count=11)
     records, settings = exudyn_sweep(args, mech, speeds, True, f"{mech.name} Exudyn growth")
@@ -139,6 +144,11 @@ def growth_exudyn(args) -> int:
         euler_warning(mech, speeds, args.units)
         return 1 if failed else 0
     print(f"{mech.name}: Exudyn linear-stability mode, {settings.elements_per_link} ANCF elements per flexible link")
+    print(
+        f"verdict: unstable where the growth exceeds {STABLE_GROWTH:g} per revolution (what a run of this length "
+        "resolves; fem_core's Floquet calls any growth unstable); converged False: the step halving or the larger "
+        "perturbation moved the growth by more than 5 % (or 0.01 per revolution): take it as a lower bound"
+    )
     print_table(
         [
             (f"speed_{tag}", ".4f", 14),
@@ -162,13 +172,18 @@ def cmd_validity(args) -> int:
         reference_growth_where_resolved,
         reference_verdict,
     )
+    from fem_core.errors import ModeTrackingError
 
     mech = load_case(args)
-    writable_file(args.results, "results")
+    results_file(args.results)
     writable_file(args.csv, "csv")
     speeds = sampled_speeds(args, default_count=6)
+    try:  # before the Exudyn runs: its failure must not cost them
+        linear = reference_growth_where_resolved(mech, speeds, args.damping)
+    except ModeTrackingError as exc:
+        note(f"fem_core's linear reference ({REFERENCE_MODES} modes) is not available for this mechanism: {exc}")
+        linear = np.full(len(speeds), np.nan)
     records, settings = exudyn_sweep(args, mech, speeds, False, f"{mech.name} Exudyn full model")
-    linear = reference_growth_where_resolved(mech, speeds, args.damping)
     u, tag = UNITS[args.units], args.units.replace("/", "_")
     rows = []
     for r, g_lin in zip(records, linear, strict=True):

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from fem_core.errors import FourbarInputError
+
 from .args import (
     UNITS,
     Formatter,
@@ -27,6 +29,8 @@ from .output import Progress, fmt, note, print_json, print_table, write_csv
 GROWTH_METHODS = ("floquet-modal", "floquet-nodal", "exudyn")
 #: Options of the Exudyn growth runs, refused by fem_core's methods.
 EXUDYN_ONLY = ["--results", "--revolutions", "--workers", "--scheduler", "--elements-per-link"]
+#: Options of the modal reduction, refused by the nodal route.
+MODAL_ONLY = ["--modes", "--nfft", "--coef-harmonics", "--derivative"]
 #: ... and fem_core's, refused by --method exudyn (its model is the ANCF mesh).
 FEM_CORE_ONLY = ["--mesh", "--element", "--modes", "--nfft", "--coef-harmonics", "--derivative", "--axial-force-scale"]
 
@@ -159,18 +163,27 @@ def add_exudyn_options(p, revolutions: int) -> None:
 
 
 def euler_warning(mech, speeds_rad_s, units: str) -> None:
-    """A warning line where speeds exceed the one at which the coupler's peak rigid-body
-    compression reaches its Euler load: beyond it the small-deflection theory is doubtful."""
+    """A warning line where speeds exceed the lowest at which a flexible link's peak rigid-body
+    compression reaches its (pinned-pinned) Euler load: beyond it the small-deflection theory is
+    doubtful. Every flexible link counts, not only the coupler."""
+    from fem_core.mechanism import LINK_NAMES
     from fem_core.stability.diagnostics import axial_force_margin
 
-    margin = axial_force_margin(mech)
     top = float(np.max(speeds_rad_s)) if np.size(speeds_rad_s) else 0.0
-    if np.isfinite(margin.euler_speed) and top > margin.euler_speed:
+    margins = [axial_force_margin(mech, name) for name in LINK_NAMES if not getattr(mech, name).rigid]
+    first = min(margins, key=lambda m: m.euler_speed)
+    if np.isfinite(first.euler_speed) and top > first.euler_speed:
         u = UNITS[units]
         note(
-            f"warning: above {margin.euler_speed * u:.4g} {units} the coupler's peak rigid-body compression exceeds "
-            "its Euler load; the linear theory's verdicts there are doubtful (see `fourbar validity`)"
+            f"warning: above {first.euler_speed * u:.4g} {units} the {first.link}'s peak rigid-body compression "
+            "exceeds its Euler load; the linear theory's verdicts there are doubtful (see `fourbar validity`)"
         )
+
+
+def analysed_top(analysis) -> float:
+    """The highest speed the analysis looked at (rad/s)."""
+    tops = [iv.upper if iv.upper is not None else (iv.scanned_to or iv.midpoint) for iv in analysis.intervals]
+    return max(tops, default=0.0)
 
 
 # ------------------------------------------------------------------------------ critical-speeds
@@ -182,10 +195,9 @@ def cmd_critical_speeds(args) -> int:
     write_csv(args.csv, [_band_row(iv, u, args.units) for iv in analysis.intervals])
     if args.json:
         print_json(out)
-        return 0
-    _print_critical_speeds(args, system, analysis, out)
-    if analysis.unstable_ranges:
-        euler_warning(mech, [iv.lower for iv in analysis.unstable_ranges], args.units)
+    else:
+        _print_critical_speeds(args, system, analysis, out)
+    euler_warning(mech, [analysed_top(analysis)], args.units)
     return 0
 
 
@@ -376,6 +388,8 @@ def cmd_growth(args) -> int:
     from fem_core.stability.nodal import NodalFloquet
 
     refuse_unused(args, EXUDYN_ONLY, f"by --method {args.method} (Exudyn options)")
+    if args.method == "floquet-nodal":
+        refuse_unused(args, MODAL_ONLY, "by --method floquet-nodal (it integrates every nodal DOF, no modes)")
     mech, system = model_inputs(args)
     writable_file(args.csv, "csv")
     speeds = sampled_speeds(args, default_count=11)
@@ -420,6 +434,7 @@ def cmd_growth(args) -> int:
         euler_warning(mech, speeds, args.units)
         return 0
     print(f"{system.describe()}; method {args.method}")
+    print(f"verdict: unstable where max|mu| > 1 + {result.tolerance:.0e} (any growth at all)")
     key = f"speed_{args.units.replace('/', '_')}"
     print_table(
         [
@@ -460,7 +475,7 @@ def _nodal_stability(nodal, speeds, mech):
 def cmd_chart(args) -> int:
     from compare import plots
     from fem_core.modal import modal_model
-    from fem_core.stability import PeriodicSystem
+    from fem_core.stability import Floquet, PeriodicSystem
     from fem_core.stability.chart import default_window, stability_chart
 
     mech, system = model_inputs(args)
@@ -468,6 +483,15 @@ def cmd_chart(args) -> int:
     modal = modal_model(system, args.modes, args.nfft, args.derivative, args.axial_force_scale)
     periodic = PeriodicSystem.from_modal(modal, args.coef_harmonics)
     window = speed_window(args) or default_window(modal.lam)
+    floor = Floquet().min_speed(periodic)  # below it no interval can be judged
+    if window[0] < floor:
+        if speed_window(args):
+            raise FourbarInputError(
+                f"speed-range starts at {window[0] * UNITS[args.units]:.6g} {args.units}, below the lowest speed "
+                f"Floquet resolves for this system with {args.modes} modes ({floor * UNITS[args.units]:.3g} "
+                f"{args.units}): no verdict is possible there"
+            )
+        window = (floor, window[1])
     e_values = np.linspace(0.0, 1.0, args.e_steps) if args.e_steps > 1 else np.array([1.0])
     with Progress(f"{mech.name}: chart", unit="e") as bar:
         chart = stability_chart(periodic, window, e_values, args.harmonics, progress=bar.start(e_values.size))

@@ -132,11 +132,13 @@ _FOUND_BY_SCAN = {"combination", "2pi (scan)", "4pi (scan)"}
 
 
 def _window_bounds(critical: CriticalSpeeds, window):
-    """Critical speeds inside ``window`` with the window's edges as bounds of their own."""
+    """Critical speeds inside ``window`` with the window's edges as bounds of their own (an
+    infinite upper edge: the interval above the highest critical speed stays unbounded)."""
     speeds, labels, orders, weights = critical.merged()
     if window is None:
         return speeds, labels, orders, weights, False
     lo, hi = float(window[0]), float(window[1])
+    closed = np.isfinite(hi)
     inside = (speeds > lo) & (speeds < hi)
     n = weights.shape[1] if weights.ndim == 2 else 1
 
@@ -146,12 +148,13 @@ def _window_bounds(critical: CriticalSpeeds, window):
         k = int(np.argmin(np.abs(np.log(speeds / w))))
         return int(orders[k]), weights[k]
 
-    (o_lo, w_lo), (o_hi, w_hi) = nearest(lo), nearest(hi)
-    speeds = np.concatenate([[lo], speeds[inside], [hi]])
-    labels = np.concatenate([["window"], labels[inside], ["window"]])
-    orders = np.concatenate([[o_lo], orders[inside], [o_hi]])
-    weights = np.vstack([w_lo[None, :], weights[inside].reshape(-1, n), w_hi[None, :]])
-    return speeds, labels, orders, weights, True
+    (o_lo, w_lo), (o_hi, w_hi) = nearest(lo), nearest(hi if closed else lo)
+    top = ([hi], ["window"], [o_hi], [w_hi]) if closed else ([], [], [], [])
+    speeds = np.array([lo, *speeds[inside], *top[0]])
+    labels = np.array(["window", *labels[inside], *top[1]])
+    orders = np.array([o_lo, *orders[inside], *top[2]], dtype=int)
+    weights = np.vstack([w_lo[None, :], weights[inside].reshape(-1, n), *[w[None, :] for w in top[3]]])
+    return speeds, labels, orders, weights, closed
 
 
 def classify_intervals(
@@ -319,6 +322,36 @@ def _edge_kind(mu: complex) -> str:
     return kind if kind == "combination" else f"{kind} (scan)"
 
 
+def _below_note(critical: CriticalSpeeds, speed_range, n_harmonics: int) -> str:
+    """Where the window reaches below the lowest critical speed harmonic balance resolved, say
+    that only the scan judges there (tongues of order above about N2 are not resolved)."""
+    speeds = critical.merged()[0]
+    if speed_range is None or not speeds.size or speed_range[0] >= speeds[0]:
+        return ""
+    return (
+        f"; below {speeds[0]:.4g} rad/s harmonic balance with N2 = {n_harmonics} resolves no critical speed "
+        f"(orders above about {n_harmonics}), so there only the scan judges"
+    )
+
+
+def _resolved_window(periodic, critical, speed_range, n_modes, e):
+    """The analysis window, checked against the lowest speed Floquet resolves: a window that
+    starts below it is refused; without a window, critical speeds below it are left out (the
+    analysis then starts there, its lower bound labelled "window")."""
+    floor = Floquet().min_speed(periodic, e)
+    if speed_range is not None:
+        if speed_range[0] < floor:
+            raise FourbarInputError(
+                f"speed-range starts at {speed_range[0]:.6g} rad/s, below the lowest speed Floquet resolves for "
+                f"this system with {n_modes} modes ({floor:.3g} rad/s): no verdict is possible there"
+            )
+        return speed_range, floor
+    speeds = critical.merged()[0]
+    if speeds.size and speeds[0] < floor:
+        return (floor, np.inf), floor
+    return None, floor
+
+
 def stability_analysis(
     system: ReducedSystem,
     n_modes: int = 2,
@@ -357,6 +390,9 @@ def stability_analysis(
     modal = modal or modal_model(system, n_modes, n_fft, derivative, axial_force_scale)
     periodic = PeriodicSystem(modal.lam, modal.c, modal.p, n_coef_harmonics)
     critical = HarmonicBalance(n_harmonics, n_coef_harmonics).critical_speeds(periodic, e)
+    given = speed_range
+    speed_range, floor = _resolved_window(periodic, critical, speed_range, n_modes, e)
+    clipped = given is None and speed_range is not None
     intervals = classify_intervals(periodic, critical, modal.link_energy_share, e, window=speed_range)
     scanned = 0
     if scan:
@@ -372,11 +408,15 @@ def stability_analysis(
         "element": system.element_name,
         "mesh": list(system.mechanism.mesh),
         "speed_range_rad_s": None if speed_range is None else [float(v) for v in speed_range],
+        "lowest_resolved_speed_rad_s": floor,
         "scan": {
             "resolution": scan.resolution,
             "bisection_rtol": scan.bisection_rtol,
             "speeds_scanned": scanned,
-            "description": scan.describe() + f" ({scanned} speeds)",
+            "description": scan.describe()
+            + f" ({scanned} speeds)"
+            + _below_note(critical, speed_range, n_harmonics)
+            + (f"; below {floor:.4g} rad/s, the lowest speed Floquet resolves, nothing is judged" if clipped else ""),
         }
         if scan
         else {"description": "each interval judged by its midpoint only (no scan: combination resonances can hide)"},
