@@ -111,9 +111,9 @@ def cmd_frequencies(args) -> int:
         print_json(out)
         return 0
     print(title)
-    print("mode " + "".join(f"{f'phi2 = {p:g} deg':>18}" for p in args.phi2))
+    print("mode " + "".join(f"{f'phi2 = {p:g} deg (Hz)':>22}" for p in args.phi2))
     for j in range(freqs.shape[1]):
-        print(f"{j + 1:4d} " + "".join(f"{freqs[i, j]:18.3f}" for i in range(len(args.phi2))))
+        print(f"{j + 1:4d} " + "".join(f"{freqs[i, j]:22.6g}" for i in range(len(args.phi2))))
     return 0
 
 

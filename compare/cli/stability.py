@@ -271,6 +271,12 @@ def _print_critical_speeds(args, system, analysis, out) -> None:
     )
     print(f"checked: {analysis.describe_check()}")
     print(f"\nUnstable ranges ({args.units}):")
+    if analysis.combination_ranges:
+        print(
+            "  (bounds: critical speeds of harmonic balance, 2pi / 4pi; 'combination': an edge found by the Floquet "
+            "scan where a complex pair of multipliers leaves the unit circle, two modes resonating together; "
+            "order and link of such a band are those of the interval it lies in)"
+        )
     print_table(
         [
             ("order", "d", 5),
@@ -314,7 +320,7 @@ def _range_row(iv, u: float) -> dict:
         "order": iv.order,
         "lower": iv.lower * u,
         "upper": upper,
-        "bounds": f"{iv.lower_period}/{iv.upper_period}",
+        "bounds": f"{iv.lower_period}/{iv.upper_period or 'unbounded'}",
         "type": iv.kind,
         "width": None if iv.upper is None else iv.width * u,
         "link": iv.predominant_link,
