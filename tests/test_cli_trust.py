@@ -205,3 +205,25 @@ def test_degenerate_link_proportions_are_refused(tmp_path, capsys):
     huge = _variant(tmp_path, "huge", coupler__length="1e4", rocker__length="1e4")
     rc, _, err = run(["frequencies", huge], capsys)
     assert rc == 2 and "numerically degenerate" in err and "Traceback" not in err
+
+
+def test_a_full_model_run_of_this_very_mechanism_warns_where_it_deflected(tmp_path, monkeypatch, capsys):
+    from fem_core.mechanism import load_mechanism
+
+    steel_path = str(Path(STEEL).resolve())
+    steel = load_mechanism(steel_path)
+    other = steel.replace_link("coupler", thickness=5e-3)
+    (tmp_path / "results").mkdir()
+    records = [
+        # what `fourbar report` / `validity --results` leaves: the full model's record, keyed by fingerprint
+        {"model": "full", "speed_rad_s": 40.0, "status": "ok", "small": False, "bounded": True,
+         "peak_deflection_ratio": 0.021, "mechanism_sha256": steel.fingerprint()},  # fmt: skip
+        {"model": "full", "speed_rad_s": 20.0, "status": "ok", "small": False, "bounded": False,
+         "peak_deflection_ratio": 0.5, "mechanism_sha256": other.fingerprint()},  # another design: ignored
+    ]  # fmt: skip
+    (tmp_path / "results" / "sweep.jsonl").write_text("\n".join(json.dumps(r) for r in records) + "\n")
+    monkeypatch.chdir(tmp_path)
+    rc, _, err = run(["growth", steel_path, "--speeds", "50", "--json"], capsys)
+    assert rc == 0 and "warning: at 40 rad/s the full Exudyn model of this mechanism deflected by 2.1 %" in err
+    rc, _, err = run(["growth", steel_path, "--speeds", "30", "--json"], capsys)
+    assert rc == 0 and "full Exudyn model" not in err  # below every record of this design; the other is ignored

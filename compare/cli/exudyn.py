@@ -93,7 +93,8 @@ def exudyn_sweep(args, mech, speeds, linear_stability: bool, label: str):
 def growth_exudyn(args) -> int:
     from exudyn_models.settings import STABLE_GROWTH
 
-    from .stability import FEM_CORE_ONLY, euler_warning
+    from .caveats import warn_where_doubtful
+    from .stability import FEM_CORE_ONLY
 
     refuse_unused(args, FEM_CORE_ONLY, "by --method exudyn (it integrates its own ANCF model)")
     mech = load_case(args)
@@ -141,7 +142,7 @@ def growth_exudyn(args) -> int:
             }
         )
         _report_failures(records)
-        euler_warning(mech, speeds, args.units)
+        warn_where_doubtful(mech, speeds, args.units, [args.results])
         return 1 if failed else 0
     print(f"{mech.name}: Exudyn linear-stability mode, {settings.elements_per_link} ANCF elements per flexible link")
     print(
@@ -161,7 +162,7 @@ def growth_exudyn(args) -> int:
         rows,
     )
     _report_failures(records)
-    euler_warning(mech, speeds, args.units)
+    warn_where_doubtful(mech, speeds, args.units, [args.results])
     return 1 if failed else 0
 
 

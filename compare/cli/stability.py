@@ -24,6 +24,7 @@ from .args import (
     speed_window,
     writable_file,
 )
+from .caveats import analysed_top, warn_where_doubtful
 from .output import Progress, fmt, note, print_json, print_table, write_csv
 
 GROWTH_METHODS = ("floquet-modal", "floquet-nodal", "exudyn")
@@ -162,30 +163,6 @@ def add_exudyn_options(p, revolutions: int) -> None:
     )
 
 
-def euler_warning(mech, speeds_rad_s, units: str) -> None:
-    """A warning line where speeds exceed the lowest at which a flexible link's peak rigid-body
-    compression reaches its (pinned-pinned) Euler load: beyond it the small-deflection theory is
-    doubtful. Every flexible link counts, not only the coupler."""
-    from fem_core.mechanism import LINK_NAMES
-    from fem_core.stability.diagnostics import axial_force_margin
-
-    top = float(np.max(speeds_rad_s)) if np.size(speeds_rad_s) else 0.0
-    margins = [axial_force_margin(mech, name) for name in LINK_NAMES if not getattr(mech, name).rigid]
-    first = min(margins, key=lambda m: m.euler_speed)
-    if np.isfinite(first.euler_speed) and top > first.euler_speed:
-        u = UNITS[units]
-        note(
-            f"warning: above {first.euler_speed * u:.4g} {units} the {first.link}'s peak rigid-body compression "
-            "exceeds its Euler load; the linear theory's verdicts there are doubtful (see `fourbar validity`)"
-        )
-
-
-def analysed_top(analysis) -> float:
-    """The highest speed the analysis looked at (rad/s)."""
-    tops = [iv.upper if iv.upper is not None else (iv.scanned_to or iv.midpoint) for iv in analysis.intervals]
-    return max(tops, default=0.0)
-
-
 # ------------------------------------------------------------------------------ critical-speeds
 def cmd_critical_speeds(args) -> int:
     mech, system = model_inputs(args)
@@ -197,7 +174,7 @@ def cmd_critical_speeds(args) -> int:
         print_json(out)
     else:
         _print_critical_speeds(args, system, analysis, out)
-    euler_warning(mech, [analysed_top(analysis)], args.units)
+    warn_where_doubtful(mech, [analysed_top(analysis)], args.units)
     return 0
 
 
@@ -437,7 +414,7 @@ def cmd_growth(args) -> int:
                 "stable": result.stable.tolist(),
             }
         )
-        euler_warning(mech, speeds, args.units)
+        warn_where_doubtful(mech, speeds, args.units)
         return 0
     print(f"{system.describe()}; method {args.method}")
     print(f"verdict: unstable where max|mu| > 1 + {result.tolerance:.0e} (any growth at all)")
@@ -452,7 +429,7 @@ def cmd_growth(args) -> int:
         ],
         rows,
     )
-    euler_warning(mech, speeds, args.units)
+    warn_where_doubtful(mech, speeds, args.units)
     return 0
 
 

@@ -1,0 +1,81 @@
+"""Warning lines for speeds where the linear theory's verdicts are doubtful: beyond a link's
+Euler load (a closed form, every flexible link), and where the full Exudyn model, run earlier
+for this very mechanism, deflected by more than 1 % of a link's length or did not stay bounded.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .args import UNITS
+from .output import note
+
+#: Where the full model's records of earlier runs are looked for: the default report's sweep
+#: file. Only records whose mechanism fingerprint matches count, so nothing stale is used.
+VALIDITY_RECORDS = (Path("results") / "sweep.jsonl",)
+
+
+def warn_where_doubtful(mech, speeds_rad_s, units: str, extra_records=()) -> None:
+    """Both warnings, for the speeds a command answered about."""
+    euler_warning(mech, speeds_rad_s, units)
+    validity_warning(mech, speeds_rad_s, units, (*VALIDITY_RECORDS, *extra_records))
+
+
+def euler_warning(mech, speeds_rad_s, units: str) -> None:
+    """A warning line where speeds exceed the lowest at which a flexible link's peak rigid-body
+    compression reaches its (pinned-pinned) Euler load: beyond it the small-deflection theory is
+    doubtful. Every flexible link counts, not only the coupler."""
+    from fem_core.mechanism import LINK_NAMES
+    from fem_core.stability.diagnostics import axial_force_margin
+
+    top = float(np.max(speeds_rad_s)) if np.size(speeds_rad_s) else 0.0
+    margins = [axial_force_margin(mech, name) for name in LINK_NAMES if not getattr(mech, name).rigid]
+    first = min(margins, key=lambda m: m.euler_speed)
+    if np.isfinite(first.euler_speed) and top > first.euler_speed:
+        u = UNITS[units]
+        note(
+            f"warning: above {first.euler_speed * u:.4g} {units} the {first.link}'s peak rigid-body compression "
+            "exceeds its Euler load; the linear theory's verdicts there are doubtful (see `fourbar validity`)"
+        )
+
+
+def analysed_top(analysis) -> float:
+    """The highest speed the analysis looked at (rad/s)."""
+    tops = [iv.upper if iv.upper is not None else (iv.scanned_to or iv.midpoint) for iv in analysis.intervals]
+    return max(tops, default=0.0)
+
+
+def validity_warning(mech, speeds_rad_s, units: str, files) -> None:
+    """A warning line where the full model of this mechanism (records of an earlier ``fourbar
+    validity --results`` or ``fourbar report`` run, matched by fingerprint) deflected by more
+    than 1 % of a link's length or did not stay bounded at or below the speeds asked about."""
+    fingerprint = mech.fingerprint()
+    top = float(np.max(speeds_rad_s)) if np.size(speeds_rad_s) else 0.0
+    beyond = []
+    for path in files:
+        if path is None or not Path(path).is_file():
+            continue
+        for line in Path(path).read_text(errors="replace").splitlines():
+            try:
+                rec = json.loads(line)
+            except json.JSONDecodeError:
+                continue
+            if not isinstance(rec, dict) or rec.get("mechanism_sha256") != fingerprint or rec.get("model") != "full":
+                continue
+            if rec.get("status") == "ok" and rec.get("small") is False:  # large or unbounded; failures: no verdict
+                beyond.append((float(rec["speed_rad_s"]), rec.get("peak_deflection_ratio"), rec.get("bounded")))
+    below = [b for b in beyond if b[0] <= top]
+    if below:
+        w, ratio, bounded = min(below)
+        what = (
+            "did not stay bounded"
+            if bounded is False
+            else f"deflected by {100 * (ratio or 0):.2g} % of a link's length"
+        )
+        note(
+            f"warning: at {w * UNITS[units]:.4g} {units} the full Exudyn model of this mechanism {what} "
+            "(an earlier validity run): the linear theory does not hold there"
+        )
