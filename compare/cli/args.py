@@ -42,6 +42,15 @@ class Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionH
         return super()._get_help_string(action)
 
 
+def add_command(sub, name: str, help: str, examples: list[str], exit_status: str | None = None):
+    """One subcommand with its one-line help, and its examples (and exit statuses) as the epilog
+    of its ``--help``, which also shows each option's default."""
+    lines = ["example:" if len(examples) == 1 else "examples:", *(f"  {e}" for e in examples)]
+    if exit_status:
+        lines.append(f"exit status: {exit_status}")
+    return sub.add_parser(name, help=help, formatter_class=Formatter, epilog="\n".join(lines))
+
+
 def given(args, name: str, default):
     """The value of option ``name``, or ``default`` where it was not given (options whose
     default is None, so that a command can refuse the ones that do not apply)."""

@@ -11,8 +11,8 @@ import numpy as np
 
 from .args import (
     UNITS,
-    Formatter,
     add_case,
+    add_command,
     add_json_csv,
     add_speeds,
     add_units,
@@ -30,13 +30,12 @@ from .output import note, print_json, print_table, write_csv
 def register(sub) -> None:
     from .stability import add_exudyn_options
 
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "validity",
-        help="the full (nonlinear) Exudyn model: forced deflection, axial force, boundedness per speed",
-        formatter_class=Formatter,
-        epilog="examples:\n  fourbar validity case1 --speed-range 5:30:6\n"
-        "  fourbar validity my.toml --speeds 5 10 40 --csv validity.csv\n"
-        "exit status: 0 done, 1 some run failed (reported per speed), 2 bad input, 130 interrupted",
+        "the full (nonlinear) Exudyn model: forced deflection, axial force, boundedness per speed",
+        ["fourbar validity case1 --speed-range 5:30:6", "fourbar validity my.toml --speeds 5 10 40 --csv validity.csv"],
+        exit_status="0 done, 1 some run failed (reported per speed), 2 bad input, 130 interrupted",
     )
     add_case(p)
     add_speeds(p, default_count=6)

@@ -9,8 +9,8 @@ import numpy as np
 from fem_core.elements import DEFAULT_ELEMENT
 
 from .args import (
-    Formatter,
     add_case,
+    add_command,
     add_json_csv,
     add_model,
     case_output_dir,
@@ -27,12 +27,11 @@ _ANGLE = checked("phi2", float)
 
 
 def register(sub) -> None:
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "frequencies",
-        help="natural frequencies at crank angles (fem_core or Exudyn)",
-        formatter_class=Formatter,
-        epilog="examples:\n  fourbar frequencies case1 --phi2 0 90\n"
-        "  fourbar frequencies my.toml --engine exudyn --modes 4 --json",
+        "natural frequencies at crank angles (fem_core or Exudyn)",
+        ["fourbar frequencies case1 --phi2 0 90", "fourbar frequencies my.toml --engine exudyn --modes 4 --json"],
     )
     add_case(p)
     p.add_argument("--phi2", type=_ANGLE, nargs="+", default=[0.0, 90.0], metavar="DEG", help="crank angles, degrees")
@@ -47,11 +46,11 @@ def register(sub) -> None:
     add_json_csv(p)
     p.set_defaults(func=cmd_frequencies)
 
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "sweep",
-        help="frequencies over the crank cycle and their harmonics (the paper's Fig. 5, Table 4)",
-        formatter_class=Formatter,
-        epilog="example:\n  fourbar sweep case1 --nfft 1024 --modes 3 --out results/case1",
+        "frequencies over the crank cycle and their harmonics (the paper's Fig. 5, Table 4)",
+        ["fourbar sweep case1 --nfft 1024 --modes 3 --out results/case1"],
     )
     add_case(p)
     p.add_argument("--nfft", type=checked("nfft", int, 4), default=1024, help="crank angles over the cycle")
@@ -62,11 +61,11 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     p.set_defaults(func=cmd_sweep)
 
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "modes",
-        help="mode shapes at a crank angle, as a figure and CSV (the paper's Fig. 7)",
-        formatter_class=Formatter,
-        epilog="example:\n  fourbar modes tests/data/steel.toml --phi2 0 --modes 4 --out results/steel",
+        "mode shapes at a crank angle, as a figure and CSV (the paper's Fig. 7)",
+        ["fourbar modes tests/data/steel.toml --phi2 0 --modes 4 --out results/steel"],
     )
     add_case(p)
     p.add_argument("--phi2", type=_ANGLE, default=0.0, metavar="DEG", help="crank angle, degrees")

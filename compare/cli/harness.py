@@ -9,17 +9,17 @@ from fem_core.elements import DEFAULT_ELEMENT, element_names, get_element
 from fem_core.errors import FourbarInputError
 from fem_core.mechanism import BUILTIN_CASES
 
-from .args import Formatter, add_executor, checked, writable_dir
+from .args import Formatter, add_command, add_executor, checked, writable_dir
 from .output import print_json
 
 
 def register(sub) -> None:
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "report",
-        help="the validation report: the paper reproduced, fem_core cross-checked against Exudyn",
-        formatter_class=Formatter,
-        epilog="examples:\n  fourbar report --quick\n  fourbar report --out results/full --full --workers 2\n"
-        "exit status: 0 every check passes, 1 a check fails, 2 bad input, 130 interrupted",
+        "the validation report: the paper reproduced, fem_core cross-checked against Exudyn",
+        ["fourbar report --quick", "fourbar report --out results/full --full --workers 2"],
+        exit_status="0 every check passes, 1 a check fails, 2 bad input, 130 interrupted",
     )
     p.add_argument("--out", type=Path, metavar="DIR", default=Path("results"), help="output folder")
     group = p.add_mutually_exclusive_group()
@@ -31,11 +31,11 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="print the summary (checks) as one JSON object")
     p.set_defaults(func=cmd_report)
 
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "baseline",
-        help="store the regression baseline of an element formulation",
-        formatter_class=Formatter,
-        epilog="example:\n  fourbar baseline save --element hermite-2node",
+        "store the regression baseline of an element formulation",
+        ["fourbar baseline save --element hermite-2node"],
     )
     bsub = p.add_subparsers(dest="baseline_command", required=True, metavar="save", parser_class=type(p))
     q = bsub.add_parser(
@@ -47,12 +47,12 @@ def register(sub) -> None:
     q.add_argument("--out", type=Path, metavar="DIR", default=Path("results") / "baseline", help="output folder")
     q.set_defaults(func=cmd_baseline_save)
 
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "regress",
-        help="recompute an element's baseline numbers and report what moved",
-        formatter_class=Formatter,
-        epilog="examples:\n  fourbar regress\n  fourbar regress --element hermite-2node --json\n"
-        "exit status: 0 no regression, 1 a regression, 2 bad input",
+        "recompute an element's baseline numbers and report what moved",
+        ["fourbar regress", "fourbar regress --element hermite-2node --json"],
+        exit_status="0 no regression, 1 a regression, 2 bad input",
     )
     p.add_argument("--element", default=DEFAULT_ELEMENT, choices=element_names(), help="element formulation")
     p.add_argument(
@@ -63,11 +63,8 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(func=cmd_regress)
 
-    p = sub.add_parser(
-        "bench",
-        help="timings of the expensive stages (median of repeats)",
-        formatter_class=Formatter,
-        epilog="example:\n  fourbar bench --repeats 3 --no-exudyn",
+    p = add_command(
+        sub, "bench", "timings of the expensive stages (median of repeats)", ["fourbar bench --repeats 3 --no-exudyn"]
     )
     p.add_argument("--repeats", type=checked("repeats", int, 1), default=5, help="repeats per figure")
     p.add_argument("--no-exudyn", action="store_true", help="leave out the Exudyn figures (about a minute)")

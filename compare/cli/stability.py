@@ -10,8 +10,8 @@ from fem_core.errors import FourbarInputError
 
 from .args import (
     UNITS,
-    Formatter,
     add_case,
+    add_command,
     add_json_csv,
     add_model,
     add_speeds,
@@ -59,13 +59,15 @@ def add_stability_model(p) -> None:
 
 
 def register(sub) -> None:
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "critical-speeds",
-        help="critical running speeds and the unstable ranges (harmonic balance + Floquet scan)",
-        formatter_class=Formatter,
-        epilog="examples:\n  fourbar critical-speeds case2\n"
-        "  fourbar critical-speeds my.toml --speed-range 100:400 --csv ranges.csv\n"
-        "  fourbar critical-speeds case3 --speed-range 300:6000 --units rpm --json",
+        "critical running speeds and the unstable ranges (harmonic balance + Floquet scan)",
+        [
+            "fourbar critical-speeds case2",
+            "fourbar critical-speeds my.toml --speed-range 100:400 --csv ranges.csv",
+            "fourbar critical-speeds case3 --speed-range 300:6000 --units rpm --json",
+        ],
     )
     add_case(p)
     add_stability_model(p)
@@ -86,14 +88,16 @@ def register(sub) -> None:
     add_json_csv(p)
     p.set_defaults(func=cmd_critical_speeds)
 
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "growth",
-        help="growth of small disturbances at crank speeds (Floquet, or Exudyn time integration)",
-        formatter_class=Formatter,
-        epilog="examples:\n  fourbar growth case4 --speeds 95 120\n"
-        "  fourbar growth my.toml --speed-range 100:300:9 --modes 10 --coef-harmonics 64\n"
-        "  fourbar growth my.toml --speeds 160 250 --method exudyn --results my.jsonl\n"
-        "exit status: 0 done, 1 some Exudyn run failed (reported per speed), 2 bad input, 130 interrupted",
+        "growth of small disturbances at crank speeds (Floquet, or Exudyn time integration)",
+        [
+            "fourbar growth case4 --speeds 95 120",
+            "fourbar growth my.toml --speed-range 100:300:9 --modes 10 --coef-harmonics 64",
+            "fourbar growth my.toml --speeds 160 250 --method exudyn --results my.jsonl",
+        ],
+        exit_status="0 done, 1 some Exudyn run failed (reported per speed), 2 bad input, 130 interrupted",
     )
     add_case(p)
     add_speeds(p, default_count=11)
@@ -117,11 +121,11 @@ def register(sub) -> None:
     add_json_csv(p)
     p.set_defaults(func=cmd_growth)
 
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "chart",
-        help="stability chart: critical speeds against the fictitious parameter e (the paper's Fig. 6)",
-        formatter_class=Formatter,
-        epilog="example:\n  fourbar chart case2 --e-steps 51 --out results/case2",
+        "stability chart: critical speeds against the fictitious parameter e (the paper's Fig. 6)",
+        ["fourbar chart case2 --e-steps 51 --out results/case2"],
     )
     add_case(p)
     add_stability_model(p)
