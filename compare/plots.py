@@ -134,7 +134,13 @@ def growth_and_validity(data: dict, path: Path, title: str) -> Path:
         a, b = max(a, lo), min(b if b is not None else hi, hi)
         if b > a:
             ax.axvspan(a, b, color="#f4b6b6", alpha=0.5, lw=0)
-    ax.axvspan(np.nan, np.nan, color="#f4b6b6", alpha=0.5, label="unstable ranges (harmonic balance, 2 modes)")
+    ax.axvspan(
+        np.nan,
+        np.nan,
+        color="#f4b6b6",
+        alpha=0.5,
+        label="unstable ranges, 2 modes (harmonic balance and the Floquet scan)",
+    )
     ax.plot(data["speeds"], data["reference"], color="k", lw=1.4, label=data["reference_label"])
     ax.plot(
         data["speeds"], data["paper_method"], color="0.5", lw=1.0, ls="--", label="fem_core Floquet, 2 modes, N1 = 16"
