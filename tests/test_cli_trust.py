@@ -189,6 +189,14 @@ def test_the_euler_warning_names_the_first_link_to_buckle_whichever_it_is(tmp_pa
         (["growth", STEEL, "--method", "exudyn", "--speeds", "1e-5"], "the lowest speed within it is"),
         (["validity", STEEL, "--speeds", "1e-5"], "the lowest speed within it is"),
         (["growth", STEEL, "--method", "floquet-nodal", "--speeds", "100", "--modes", "4"], "--modes: not used"),
+        (
+            ["growth", STEEL, "--method", "floquet-nodal", "--speeds", "600", "--max-seconds", "1e-3"],
+            "max_seconds = 0.001",
+        ),
+        (
+            ["growth", STEEL, "--speeds", "600", "--max-seconds", "10"],
+            "--max-seconds: not used by --method floquet-modal",
+        ),
         (["growth", STEEL, "--method", "exudyn", "--speeds", "100", "--scheduler", "bogus"], "scheduler = 'bogus'"),
         (["frequencies", STEEL, "--engine", "exudyn", "--modes", "500", "--phi2", "0"], "the Exudyn model has only"),
         (["growth", STEEL, "--method", "exudyn", "--speeds", "100", "--results", STEEL], "not a results file"),

@@ -18,6 +18,7 @@ from .args import (
     add_units,
     case_output_dir,
     checked,
+    given,
     model_inputs,
     refuse_unused,
     sampled_speeds,
@@ -33,7 +34,16 @@ EXUDYN_ONLY = ["--results", "--revolutions", "--workers", "--scheduler", "--elem
 #: Options of the modal reduction, refused by the nodal route.
 MODAL_ONLY = ["--modes", "--nfft", "--coef-harmonics", "--derivative"]
 #: ... and fem_core's, refused by --method exudyn (its model is the ANCF mesh).
-FEM_CORE_ONLY = ["--mesh", "--element", "--modes", "--nfft", "--coef-harmonics", "--derivative", "--axial-force-scale"]
+FEM_CORE_ONLY = [
+    "--mesh",
+    "--element",
+    "--modes",
+    "--nfft",
+    "--coef-harmonics",
+    "--derivative",
+    "--axial-force-scale",
+    "--max-seconds",
+]
 
 
 def add_stability_model(p) -> None:
@@ -116,6 +126,11 @@ def register(sub) -> None:
         default=0.0,
         metavar="BETA",
         help="stiffness-proportional material damping D = BETA K, seconds",
+    )
+    p.add_argument(
+        "--max-seconds",
+        type=checked("max-seconds", float, 0.0, strict=True),
+        help="floquet-nodal only: refuse a speed whose estimated integration time exceeds this (s; default 600)",
     )
     add_exudyn_options(p, revolutions=12)
     add_json_csv(p)
@@ -375,6 +390,8 @@ def cmd_growth(args) -> int:
     from fem_core.stability.nodal import NodalFloquet
 
     refuse_unused(args, EXUDYN_ONLY, f"by --method {args.method} (Exudyn options)")
+    if args.method == "floquet-modal":
+        refuse_unused(args, ["--max-seconds"], "by --method floquet-modal (the nodal route's budget)")
     if args.method == "floquet-nodal":
         refuse_unused(args, MODAL_ONLY, "by --method floquet-nodal (it integrates every nodal DOF, no modes)")
     mech, system = model_inputs(args)
@@ -386,7 +403,10 @@ def cmd_growth(args) -> int:
             PeriodicSystem.from_modal(modal, args.coef_harmonics), speeds, damping=args.damping
         )
     else:
-        result = _nodal_stability(NodalFloquet(system, args.axial_force_scale, damping=args.damping), speeds, mech)
+        nodal = NodalFloquet(
+            system, args.axial_force_scale, damping=args.damping, max_seconds=given(args, "max_seconds", 600.0)
+        )
+        result = _nodal_stability(nodal, speeds, mech)
     u = UNITS[args.units]
     rows = [
         {

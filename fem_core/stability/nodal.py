@@ -163,7 +163,8 @@ class NodalFloquet:
             raise ResourceLimitError(
                 f"speed = {speed:g} rad/s: the nodal Floquet route needs {cost.describe()}, above the budget "
                 f"({budget}; w_max = {self.w_max:.3g} rad/s); the lowest speed within it is {self.min_speed():.3g} "
-                "rad/s: use the modal route, rigid = true for stiff links, or raise the budget"
+                "rad/s: use the modal route, rigid = true for stiff links, or raise the budget (max_seconds, "
+                "`fourbar growth --max-seconds`)"
             )
         return cost
 
