@@ -5,10 +5,11 @@ for this very mechanism, deflected by more than 1 % of a link's length or did no
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
+
+from compare.sweep import read_results
 
 from .args import UNITS
 from .output import note
@@ -58,11 +59,7 @@ def validity_warning(mech, speeds_rad_s, units: str, files) -> None:
     for path in files:
         if path is None or not Path(path).is_file():
             continue
-        for line in Path(path).read_text(errors="replace").splitlines():
-            try:
-                rec = json.loads(line)
-            except json.JSONDecodeError:
-                continue
+        for rec in read_results(path):
             if not isinstance(rec, dict) or rec.get("mechanism_sha256") != fingerprint or rec.get("model") != "full":
                 continue
             if rec.get("status") == "ok" and rec.get("small") is False:  # large or unbounded; failures: no verdict
