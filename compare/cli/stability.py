@@ -404,9 +404,13 @@ def cmd_growth(args) -> int:
         )
     else:
         nodal = NodalFloquet(
-            system, args.axial_force_scale, damping=args.damping, max_seconds=given(args, "max_seconds", 600.0)
+            system,
+            args.axial_force_scale,
+            damping=args.damping,
+            max_seconds=given(args, "max_seconds", 600.0),
+            progress=True,  # its own bar over the steps of all speeds, on a terminal only
         )
-        result = _nodal_stability(nodal, speeds, mech)
+        result = _nodal_stability(nodal, speeds)
     u = UNITS[args.units]
     rows = [
         {
@@ -457,25 +461,15 @@ def cmd_growth(args) -> int:
     return 0
 
 
-def _nodal_stability(nodal, speeds, mech):
-    """The nodal route with its cost stated first (it is seconds to minutes per speed) and a
-    progress bar over its steps; speeds beyond its budgets are refused before any integration."""
+def _nodal_stability(nodal, speeds):
+    """The nodal route with its cost stated first (it is seconds to minutes per speed); speeds
+    beyond its budgets are refused before any integration."""
     costs = [nodal.check(w) for w in speeds]
     note(
         f"floquet-nodal: {len(costs)} speed(s), about {sum(c.seconds for c in costs):.3g} s in all "
         f"(largest: {max(costs, key=lambda c: c.seconds).describe()})"
     )
-    with Progress(f"{mech.name}: floquet-nodal", unit="step") as bar:
-        state = {"update": None, "done": 0}
-
-        def progress(done, total):
-            if state["update"] is None:
-                state["update"] = bar.start(total)
-            state["update"](done - state["done"])
-            state["done"] = done
-
-        nodal.progress = progress
-        return nodal.stability(speeds)
+    return nodal.stability(speeds)
 
 
 # ------------------------------------------------------------------------------ chart
@@ -489,10 +483,11 @@ def cmd_chart(args) -> int:
     out_dir = case_output_dir(args, mech)
     modal = modal_model(system, args.modes, args.nfft, args.derivative, args.axial_force_scale)
     periodic = PeriodicSystem.from_modal(modal, args.coef_harmonics)
-    window = speed_window(args) or default_window(modal.lam)
+    asked = speed_window(args)
+    window = asked or default_window(modal.lam)
     floor = Floquet().min_speed(periodic)  # below it no interval can be judged
     if window[0] < floor:
-        if speed_window(args):
+        if asked:
             raise FourbarInputError(
                 f"speed-range starts at {window[0] * UNITS[args.units]:.6g} {args.units}, below the lowest speed "
                 f"Floquet resolves for this system with {args.modes} modes ({floor * UNITS[args.units]:.3g} "

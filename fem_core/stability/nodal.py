@@ -240,7 +240,8 @@ class NodalFloquet:
 
         from tqdm import tqdm
 
-        bar = tqdm(total=total, unit="step", desc="floquet-nodal", file=sys.stderr)
+        # a bar on stderr, and only on a terminal (disable=None)
+        bar = tqdm(total=total, unit="step", desc="floquet-nodal", file=sys.stderr, leave=False, disable=None)
         return lambda k: bar.close() if k is None else bar.update(k)
 
     def stability(self, speeds, n_steps: int | None = None) -> StabilityResult:
