@@ -22,6 +22,7 @@ from .floquet import Floquet
 from .harmonic_balance import HarmonicBalance
 from .periodic import PeriodicSystem
 from .results import stability_tolerance
+from .scan import fixed_step_multipliers
 
 
 @dataclass
@@ -135,12 +136,10 @@ def stability_chart(
     if np.any(check):
         idx = np.nonzero(check)[0]
         if floquet_steps:
-            steps = np.full(idx.size, int(floquet_steps))
+            mu = floquet.multipliers(system, mids[idx], e_of[idx], n_steps=int(floquet_steps))
         else:
-            steps = 2 * floquet.steps(system, mids[idx], float(np.max(np.abs(e_values))))
-        for count in np.unique(steps):
-            sel = idx[steps == count]
-            mult[sel] = floquet.stability(system, mids[sel], e_of[sel], n_steps=int(count)).max_multiplier
+            mu = fixed_step_multipliers(floquet, system, mids[idx], e_of[idx], step_factor=2)
+        mult[idx] = np.max(np.abs(mu), axis=-1)
     tol = stability_tolerance(system)
     state = np.where(np.isnan(mult), np.nan, (mult > 1.0 + tol).astype(float))
     intervals, start = [], 0

@@ -99,16 +99,19 @@ def fixed_step_multipliers(
     floquet: Floquet, system: PeriodicSystem, speeds, e, step_factor: int, progress=None
 ) -> np.ndarray:
     """Multipliers (S, 2n) at ``speeds`` with ``step_factor`` times the first-guess step count of
-    each speed (no adaptation: one integration per speed). ``progress`` is called with the
-    number of speeds done after each batch."""
+    each speed (no adaptation: one integration per speed). ``e`` is a scalar or one value per
+    speed (the step count follows the largest). ``progress`` is called with the number of speeds
+    done after each batch."""
     speeds = np.asarray(speeds, dtype=float)
-    steps = np.minimum(floquet.steps(system, speeds, e) * step_factor, floquet.max_steps)
+    e = np.broadcast_to(np.asarray(e, dtype=float), speeds.shape)
+    first = floquet.steps(system, speeds, float(np.max(np.abs(e)))) if speeds.size else np.zeros(0, dtype=int)
+    steps = np.minimum(first * step_factor, floquet.max_steps)
     out = np.empty((speeds.size, 2 * system.n), dtype=complex)
     for count in np.unique(steps):
         group = np.nonzero(steps == count)[0]
         for start in range(0, group.size, SCAN_BATCH):
             sel = group[start : start + SCAN_BATCH]
-            out[sel] = floquet.multipliers(system, speeds[sel], e, n_steps=int(count))
+            out[sel] = floquet.multipliers(system, speeds[sel], e[sel], n_steps=int(count))
             if progress is not None:
                 progress(sel.size)
     return out
