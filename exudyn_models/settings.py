@@ -57,6 +57,13 @@ class RunSettings:
     samples: int = 16
     renormalisations: int = 4
 
+    @classmethod
+    def full_model(cls, revolutions: int = 8, **changes) -> RunSettings:
+        """The full model's settings: exactly ``revolutions`` measured revolutions (no extension)
+        after a 2-revolution transient (:func:`~exudyn_models.validity.validity_point` shortens
+        it for runs of fewer than 5)."""
+        return cls(linear_stability=False, revolutions=revolutions, max_revolutions=revolutions, transient=2, **changes)
+
     def __post_init__(self):
         if self.elements_per_link < 1:
             raise ValueError(f"elements_per_link = {self.elements_per_link}: must be at least 1")

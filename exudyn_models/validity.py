@@ -89,7 +89,7 @@ def validity_point(mech: Mechanism, speed: float, settings: RunSettings | None =
     ``settings`` default to :class:`~exudyn_models.growth.RunSettings` with the full model, 8
     measured revolutions (exactly: no extension) and a 2-revolution transient.
     """
-    base = settings or RunSettings(revolutions=8, max_revolutions=8, transient=2)
+    base = settings or RunSettings.full_model()
     revolutions = changes.pop("revolutions", base.revolutions)
     transient = min(changes.pop("transient", base.transient), max(revolutions - 3, 0))
     cfg = replace(

@@ -58,22 +58,11 @@ def exudyn_sweep(args, mech, speeds, linear_stability: bool, label: str):
     from exudyn_models.tasks import SpeedTask, run_task, task_key
 
     revolutions = given(args, "revolutions", 12 if linear_stability else 8)
+    common = {"elements_per_link": given(args, "elements_per_link", 8), "damping": args.damping}
     if linear_stability:
-        settings = RunSettings(
-            elements_per_link=given(args, "elements_per_link", 8),
-            damping=args.damping,
-            revolutions=revolutions,
-            max_revolutions=max(40, revolutions),
-        )
+        settings = RunSettings(revolutions=revolutions, max_revolutions=max(40, revolutions), **common)
     else:
-        settings = RunSettings(
-            elements_per_link=given(args, "elements_per_link", 8),
-            linear_stability=False,
-            damping=args.damping,
-            revolutions=revolutions,
-            max_revolutions=revolutions,
-            transient=min(2, max(revolutions - 3, 0)),
-        )
+        settings = RunSettings.full_model(revolutions, **common)
     check_speeds(mech, speeds, settings.elements_per_link)  # refuse what would not finish, before starting
     tasks = [SpeedTask(mech, float(w), settings) for w in speeds]
     executor = make_executor(args.workers, args.scheduler)

@@ -37,12 +37,7 @@ class Profile:
 
     def validity_settings(self) -> RunSettings:
         """The full model's run settings, one place for the sweep and the record lookup."""
-        return RunSettings(
-            linear_stability=False,
-            revolutions=self.validity_revolutions,
-            max_revolutions=self.validity_revolutions,
-            transient=2,
-        )
+        return RunSettings.full_model(self.validity_revolutions)
 
     def damping_settings(self, damping: float) -> RunSettings:
         """The damping check's short runs, without and with material damping."""
