@@ -6,7 +6,9 @@ At constant crank speed w2 each link obeys, in its rotating frame (docs/formulat
     Gbar = 2 w~ G,   Kbar = S (Pbar_o K_d0 + abar_ox K_d1 - w~^2 K_d2) - w~^2 M + g G
 
 where S = 1 is the physical axial force (``axial_force_scale`` is a research knob that scales
-the rigid-body axial force N(x), nothing else). With q_full = T(phi2) q_r (eq. 17-22):
+the rigid-body axial force N(x), nothing else; ``force_analysis_scale`` (S_P, S_a) is another,
+on the two parts of N(x) that come from the rigid-body force analysis only:
+Pbar_o -> S_P Pbar_o and abar_ox -> S_a abar_ox, docs/formulation.md section 20). With q_full = T(phi2) q_r (eq. 17-22):
 
     M_r q_r'' + w2 Gbar_r q_r' + (K_r + w2^2 Kbar_r) q_r = 0
     Gbar_r = T^T Gbar T + 2 T^T M T',   Kbar_r = T^T Kbar T + T^T M T'' + T^T Gbar T'
@@ -30,6 +32,7 @@ import numpy as np
 from . import fourier
 from .assembly import ReducedSystem
 from .eigen import EigenSweep, eigen_sweep
+from .errors import FourbarInputError
 from .forces import force_analysis
 from .mechanism import LINK_NAMES
 from .threads import single_threaded_blas
@@ -56,8 +59,21 @@ def link_motion(system: ReducedSystem, phi2) -> LinkMotion:
     )
 
 
-def _link_terms(system: ReducedSystem, motion: LinkMotion, axial_force_scale: float):
-    """For each link: (slice, [(coefficient (N,), constant matrix)] for Gbar, same for Kbar)."""
+def force_analysis_scales(force_analysis_scale) -> tuple[float, float]:
+    """(S_P, S_a) from ``force_analysis_scale``: one number for both, or a pair (joint force
+    Pbar_o, axial acceleration abar_ox). Each must be finite and >= 0."""
+    pair = np.broadcast_to(np.asarray(force_analysis_scale, dtype=float), (2,))
+    if not np.all(np.isfinite(pair)) or np.any(pair < 0.0):
+        raise FourbarInputError(f"force_analysis_scale = {force_analysis_scale!r}: needs finite values >= 0")
+    return float(pair[0]), float(pair[1])
+
+
+def _link_terms(system: ReducedSystem, motion: LinkMotion, axial_force_scale: float, force_analysis_scale=1.0):
+    """For each link: (slice, [(coefficient (N,), constant matrix)] for Gbar, same for Kbar).
+
+    Multiplying by scales of exactly 1.0 leaves every coefficient bit-identical, so the physical
+    model is the knobs' default and not an approximation of it."""
+    s_joint, s_acc = force_analysis_scales(force_analysis_scale)
     out = []
     for lm in system.links:
         name = lm.name
@@ -66,8 +82,8 @@ def _link_terms(system: ReducedSystem, motion: LinkMotion, axial_force_scale: fl
         s = axial_force_scale
         gbar = [(2.0 * w, mats.gyroscopic)]
         kbar = [
-            (s * motion.axial_force[name], mats.geometric_force),
-            (s * motion.axial_acceleration[name], mats.geometric_acceleration),
+            (s * (s_joint * motion.axial_force[name]), mats.geometric_force),
+            (s * (s_acc * motion.axial_acceleration[name]), mats.geometric_acceleration),
             (-s * w**2, mats.geometric_centrifugal),
             (-(w**2), mats.mass),
             (g, mats.gyroscopic),
@@ -76,24 +92,24 @@ def _link_terms(system: ReducedSystem, motion: LinkMotion, axial_force_scale: fl
     return out
 
 
-def motion_matrices_full(system: ReducedSystem, phi2, axial_force_scale: float = 1.0):
+def motion_matrices_full(system: ReducedSystem, phi2, axial_force_scale: float = 1.0, force_analysis_scale=1.0):
     """Gbar and Kbar over the link DOFs q_full, batched over ``phi2``: (N, n_full, n_full)."""
     phi2 = np.atleast_1d(np.asarray(phi2, dtype=float))
     motion = link_motion(system, phi2)
     gbar = np.zeros((phi2.size, system.n_full, system.n_full))
     kbar = np.zeros_like(gbar)
-    for sl, gterms, kterms in _link_terms(system, motion, axial_force_scale):
+    for sl, gterms, kterms in _link_terms(system, motion, axial_force_scale, force_analysis_scale):
         for target, terms in ((gbar, gterms), (kbar, kterms)):
             for coef, mat in terms:
                 target[:, sl, sl] += coef[:, None, None] * mat
     return gbar, kbar
 
 
-def reduced_motion_matrices(system: ReducedSystem, phi2, axial_force_scale: float = 1.0):
+def reduced_motion_matrices(system: ReducedSystem, phi2, axial_force_scale: float = 1.0, force_analysis_scale=1.0):
     """Gbar_r(phi2) and Kbar_r(phi2) of the paper's eq. (22), (N, n, n) each."""
     s, s1, s2 = system.dependent_map(phi2, 2)
     mass = system.full_matrix("mass")
-    gbar, kbar = motion_matrices_full(system, phi2, axial_force_scale)
+    gbar, kbar = motion_matrices_full(system, phi2, axial_force_scale, force_analysis_scale)
     t, t1, t2 = (s, True), (s1, False), (s2, False)
     g_r = system.project(gbar, t, t) + 2.0 * system.project(mass, t, t1)
     k_r = system.project(kbar, t, t) + system.project(mass, t, t2) + system.project(gbar, t, t1)
@@ -114,6 +130,8 @@ class ModalModel:
         rocker), averaged over the cycle
     derivative : "five-point" or "spectral"
     axial_force_scale : the factor on the rigid-body axial force (1 = physical)
+    force_analysis_scale : (S_P, S_a), the factors on the force analysis' Pbar_o and abar_ox
+        only ((1, 1) = physical; docs/formulation.md section 20)
     damping_c, damping_p : (N, m, m) Psi^T K Psi (= lam) and Psi^T K Psi', with Psi the modes
         over all link DOFs and K the links' elastic stiffness: stiffness-proportional material
         damping D = beta K adds (beta / w) (damping_c f' + damping_p f) to eq. (32)
@@ -128,6 +146,7 @@ class ModalModel:
     derivative: str
     axial_force_scale: float
     lagrangian_defect: float = 0.0
+    force_analysis_scale: tuple[float, float] = (1.0, 1.0)
     damping_c: np.ndarray | None = None
     damping_p: np.ndarray | None = None
 
@@ -175,6 +194,7 @@ def modal_model(
     sweep: EigenSweep | None = None,
     lagrangian: bool = True,
     memory_limit: float | None = None,
+    force_analysis_scale: float | tuple[float, float] = 1.0,
 ) -> ModalModel:
     """Modal reduction of the mechanism onto its first ``n_modes`` tracked modes (eq. 30-32).
 
@@ -188,6 +208,9 @@ def modal_model(
         ``lagrangian_defect``.
     memory_limit : bytes for the sweep and reduction (default
         :func:`fem_core.assembly.memory_limit`); above it a ResourceLimitError before solving.
+    axial_force_scale, force_analysis_scale : research knobs, 1 = physics (see the module
+        docstring and docs/formulation.md section 20). The eigen sweep does not depend on them,
+        so a study over the scales can pass one ``sweep`` to every call.
     """
     if sweep is None:
         sweep = eigen_sweep(system, n_fft, n_modes, memory_limit=memory_limit)
@@ -213,7 +236,7 @@ def modal_model(
     p = np.zeros_like(c)
     damping_c, damping_p = np.zeros_like(c), np.zeros_like(c)
     energy = np.zeros((n_modes, 3))
-    for i, (sl, gterms, kterms) in enumerate(_link_terms(system, motion, axial_force_scale)):
+    for i, (sl, gterms, kterms) in enumerate(_link_terms(system, motion, axial_force_scale, force_analysis_scale)):
         lm = system.links[i]
         a, a1, a2 = psi[:, sl], psi1[:, sl], psi2[:, sl]
         at = np.swapaxes(a, 1, 2)
@@ -245,6 +268,7 @@ def modal_model(
         derivative=derivative,
         axial_force_scale=axial_force_scale,
         lagrangian_defect=defect,
+        force_analysis_scale=force_analysis_scales(force_analysis_scale),
         damping_c=0.5 * (damping_c + np.swapaxes(damping_c, 1, 2)),
         damping_p=damping_p,
     )

@@ -87,3 +87,16 @@ def test_report_rejects_an_unknown_case(capsys):
     rc = main(["report", "--quick", "--cases", "case1,case7"])
     assert rc == 2
     assert "case7" in capsys.readouterr().err
+
+
+def test_quick_report_fits_the_force_analysis_scale(quick_report):
+    # Section 7: the fit on the quick grid (25 scales) lands where the full grid does (0.1279, interval
+    # 0.119-0.140; tests/test_paper_fit.py), within the grid's 19 % spacing before refinement.
+    _, out = quick_report
+    fit = json.loads((out / "paper_fit.json").read_text())
+    assert 0.11 < fit["force_analysis_scale"] < 0.15
+    lo, hi = fit["interval"]
+    assert lo <= fit["force_analysis_scale"] <= hi
+    assert len(fit["table7_residuals"]) == 6
+    assert (out / "case3_prediction.csv").read_text().startswith("lower_rpm,upper_rpm")
+    assert "## 7 What the paper computed" in (out / "report.md").read_text()

@@ -284,7 +284,14 @@ def add_executor(p) -> None:
 
 #: Options whose value may start with '-' (a negative number, e.g. --mesh -1,4,4): argparse
 #: would take such a value for an option and report a missing argument instead of the value.
-_VALUE_OPTIONS = ("--mesh", "--speed-range", "--damping", "--axial-force-scale", "--scan-resolution")
+_VALUE_OPTIONS = (
+    "--mesh",
+    "--speed-range",
+    "--damping",
+    "--axial-force-scale",
+    "--force-analysis-scale",
+    "--scan-resolution",
+)
 _NEGATIVE = re.compile(r"^-[\d.]")
 _PLAIN_NEGATIVE = re.compile(r"^-\d+$|^-\d*\.\d+$")  # argparse takes these as values already
 

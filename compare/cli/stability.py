@@ -42,6 +42,7 @@ FEM_CORE_ONLY = [
     "--coef-harmonics",
     "--derivative",
     "--axial-force-scale",
+    "--force-analysis-scale",
     "--max-seconds",
 ]
 
@@ -65,6 +66,15 @@ def add_stability_model(p) -> None:
         default=1.0,
         metavar="S",
         help="research knob: scale the rigid-body axial force N(x) by S (1 = the physics)",
+    )
+    p.add_argument(
+        "--force-analysis-scale",
+        type=checked("force-analysis-scale", float, 0.0),
+        default=1.0,
+        metavar="S",
+        help="research knob: scale only the force analysis' parts of N(x), the joint force P_o and the "
+        "axial-acceleration term, by S; centrifugal, mass and gyroscopic terms unchanged (1 = the physics; "
+        "`fourbar paper-fit` fits S to the paper's Table 7)",
     )
 
 
@@ -215,6 +225,7 @@ def critical_speeds_result(args, mech, system):
             args.derivative,
             args.axial_force_scale,
             speed_range=window,
+            force_analysis_scale=args.force_analysis_scale,
             scan=ScanSettings(resolution=args.scan_resolution / 100.0),
             progress=bar.start,
         )
@@ -253,12 +264,25 @@ def critical_speeds_result(args, mech, system):
     return analysis, out
 
 
+def _knobs_text(args) -> str:
+    """The research knobs that are not at the physics, for the summary line ('' when none)."""
+    knobs = [
+        f"{name} {value:g}"
+        for name, value in (
+            ("axial-force scale", args.axial_force_scale),
+            ("force-analysis scale", args.force_analysis_scale),
+        )
+        if value != 1.0
+    ]
+    return f"; research knobs (not the physics): {', '.join(knobs)}" if knobs else ""
+
+
 def _print_critical_speeds(args, system, analysis, out) -> None:
     u = UNITS[args.units]
     ranges = analysis.unstable_ranges
     print(
         f"{system.describe()}; {args.modes} modes, N_FFT {args.nfft}, N2 = {args.harmonics}, "
-        f"N1 = {args.coef_harmonics}, axial-force scale {args.axial_force_scale:g}"
+        f"N1 = {args.coef_harmonics}{_knobs_text(args)}"
     )
     print(
         f"critical speeds: {len(out['critical_speeds_rad_s']['2pi'])} of period 2 pi, "
@@ -398,7 +422,14 @@ def cmd_growth(args) -> int:
     writable_file(args.csv, "csv")
     speeds = sampled_speeds(args, default_count=11)
     if args.method == "floquet-modal":
-        modal = modal_model(system, args.modes, args.nfft, args.derivative, args.axial_force_scale)
+        modal = modal_model(
+            system,
+            args.modes,
+            args.nfft,
+            args.derivative,
+            args.axial_force_scale,
+            force_analysis_scale=args.force_analysis_scale,
+        )
         result = Floquet().stability(
             PeriodicSystem.from_modal(modal, args.coef_harmonics), speeds, damping=args.damping
         )
@@ -407,6 +438,7 @@ def cmd_growth(args) -> int:
             system,
             args.axial_force_scale,
             damping=args.damping,
+            force_analysis_scale=args.force_analysis_scale,
             max_seconds=given(args, "max_seconds", 600.0),
             progress=True,  # its own bar over the steps of all speeds, on a terminal only
         )
@@ -435,6 +467,8 @@ def cmd_growth(args) -> int:
             {
                 "case": mech.name,
                 "method": args.method,
+                "axial_force_scale": args.axial_force_scale,
+                "force_analysis_scale": args.force_analysis_scale,
                 "speeds_rad_s": speeds.tolist(),
                 "growth_rate_per_s": result.growth_rate_per_s.tolist(),
                 "growth_per_revolution": result.growth_per_revolution.tolist(),
@@ -444,7 +478,7 @@ def cmd_growth(args) -> int:
         )
         warn_where_doubtful(mech, speeds, args.units)
         return 0
-    print(f"{system.describe()}; method {args.method}")
+    print(f"{system.describe()}; method {args.method}{_knobs_text(args)}")
     print(f"verdict: unstable where max|mu| > 1 + {result.tolerance:.0e} (any growth at all)")
     key = f"speed_{args.units.replace('/', '_')}"
     print_table(
@@ -481,7 +515,14 @@ def cmd_chart(args) -> int:
 
     mech, system = model_inputs(args)
     out_dir = case_output_dir(args, mech)
-    modal = modal_model(system, args.modes, args.nfft, args.derivative, args.axial_force_scale)
+    modal = modal_model(
+        system,
+        args.modes,
+        args.nfft,
+        args.derivative,
+        args.axial_force_scale,
+        force_analysis_scale=args.force_analysis_scale,
+    )
     periodic = PeriodicSystem.from_modal(modal, args.coef_harmonics)
     asked = speed_window(args)
     window = asked or default_window(modal.lam)
@@ -511,6 +552,8 @@ def cmd_chart(args) -> int:
     png = plots.stability_chart(chart, out_dir / "chart.png", f"{mech.name}: stability chart ({args.modes} modes)")
     summary = {
         "case": mech.name,
+        "axial_force_scale": args.axial_force_scale,
+        "force_analysis_scale": args.force_analysis_scale,
         "e_steps": int(e_values.size),
         "speed_range_rad_s": list(window),
         "checked": "each interval at e judged by the Floquet multiplier at its midpoint (a chart, not a scan: "
@@ -523,7 +566,7 @@ def cmd_chart(args) -> int:
     u = UNITS[args.units]
     print(
         f"stability chart of {mech.name}, {e_values.size} values of e, {window[0] * u:.4g} to {window[1] * u:.4g} "
-        f"{args.units}"
+        f"{args.units}{_knobs_text(args)}"
     )
     print(f"checked: {summary['checked']}")
     print(f"wrote {crit_csv}, {iv_csv}, {png}")

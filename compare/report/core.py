@@ -20,7 +20,15 @@ from ..sweep import Executor, SerialExecutor
 from . import plan as growth_plan
 from .checks import Check
 from .profile import PROFILES, Profile
-from .sections import SECTION_TITLES, chart, critical_speeds, exudyn_crosscheck, frequencies, mode_shapes
+from .sections import (
+    SECTION_TITLES,
+    chart,
+    critical_speeds,
+    exudyn_crosscheck,
+    frequencies,
+    mode_shapes,
+    paper_computed,
+)
 from .writer import ReportWriter, dumps
 
 
@@ -82,6 +90,9 @@ class Report:
         bar.update(1)
         if "case4" in self.cases:
             critical_speeds.table7(self)
+        bar.update(1)
+        if {"case2", "case3", "case4"} <= set(self.cases):
+            paper_computed.what_the_paper_computed(self)
         bar.update(1)
 
     def exudyn_frequencies(self, bar) -> None:
@@ -168,7 +179,7 @@ def run_report(
     report = Report(out, PROFILES[profile], tuple(cases), executor or SerialExecutor(), fresh)
     timings = report.data.setdefault("timings_s", {})
     with tqdm(
-        total=len(report.cases) + 6, desc="fem_core: paper tables and figures", disable=not progress, leave=False
+        total=len(report.cases) + 7, desc="fem_core: paper tables and figures", disable=not progress, leave=False
     ) as bar:
         report.paper_reproduction(bar)
     timings["paper_reproduction"] = time.perf_counter() - t0

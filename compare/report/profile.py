@@ -30,6 +30,7 @@ class Profile:
     damping_speed: float = 120.0  # rad/s, case 4's material-damping check
     damping_beta: float = 2e-4  # s
     damping_revolutions: int = 6
+    paper_fit_grid_points: int = 45  # force-analysis scales on the fit's grid (section 7)
 
     def growth_settings(self) -> RunSettings:
         """Exudyn's linear-stability growth runs at the chosen speeds."""
@@ -47,7 +48,7 @@ class Profile:
 
 
 PROFILES = {
-    "quick": Profile("quick", 2, 1, 0, 3, 4, 20, 26, 8),
+    "quick": Profile("quick", 2, 1, 0, 3, 4, 20, 26, 8, paper_fit_grid_points=25),
     "default": Profile("default", 5, 3, 2, 8, 8, 48, 101, 12),
     "full": Profile("full", 8, 4, 3, 16, 12, 96, 201, 24),
 }

@@ -108,6 +108,38 @@ class CriticalSpeedRow(Row):
 
 
 @dataclass(frozen=True)
+class Table7FitRow(Row):
+    """One of Table 7's ranges against ours at S = 1 and at the fitted force-analysis scale."""
+
+    rule: str
+    paper_order: int
+    paper_lower_rad_s: float
+    paper_upper_rad_s: float
+    ours_s1_lower_rad_s: float
+    ours_s1_upper_rad_s: float
+    ours_fit_lower_rad_s: float
+    ours_fit_upper_rad_s: float
+    ours_fit_period: str
+    ours_fit_order: int
+    fit_lower_residual_pct: float
+    fit_upper_residual_pct: float
+
+
+@dataclass(frozen=True)
+class Case3PredictionRow(Row):
+    """An unstable range of case 3 predicted at the force-analysis scale fitted to case 4."""
+
+    lower_rpm: float
+    upper_rpm: float
+    lower_period: str
+    upper_period: str
+    type: str
+    order: int
+    width_rpm: float
+    max_multiplier_scanned: float
+
+
+@dataclass(frozen=True)
 class FrequencyCrosscheckRow(Row):
     """Exudyn's frequencies (8 and 16 ANCF elements per link) against fem_core's."""
 

@@ -365,6 +365,7 @@ def stability_analysis(
     speed_range=None,
     scan: ScanSettings | bool | None = None,
     progress=None,
+    force_analysis_scale: float | tuple[float, float] = 1.0,
 ) -> StabilityAnalysis:
     """Critical running speeds and the stable and unstable bands between them (paper sections 4-5).
 
@@ -379,7 +380,9 @@ def stability_analysis(
     classification and the scan to that window (default: from the lowest critical speed to
     twice the highest). ``scan=False`` leaves the scan out (only the critical speeds are then
     trustworthy: an interval judged by its midpoint alone can hide a combination resonance).
-    ``progress``: see :func:`scan_intervals`.
+    ``progress``: see :func:`scan_intervals`. ``axial_force_scale`` and
+    ``force_analysis_scale`` are research knobs (1 = physics; docs/formulation.md section 20),
+    used only when ``modal`` is not given (a given ``modal`` carries its own).
     """
     if speed_range is not None:
         lo, hi = (float(v) for v in speed_range)
@@ -387,7 +390,9 @@ def stability_analysis(
             raise FourbarInputError(f"speed_range = {speed_range!r}: needs 0 < lo < hi (rad/s)")
     if scan is None or scan is True:
         scan = ScanSettings()
-    modal = modal or modal_model(system, n_modes, n_fft, derivative, axial_force_scale)
+    modal = modal or modal_model(
+        system, n_modes, n_fft, derivative, axial_force_scale, force_analysis_scale=force_analysis_scale
+    )
     periodic = PeriodicSystem(modal.lam, modal.c, modal.p, n_coef_harmonics)
     critical = HarmonicBalance(n_harmonics, n_coef_harmonics).critical_speeds(periodic, e)
     given = speed_range
@@ -403,7 +408,8 @@ def stability_analysis(
         "harmonics": n_harmonics,
         "coef_harmonics": n_coef_harmonics,
         "derivative": derivative,
-        "axial_force_scale": axial_force_scale,
+        "axial_force_scale": modal.axial_force_scale,
+        "force_analysis_scale": list(modal.force_analysis_scale),
         "e": e,
         "element": system.element_name,
         "mesh": list(system.mechanism.mesh),

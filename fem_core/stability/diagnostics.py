@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.integrate
 
 from .. import fourier
 from ..forces import force_analysis
@@ -24,12 +25,17 @@ class AxialForceMargin:
     ``peak_compression_per_w2`` (N s^2): max over the cycle and the link of -N(x) / w2^2;
     ``euler_load`` (N): pi^2 E I / L^2; ``euler_speed`` (rad/s): the crank speed at which the
     peak compression reaches the Euler load, sqrt(euler_load / peak_compression_per_w2).
+    ``measure``: "pointwise" (the largest compression anywhere on the link, an upper bound) or
+    "first-sine-mode" (the compression weighted by the first pinned-pinned buckling mode,
+    int N cos^2(pi x / L) dx / int cos^2(pi x / L) dx: the Rayleigh quotient of the geometric
+    stiffness in sin(pi x / L), which is what buckles that mode).
     """
 
     link: str
     peak_compression_per_w2: float
     peak_angle: float
     euler_load: float
+    measure: str = "pointwise"
 
     @property
     def euler_speed(self) -> float:
@@ -42,22 +48,39 @@ class AxialForceMargin:
         return np.asarray(speeds, dtype=float) ** 2 * self.peak_compression_per_w2 / self.euler_load
 
 
+MEASURES = ("pointwise", "first-sine-mode")
+
+
 def axial_force_margin(
-    mech: Mechanism, link_name: str = "coupler", n_angles: int = 1024, n_points: int = 41
+    mech: Mechanism,
+    link_name: str = "coupler",
+    n_angles: int = 1024,
+    n_points: int = 41,
+    measure: str = "pointwise",
 ) -> AxialForceMargin:
-    """Peak compressive axial force of ``link_name`` over the crank cycle (per w2^2)."""
+    """Peak compressive axial force of ``link_name`` over the crank cycle (per w2^2), pointwise or
+    weighted by the first sine mode (see :class:`AxialForceMargin`)."""
+    if measure not in MEASURES:
+        raise ValueError(f"measure = {measure!r}: one of {MEASURES}")
     phi = fourier.sample_angles(n_angles)
     fa = force_analysis(mech, phi)
     link = getattr(mech, link_name)
     x = np.linspace(0.0, link.length, n_points)
     n = fa.axial_force_distribution(mech, link_name, x)
-    compression = -n.min(axis=1)
+    if measure == "pointwise":
+        compression = -n.min(axis=1)
+    else:
+        # N(x) is quadratic in x, so Simpson's rule on an odd number of points is exact for
+        # N cos^2 up to the cos^2 factor's own (tiny, O(h^4)) error.
+        weight = np.cos(np.pi * x / link.length) ** 2
+        compression = -scipy.integrate.simpson(n * weight, x=x, axis=1) / scipy.integrate.simpson(weight, x=x)
     k = int(np.argmax(compression))
     return AxialForceMargin(
         link=link_name,
         peak_compression_per_w2=float(compression[k]),
         peak_angle=float(phi[k]),
         euler_load=link.euler_load(),
+        measure=measure,
     )
 
 

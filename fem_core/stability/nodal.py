@@ -38,7 +38,7 @@ import scipy.linalg
 
 from ..assembly import ReducedSystem
 from ..errors import FourbarInputError, ResourceLimitError
-from ..modal import reduced_motion_matrices
+from ..modal import force_analysis_scales, reduced_motion_matrices
 from ..threads import single_threaded_blas
 from .floquet import checked_speeds
 from .magnus import GAUSS3, magnus_alphas, magnus_steps
@@ -78,6 +78,8 @@ class NodalFloquet:
     chunk : steps processed at once (bounds memory; default: arrays of about 16 MB)
     max_steps : budget of steps per revolution; slower speeds are refused (ResourceLimitError)
     max_seconds : budget of estimated seconds per speed (None: no limit); above it refused
+    axial_force_scale, force_analysis_scale : research knobs on N(x) (1 = physics,
+        docs/formulation.md section 20)
     progress : False, True (a tqdm bar on stderr over the steps of all speeds) or a callable
         ``progress(done_steps, total_steps)`` called after every chunk
     """
@@ -94,12 +96,14 @@ class NodalFloquet:
         max_steps: int = 1 << 15,
         max_seconds: float | None = 600.0,
         progress=False,
+        force_analysis_scale: float | tuple[float, float] = 1.0,
     ):
         if not np.isfinite(damping) or damping < 0.0:
             raise FourbarInputError(f"damping = {damping!r}: must be zero or positive (s)")
         self.damping = float(damping)
         self.system = system
         self.axial_force_scale = axial_force_scale
+        self.force_analysis_scale = force_analysis_scales(force_analysis_scale)
         self.step_norm = step_norm
         n2 = 2 * system.n
         self.chunk = int(chunk) if chunk else int(min(256, max(8, _CHUNK_NUMBERS // (3 * n2 * n2))))
@@ -174,7 +178,7 @@ class NodalFloquet:
         system = self.system
         n = system.n
         mass, stiff = system.mass(phi), system.stiffness(phi)
-        gbar, kbar = reduced_motion_matrices(system, phi, self.axial_force_scale)
+        gbar, kbar = reduced_motion_matrices(system, phi, self.axial_force_scale, self.force_analysis_scale)
         half_skew = 0.25 * (gbar - np.swapaxes(gbar, 1, 2))  # N
         sym_k = 0.5 * (kbar + np.swapaxes(kbar, 1, 2))
         minv = np.linalg.inv(mass)
