@@ -188,3 +188,51 @@ def growth_and_validity(data: dict, path: Path, title: str) -> Path:
     bx.legend(fontsize=7, loc="lower right")
     bx.set_xlim(lo, hi)
     return _save(fig, path)
+
+
+def design_map(dmap, path: Path, title: str, units: str = "rad/s", scale: float = 1.0) -> Path:
+    """A design map: Floquet growth per revolution over (crank speed x parameter), white where
+    stable, grey where there is no verdict; harmonic-balance critical speeds as dots; the safe
+    region (stable, and under the stress and deflection limits where computed) outlined and
+    shaded. ``scale`` converts rad/s into ``units``."""
+    fig, ax = plt.subplots(figsize=(7.2, 4.8))
+    x = dmap.speeds * scale
+    y = dmap.values
+    growth = np.where(dmap.unstable, dmap.growth, np.nan)
+    growth = np.ma.masked_invalid(np.where(dmap.resolved, growth, np.nan))
+    finite = growth.compressed()
+    top = max(float(finite.max()) if finite.size else 1.0, 1e-3)
+    cmap = plt.get_cmap("magma_r").with_extremes(bad="white")
+    norm = matplotlib.colors.LogNorm(vmin=max(1e-4, top * 1e-4), vmax=top)
+    mesh = ax.pcolormesh(x, y, growth, cmap=cmap, norm=norm, shading="nearest")
+    fig.colorbar(mesh, ax=ax, label="growth per revolution, ln max|mu| (unstable cells)")
+    blank = np.ma.masked_where(dmap.resolved, np.ones_like(dmap.growth))
+    ax.pcolormesh(x, y, blank, cmap=matplotlib.colors.ListedColormap(["0.8"]), shading="nearest")
+    safe = dmap.safe.astype(float)
+    if 0.0 < safe.mean() < 1.0 and len(y) > 1:
+        ax.contourf(x, y, safe, levels=[0.5, 1.5], colors=["tab:green"], alpha=0.15)
+        ax.contour(x, y, safe, levels=[0.5], colors=["tab:green"], linewidths=1.0)
+    for ratio, level, color, label in (
+        (dmap.stress_ratio, 1.0, "tab:red", "stress = yield"),
+        (
+            dmap.deflection_ratio,
+            dmap.deflection_limit,
+            "tab:blue",
+            f"deflection = {100 * dmap.deflection_limit:g} % of length",
+        ),
+    ):
+        if ratio is not None and len(y) > 1 and np.isfinite(ratio).any():
+            ax.contour(x, y, ratio, levels=[level], colors=[color], linewidths=1.2)
+            ax.plot([], [], color=color, label=label)
+    for v, c in zip(y, dmap.critical, strict=True):
+        for period, marker in (("2pi", "tab:blue"), ("4pi", "tab:cyan")):
+            w = np.asarray(c[period]) * scale
+            ax.plot(w, np.full(w.size, v), ".", ms=2.0, color=marker)
+    ax.plot([], [], ".", color="tab:blue", label="2 pi critical speeds")
+    ax.plot([], [], ".", color="tab:cyan", label="4 pi critical speeds")
+    ax.plot([], [], "s", color="tab:green", alpha=0.3, label="safe (stable, within limits)")
+    ax.set_xlabel(f"crank speed ({units})")
+    ax.set_ylabel(dmap.parameter)
+    ax.set_title(title, fontsize=10)
+    ax.legend(fontsize=7, loc="upper right")
+    return _save(fig, path)

@@ -92,3 +92,16 @@ def derivative(samples: np.ndarray, order: int = 1, method: str = "five-point", 
     else:
         raise ValueError(f"derivative method = {method!r}: use 'five-point' or 'spectral'")
     return np.moveaxis(out, 0, axis)
+
+
+def tail_fraction(samples: np.ndarray, n_harmonics: int, axis: int = 0) -> float:
+    """The share of the samples' content (L2 over one period and every entry) in harmonics above
+    ``n_harmonics``: sqrt(sum_{m > n} |X_m|^2 / sum_m |X_m|^2), 0 for a zero signal. By
+    Parseval this is the relative L2 error of :func:`truncate` at ``n_harmonics``."""
+    spectrum = np.abs(np.fft.rfft(samples, axis=axis)) ** 2
+    spectrum = np.moveaxis(spectrum, axis, 0).reshape(spectrum.shape[axis], -1).sum(axis=1)
+    spectrum[1:] *= 2.0  # each harmonic m >= 1 stands for +m and -m
+    if samples.shape[axis] % 2 == 0:
+        spectrum[-1] /= 2.0  # the Nyquist term is its own mirror
+    total = float(spectrum.sum())
+    return 0.0 if total == 0.0 else float(np.sqrt(spectrum[n_harmonics + 1 :].sum() / total))

@@ -8,7 +8,8 @@ At constant crank speed w2 each link obeys, in its rotating frame (docs/formulat
 where S = 1 is the physical axial force (``axial_force_scale`` is a research knob that scales
 the rigid-body axial force N(x), nothing else; ``force_analysis_scale`` (S_P, S_a) is another,
 on the two parts of N(x) that come from the rigid-body force analysis only:
-Pbar_o -> S_P Pbar_o and abar_ox -> S_a abar_ox, docs/formulation.md section 20). With q_full = T(phi2) q_r (eq. 17-22):
+Pbar_o -> S_P Pbar_o and abar_ox -> S_a abar_ox, docs/formulation.md section 20).
+With q_full = T(phi2) q_r (eq. 17-22):
 
     M_r q_r'' + w2 Gbar_r q_r' + (K_r + w2^2 Kbar_r) q_r = 0
     Gbar_r = T^T Gbar T + 2 T^T M T',   Kbar_r = T^T Kbar T + T^T M T'' + T^T Gbar T'

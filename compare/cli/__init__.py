@@ -6,7 +6,8 @@ exit status 2, never a traceback; Ctrl-C with one line and status 130, keeping e
 already written. SI units inside; Hz, rpm and degrees only here at the edge.
 
 The commands are grouped in modules (:mod:`.frequencies`, :mod:`.stability`, :mod:`.exudyn`,
-:mod:`.harness`, :mod:`.paper`), each with a ``register(subparsers)``; :data:`COMMAND_MODULES` is their order.
+:mod:`.design`, :mod:`.harness`, :mod:`.paper`), each with a ``register(subparsers)``;
+:data:`COMMAND_MODULES` is their order.
 """
 
 from __future__ import annotations
@@ -17,10 +18,10 @@ from importlib.metadata import PackageNotFoundError, version
 
 from fem_core.errors import FourbarInputError
 
-from . import exudyn, frequencies, harness, paper, stability
+from . import design, exudyn, frequencies, harness, paper, stability
 from .args import Formatter, Parser, given_options, join_negative_values
 
-COMMAND_MODULES = (frequencies, stability, exudyn, harness, paper)
+COMMAND_MODULES = (frequencies, stability, exudyn, design, harness, paper)
 
 DESCRIPTION = """\
 Where does a high-speed flexible four-bar linkage become dynamically unstable? The finite-element

@@ -76,3 +76,29 @@ def validity_warning(mech, speeds_rad_s, units: str, files) -> None:
             f"warning: at {w * UNITS[units]:.4g} {units} the full Exudyn model of this mechanism {what} "
             "(an earlier validity run): the linear theory does not hold there"
         )
+
+
+def resolution_warning(modal, n_coef_harmonics: int) -> dict:
+    """A warning line where N_FFT does not resolve the coefficients of eq. (32), or where N1
+    drops more than 1 % of their content (docs/formulation.md section 7.1); returns the
+    resolution as a dict for JSON output."""
+    from fem_core.stability.resolution import adequate_coef_harmonics, series_resolution
+
+    res = series_resolution(modal, n_coef_harmonics)
+    if not res.sampled:
+        note(
+            f"warning: {res.describe()}: N_FFT = {res.n_fft} does not resolve them (two retained modes veer "
+            "sharply), so the verdicts are doubtful: raise --nfft 4 x (or retain fewer modes)"
+        )
+    elif not res.truncation_ok:
+        better = adequate_coef_harmonics(modal, minimum=n_coef_harmonics)
+        note(
+            f"warning: {res.describe()}: the results may depend on N1"
+            + (f"; compare --coef-harmonics {better}" if better else "")
+        )
+    return {
+        "n_fft": res.n_fft,
+        "n_coef_harmonics": res.n_coef_harmonics,
+        "content_above_n1": res.truncation_tail,
+        "content_above_quarter_nfft": res.sampling_tail,
+    }

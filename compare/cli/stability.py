@@ -25,7 +25,7 @@ from .args import (
     speed_window,
     writable_file,
 )
-from .caveats import analysed_top, warn_where_doubtful
+from .caveats import analysed_top, resolution_warning, warn_where_doubtful
 from .output import Progress, fmt, note, print_json, print_table, write_csv
 
 GROWTH_METHODS = ("floquet-modal", "floquet-nodal", "exudyn")
@@ -104,6 +104,13 @@ def register(sub) -> None:
         default=0.05,
         metavar="PERCENT",
         help="grid spacing of the Floquet scan of every interval, percent of speed",
+    )
+    p.add_argument(
+        "--sensitivity",
+        action="append",
+        metavar="LINK.FIELD",
+        help="also d(w_c)/d(p) of every critical speed for this numeric field of the TOML (e.g. "
+        "coupler.thickness; repeatable), from the eigenvalue derivative of harmonic balance",
     )
     add_json_csv(p)
     p.set_defaults(func=cmd_critical_speeds)
@@ -194,17 +201,69 @@ def add_exudyn_options(p, revolutions: int) -> None:
 
 # ------------------------------------------------------------------------------ critical-speeds
 def cmd_critical_speeds(args) -> int:
+    from fem_core.design import DesignParameter
+
+    parameters = [DesignParameter.parse(text) for text in args.sensitivity or []]
+    if parameters and (args.axial_force_scale != 1.0 or args.force_analysis_scale != 1.0):
+        raise FourbarInputError("--sensitivity: only of the physical model (research knobs at 1)")
     mech, system = model_inputs(args)
     writable_file(args.csv, "csv")
     analysis, out = critical_speeds_result(args, mech, system)
+    if parameters:
+        out["sensitivities"] = _sensitivities(args, mech, analysis, parameters)
     u = UNITS[args.units]
     write_csv(args.csv, [_band_row(iv, u, args.units) for iv in analysis.intervals])
     if args.json:
         print_json(out)
     else:
         _print_critical_speeds(args, system, analysis, out)
+        for name, rows in out.get("sensitivities", {}).items():
+            _print_sensitivities(args, name, rows)
     warn_where_doubtful(mech, [analysed_top(analysis)], args.units)
     return 0
+
+
+def _sensitivities(args, mech, analysis, parameters) -> dict:
+    """d(w_c)/d(p) of the analysis' critical speeds (inside its window) for each parameter."""
+    from fem_core.sensitivity import SensitivitySettings, critical_speed_sensitivities
+
+    settings = SensitivitySettings(
+        args.modes, args.nfft, args.harmonics, args.coef_harmonics, args.derivative, given(args, "element", None)
+    )
+    window = analysis.settings.get("speed_range_rad_s")
+    out = {}
+    for parameter in parameters:
+        rows = critical_speed_sensitivities(mech, parameter, settings, window=None if window is None else tuple(window))
+        out[parameter.name] = [
+            {
+                "period": r.period,
+                "speed_rad_s": r.speed,
+                "order": r.order,
+                "derivative_rad_s_per_unit": r.derivative,
+                "elasticity": r.elasticity,
+            }
+            for r in rows
+        ]
+    return out
+
+
+def _print_sensitivities(args, name: str, rows: list[dict]) -> None:
+    u = UNITS[args.units]
+    print(f"\nSensitivity to {name} (eigenvalue derivative of harmonic balance; elasticity = (p / w_c) dw_c/dp):")
+    print_table(
+        [("period", "s", 6), ("order", "d", 5), ("speed", ".4f", 11), ("dw_dp", ".5g", 14), ("elasticity", ".4f", 10)],
+        [
+            {
+                "period": r["period"],
+                "order": r["order"],
+                "speed": r["speed_rad_s"] * u,
+                "dw_dp": r["derivative_rad_s_per_unit"] * u,
+                "elasticity": r["elasticity"],
+            }
+            for r in rows
+        ],
+    )
+    print(f"(speed and dw_dp in {args.units}; dw_dp per SI unit of {name})")
 
 
 def critical_speeds_result(args, mech, system):
@@ -234,12 +293,17 @@ def critical_speeds_result(args, mech, system):
         return window is None or window[0] <= w <= window[1]
 
     crit = analysis.critical
+    resolution = resolution_warning(analysis.modal, args.coef_harmonics)
     margin = axial_force_margin(mech)
     probe = np.array([40.0, 60.0, 90.0, 120.0, 200.0, 465.0])
     a, q = mathieu_parameters(analysis.modal, probe)
     out = {
         "case": mech.name,
-        "settings": {**analysis.settings, "lagrangian_defect": analysis.modal.lagrangian_defect},
+        "settings": {
+            **analysis.settings,
+            "lagrangian_defect": analysis.modal.lagrangian_defect,
+            "coefficient_resolution": resolution,
+        },
         "checked": analysis.describe_check(),
         "critical_speeds_rad_s": {
             "2pi": [float(w) for w in crit.period_2pi if inside(w)],
@@ -430,6 +494,7 @@ def cmd_growth(args) -> int:
             args.axial_force_scale,
             force_analysis_scale=args.force_analysis_scale,
         )
+        resolution_warning(modal, args.coef_harmonics)
         result = Floquet().stability(
             PeriodicSystem.from_modal(modal, args.coef_harmonics), speeds, damping=args.damping
         )
@@ -523,6 +588,7 @@ def cmd_chart(args) -> int:
         args.axial_force_scale,
         force_analysis_scale=args.force_analysis_scale,
     )
+    resolution_warning(modal, args.coef_harmonics)
     periodic = PeriodicSystem.from_modal(modal, args.coef_harmonics)
     asked = speed_window(args)
     window = asked or default_window(modal.lam)

@@ -1,0 +1,158 @@
+"""``fourbar design-map``: stability over (crank speed x a design parameter) for the designer
+(docs/formulation.md section 21)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from compare.sweep import jsonable
+from fem_core.errors import FourbarInputError
+
+from .args import (
+    UNITS,
+    add_case,
+    add_command,
+    add_executor,
+    add_model,
+    add_units,
+    case_output_dir,
+    checked,
+    load_case,
+    parse_range,
+    results_file,
+    to_rad_s,
+)
+from .output import note, print_json, write_csv
+
+#: Map columns are cheap (about 1 s per design at 400 speeds, 2 modes): a bound on the work.
+MAX_DESIGNS = 2000
+MAX_MAP_SPEEDS = 5000
+
+
+def register(sub) -> None:
+    p = add_command(
+        sub,
+        "design-map",
+        "stability over crank speed and a design parameter (Floquet growth, harmonic-balance boundaries)",
+        [
+            "fourbar design-map my.toml --vary coupler.thickness=2e-3:8e-3:41 --speed-range 5:600:400",
+            "fourbar design-map case2 --vary coupler.thickness=2e-3:4e-3:5 --vary rocker.thickness=3e-3:4e-3:2 "
+            "--speed-range 10:60:200 --workers 2",
+        ],
+        exit_status="0 the map was computed (failed designs are listed), 2 bad input, 130 interrupted",
+    )
+    add_case(p)
+    add_model(p, element=False)
+    p.add_argument(
+        "--vary",
+        action="append",
+        required=True,
+        metavar="LINK.FIELD=LO:HI:N",
+        help="a numeric field of the TOML and N evenly spaced values (SI units, as in the TOML); "
+        "twice: one map per value of the second",
+    )
+    p.add_argument("--speed-range", required=True, metavar="LO:HI:N", help="N evenly spaced crank speeds (in --units)")
+    add_units(p)
+    p.add_argument("--modes", type=checked("modes", int, 1), default=2, help="modal coordinates")
+    p.add_argument("--nfft", type=checked("nfft", int, 4), default=1024, help="crank angles of the eigen sweep")
+    p.add_argument("--out", type=Path, metavar="DIR", help="output folder (default results/NAME)")
+    p.add_argument(
+        "--results", type=Path, metavar="FILE", help="JSON lines of the map columns: reused on a rerun when identical"
+    )
+    add_executor(p)
+    p.add_argument("--json", action="store_true", help="print the maps as one JSON object on stdout")
+    p.set_defaults(func=cmd_design_map)
+
+
+def parse_vary(text: str) -> tuple[str, np.ndarray]:
+    """'coupler.thickness=2e-3:8e-3:41' -> ('coupler.thickness', 41 values), checked."""
+    from fem_core.design import DesignParameter
+
+    if "=" not in text:
+        raise FourbarInputError(f"vary = {text!r}: expected LINK.FIELD=LO:HI:N")
+    name, spec = text.split("=", 1)
+    parameter = DesignParameter.parse(name)
+    parts = spec.split(":")
+    try:
+        lo, hi, n = float(parts[0]), float(parts[1]), int(parts[2])
+    except (ValueError, IndexError):
+        raise FourbarInputError(f"vary = {text!r}: expected LINK.FIELD=LO:HI:N with numbers") from None
+    if len(parts) != 3 or not (math.isfinite(lo) and math.isfinite(hi)) or hi <= lo or n < 2:
+        raise FourbarInputError(f"vary = {text!r}: needs LO < HI (finite) and N >= 2")
+    return parameter.name, np.linspace(lo, hi, n)
+
+
+def cmd_design_map(args) -> int:
+    from compare import plots
+    from compare.design_map import design_maps
+    from compare.sweep import make_executor
+    from fem_core.design import MapSettings
+
+    if len(args.vary) > 2:
+        raise FourbarInputError(f"--vary given {len(args.vary)} times: at most two parameters")
+    vary = [parse_vary(v) for v in args.vary]
+    if len(vary) == 2 and vary[0][0] == vary[1][0]:
+        raise FourbarInputError(f"--vary: {vary[0][0]} given twice")
+    mech = load_case(args)
+    lo, hi, n = parse_range(args.speed_range, count=True)
+    if n > MAX_MAP_SPEEDS:
+        raise FourbarInputError(f"speed-range = {args.speed_range!r}: at most {MAX_MAP_SPEEDS} speeds")
+    designs = len(vary[0][1]) * (len(vary[1][1]) if len(vary) == 2 else 1)
+    if designs > MAX_DESIGNS:
+        raise FourbarInputError(f"vary: {designs} designs, at most {MAX_DESIGNS}")
+    speeds = to_rad_s(np.linspace(lo, hi, n), args.units, "speed-range")
+    out_dir = case_output_dir(args, mech)
+    results = results_file(args.results)
+    settings = MapSettings(n_modes=args.modes, n_fft=args.nfft)
+    executor = make_executor(args.workers, args.scheduler)
+    try:
+        maps, records = design_maps(mech, vary, speeds, settings, executor, results, progress="design map")
+    except KeyboardInterrupt:
+        executor.terminate()
+        raise
+    finally:
+        executor.close()
+    if results is not None:
+        note(records.reuse_note(results))
+    u = UNITS[args.units]
+    files = []
+    for dmap in maps:
+        suffix = "" if dmap.fixed is None else f"_{dmap.fixed[0]}={dmap.fixed[1]:.6g}"
+        title = f"{mech.name}: Floquet growth ({args.modes} modes)" + (
+            "" if dmap.fixed is None else f", {dmap.fixed[0]} = {dmap.fixed[1]:.6g}"
+        )
+        png = plots.design_map(dmap, out_dir / f"design_map{suffix}.png", title, args.units, u)
+        csv_path = write_csv(out_dir / f"design_map{suffix}.csv", dmap.rows())
+        files += [str(png), str(csv_path)]
+    summary = {
+        "case": mech.name,
+        "settings": settings.as_dict(),
+        "speed_units_in_files": "rad/s",
+        "maps": [m.to_json() for m in maps],
+        "files": files,
+        "checked": "each design: Floquet multipliers at every map speed (fixed steps, symplectic), "
+        "harmonic-balance critical speeds; a band narrower than the speed spacing can fall between samples",
+    }
+    (out_dir / "design_map.json").write_text(json.dumps(jsonable(summary)))
+    files.append(str(out_dir / "design_map.json"))
+    if args.json:
+        print_json(summary)
+        return 0
+    print(f"{mech.name}: {designs} designs x {speeds.size} speeds, {lo:g} to {hi:g} {args.units}, {args.modes} modes")
+    print(f"checked: {summary['checked']}")
+    for dmap in maps:
+        head = dmap.parameter if dmap.fixed is None else f"{dmap.parameter} ({dmap.fixed[0]} = {dmap.fixed[1]:.6g})"
+        resolved = dmap.resolved
+        stable = float(np.mean(~dmap.unstable[resolved])) if resolved.any() else float("nan")
+        print(
+            f"  {head}: {100 * stable:.1f} % of the judged cells stable, {100 * np.mean(dmap.safe):.1f} % safe; "
+            f"{int((~resolved).sum())} cells without a verdict (below the lowest resolved speed or a failed design)"
+        )
+        for value, reason in dmap.failures:
+            print(f"    {dmap.parameter} = {value:.6g}: failed: {reason}")
+    print("wrote " + ", ".join(files))
+    return 0

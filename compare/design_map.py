@@ -1,0 +1,200 @@
+"""Design maps: one fem_core map column per parameter value, fanned out over the process pool or
+Dask with the other sweeps' resume rule (a record is reused only when the whole mechanism, the
+parameter values, the speeds and every setting are the same), assembled into typed maps.
+(docs/formulation.md section 21)"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from fem_core.design import DesignParameter, MapColumn, MapSettings, map_column
+from fem_core.errors import FourbarInputError
+from fem_core.mechanism import Mechanism
+from fem_core.stability.results import STABILITY_TOLERANCE
+
+from .sweep import Executor, run_sweep
+
+#: Raise when what a map record means changes (part of every key).
+MAP_RECORD_FORMAT = 1
+
+
+def _sha256(obj) -> str:
+    return hashlib.sha256(json.dumps(obj, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+
+
+@dataclass(frozen=True)
+class MapTask:
+    """One design of a map: the base mechanism with ``changes`` ((parameter name, value), ...)."""
+
+    mechanism: Mechanism
+    changes: tuple
+    speeds: tuple
+    settings: MapSettings = field(default_factory=MapSettings)
+
+    def key(self) -> dict:
+        return {
+            "kind": "design-map",
+            "case": self.mechanism.name,
+            "changes": [[name, float(v)] for name, v in self.changes],
+            "mechanism_sha256": self.mechanism.fingerprint(),
+            "speeds_sha256": _sha256([float(w) for w in self.speeds]),
+            "settings_sha256": _sha256(self.settings.as_dict()),
+            "record_format": MAP_RECORD_FORMAT,
+        }
+
+
+def task_key(task: MapTask) -> dict:
+    return task.key()
+
+
+def run_map_task(task: MapTask) -> dict:
+    """A worker's job: the varied design's map column as a JSON record (an invalid design is a
+    failed column naming the reason; the sweep goes on)."""
+    value = float(task.changes[0][1])
+    try:
+        mech = task.mechanism
+        for name, v in task.changes:
+            mech = DesignParameter.parse(name).apply(mech, v)
+    except FourbarInputError as exc:
+        column = MapColumn.failed(value, task.speeds, str(exc))
+    else:
+        column = map_column(mech, np.array(task.speeds), task.settings, value)
+    return {**task.key(), "status": "ok" if column.error is None else "failed", **column.to_json()}
+
+
+@dataclass
+class DesignMap:
+    """Growth per revolution over (parameter value x speed) for one value of an optional second
+    parameter. ``growth`` (P, S) is NaN where there is no verdict (below the lowest resolved
+    speed, or a design that failed: ``failures`` says why)."""
+
+    parameter: str
+    values: np.ndarray
+    speeds: np.ndarray
+    growth: np.ndarray
+    max_multiplier: np.ndarray
+    critical: list  # per value: {"2pi": array, "4pi": array}
+    lowest_resolved_speed: np.ndarray
+    failures: list  # [(value, reason)]
+    fixed: tuple | None = None  # (second parameter name, its value) or None
+    tolerance: float = STABILITY_TOLERANCE
+    stress_ratio: np.ndarray | None = None  # (P, S) peak bending stress / yield, where computed
+    deflection_ratio: np.ndarray | None = None  # (P, S) peak deflection / link length
+    deflection_limit: float = 0.01
+
+    @property
+    def safe(self) -> np.ndarray:
+        """(P, S) stable, and below the stress and deflection limits where those are computed."""
+        ok = self.resolved & ~self.unstable
+        if self.stress_ratio is not None:
+            ok &= np.nan_to_num(self.stress_ratio, nan=np.inf) < 1.0
+        if self.deflection_ratio is not None:
+            ok &= np.nan_to_num(self.deflection_ratio, nan=np.inf) < self.deflection_limit
+        return ok
+
+    @property
+    def unstable(self) -> np.ndarray:
+        """(P, S) True where Floquet finds growth (max|mu| > 1 + tolerance); False where stable
+        or where there is no verdict (see ``resolved``)."""
+        return np.nan_to_num(self.max_multiplier, nan=0.0) > 1.0 + self.tolerance
+
+    @property
+    def resolved(self) -> np.ndarray:
+        return np.isfinite(self.max_multiplier)
+
+    def to_json(self) -> dict:
+        return {
+            "parameter": self.parameter,
+            "fixed": None if self.fixed is None else {"parameter": self.fixed[0], "value": self.fixed[1]},
+            "values": self.values.tolist(),
+            "speeds_rad_s": self.speeds.tolist(),
+            "growth_per_revolution": self.growth.tolist(),
+            "max_multiplier": self.max_multiplier.tolist(),
+            "stable_fraction": float(np.mean(~self.unstable[self.resolved])) if self.resolved.any() else None,
+            "safe": self.safe.tolist(),
+            "critical_speeds_rad_s": [
+                {"value": float(v), "2pi": c["2pi"].tolist(), "4pi": c["4pi"].tolist()}
+                for v, c in zip(self.values, self.critical, strict=True)
+            ],
+            "lowest_resolved_speed_rad_s": self.lowest_resolved_speed.tolist(),
+            "failed": [{"value": v, "reason": r} for v, r in self.failures],
+        }
+
+    def rows(self) -> list[dict]:
+        """Long-format rows for the CSV: one per (value, speed)."""
+        out = []
+        for i, v in enumerate(self.values):
+            for j, w in enumerate(self.speeds):
+                mu = self.max_multiplier[i, j]
+                state = "" if not np.isfinite(mu) else ("unstable" if mu > 1.0 + self.tolerance else "stable")
+                row = {self.parameter: float(v)}
+                if self.fixed is not None:
+                    row[self.fixed[0]] = self.fixed[1]
+                row.update(
+                    {
+                        "speed_rad_s": float(w),
+                        "growth_per_revolution": self.growth[i, j],
+                        "max_multiplier": mu,
+                        "state": state,
+                    }
+                )
+                out.append(row)
+        return out
+
+
+def _assemble(parameter: str, values, speeds, records: list[dict], fixed) -> DesignMap:
+    columns = []
+    for v, r in zip(values, records, strict=True):
+        if r.get("status", "").startswith("error"):  # a worker's exception (sweep._Guarded)
+            columns.append(MapColumn.failed(v, speeds, r["status"]))
+        else:
+            columns.append(MapColumn.from_json(r))
+    return DesignMap(
+        parameter=parameter,
+        values=np.asarray(values, dtype=float),
+        speeds=np.asarray(speeds, dtype=float),
+        growth=np.array([c.growth_per_revolution for c in columns]),
+        max_multiplier=np.array([c.max_multiplier for c in columns]),
+        critical=[{"2pi": c.critical_2pi, "4pi": c.critical_4pi} for c in columns],
+        lowest_resolved_speed=np.array([c.lowest_resolved_speed for c in columns]),
+        failures=[(float(c.value), c.error) for c in columns if c.error is not None],
+        fixed=fixed,
+    )
+
+
+def design_maps(
+    mech: Mechanism,
+    vary: list[tuple[str, np.ndarray]],
+    speeds,
+    settings: MapSettings | None = None,
+    executor: Executor | None = None,
+    results: Path | None = None,
+    progress: str | None = None,
+):
+    """Maps of ``mech`` over ``speeds`` (rad/s) and the first parameter of ``vary`` ([(name,
+    values)], one or two entries; a second gives one map per its value). Returns (maps,
+    SweepRecords) so that the caller can say how many records were reused."""
+    if not 1 <= len(vary) <= 2:
+        raise FourbarInputError(f"vary: one or two parameters, got {len(vary)}")
+    for name, _ in vary:
+        DesignParameter.parse(name)  # refuse an unknown field before any work
+    speeds = tuple(float(w) for w in speeds)
+    (first, first_values), *rest = vary
+    outer = [(None, None)] if not rest else [(rest[0][0], float(v)) for v in rest[0][1]]
+    tasks = []
+    for second, v2 in outer:
+        for v in first_values:
+            changes = ((first, float(v)),) + (((second, v2),) if second else ())
+            tasks.append(MapTask(mech, changes, speeds, settings or MapSettings()))
+    records = run_sweep(run_map_task, tasks, task_key, results, executor, progress=progress)
+    maps = []
+    n = len(first_values)
+    for k, (second, v2) in enumerate(outer):
+        chunk = records[k * n : (k + 1) * n]
+        maps.append(_assemble(first, first_values, speeds, chunk, None if second is None else (second, v2)))
+    return maps, records

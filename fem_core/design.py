@@ -1,0 +1,235 @@
+"""Design maps over (crank speed x a design parameter), and critical-speed sensitivities
+(docs/formulation.md section 21).
+
+A design parameter is one numeric field of the mechanism description, named as in the TOML
+file: ``coupler.thickness``, ``rocker.youngs_modulus``, ``pin_masses.crank_coupler``,
+``ground_length``. For each value the whole pipeline runs again (eigen sweep, modal reduction,
+harmonic balance, Floquet), so a map column is exactly what ``fourbar critical-speeds`` and
+``fourbar growth`` would say for that design.
+
+Weak points, stated plainly: a map is sampled, so a band narrower than the speed spacing can
+fall between samples (the harmonic-balance boundaries drawn on it are exact, the colours are
+samples); speeds below the lowest speed Floquet resolves for a design are left blank, not
+judged.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from .assembly import ReducedSystem
+from .errors import FourbarInputError
+from .mechanism import LINK_NAMES, Link, Mechanism, PinMasses
+from .modal import modal_model
+from .stability import Floquet, HarmonicBalance, PeriodicSystem
+from .stability.resolution import UnresolvedCoefficientsError, adequate_coef_harmonics, series_resolution
+from .stability.scan import fixed_step_multipliers
+from .threads import single_threaded_blas
+
+_TOP_LEVEL = ("ground_length",)
+
+
+def _numeric_fields(cls) -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(cls) if f.type in ("float", float, "float | None"))
+
+
+@dataclass(frozen=True)
+class DesignParameter:
+    """One numeric field of the mechanism description, ``group.field`` or a top-level name."""
+
+    group: str | None  # a link name, "pin_masses", or None (top level)
+    field: str
+
+    @property
+    def name(self) -> str:
+        return self.field if self.group is None else f"{self.group}.{self.field}"
+
+    @classmethod
+    def parse(cls, text: str) -> DesignParameter:
+        """``"coupler.thickness"`` -> DesignParameter("coupler", "thickness"), checked."""
+        text = text.strip()
+        if "." not in text:
+            if text in _TOP_LEVEL:
+                return cls(None, text)
+            raise FourbarInputError(
+                f"parameter = {text!r}: expected LINK.FIELD (e.g. coupler.thickness), pin_masses.FIELD or "
+                f"{', '.join(_TOP_LEVEL)}"
+            )
+        group, field = text.split(".", 1)
+        allowed = {**{name: _numeric_fields(Link) for name in LINK_NAMES}, "pin_masses": _numeric_fields(PinMasses)}
+        if group not in allowed:
+            raise FourbarInputError(f"parameter = {text!r}: {group!r} is not one of {', '.join(allowed)}")
+        if field not in allowed[group]:
+            raise FourbarInputError(
+                f"parameter = {text!r}: {group}.{field} is not a numeric field; one of {', '.join(allowed[group])}"
+            )
+        return cls(group, field)
+
+    def value(self, mech: Mechanism) -> float:
+        owner = mech if self.group is None else getattr(mech, self.group)
+        return float(getattr(owner, self.field))
+
+    def apply(self, mech: Mechanism, value: float) -> Mechanism:
+        """A copy of ``mech`` with this field set to ``value``; the description's own checks run
+        (a crank that can no longer turn fully, a negative length: MechanismError naming it)."""
+        value = float(value)
+        if self.group is None:
+            return dataclasses.replace(mech, **{self.field: value})
+        if self.group == "pin_masses":
+            return dataclasses.replace(mech, pin_masses=dataclasses.replace(mech.pin_masses, **{self.field: value}))
+        return mech.replace_link(self.group, **{self.field: value})
+
+
+@dataclass(frozen=True)
+class MapSettings:
+    """What determines a map column besides the mechanism (all of it enters the resume key).
+
+    ``n_fft`` and ``n_coef_harmonics`` are where each design starts: a design whose coefficients
+    they do not resolve (a sharp veering of two retained modes) is refined, N1 doubled up to
+    N_FFT / 4 and then N_FFT quadrupled up to ``max_fft``, until the coefficients' content above
+    N1 is within :data:`fem_core.stability.resolution.RESOLUTION_TOLERANCE`
+    (docs/formulation.md section 7.1); if that fails, the column fails with the reason.
+    """
+
+    n_modes: int = 2
+    n_fft: int = 1024
+    n_harmonics: int = 33
+    n_coef_harmonics: int = 16
+    step_factor: int = 1
+    max_fft: int = 16384
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+@dataclass
+class MapColumn:
+    """One design's stability at the map's speeds.
+
+    ``growth_per_revolution`` and ``max_multiplier`` are NaN below ``lowest_resolved_speed``
+    (no verdict there) and everywhere when ``error`` says why the design could not be analysed
+    (an invalid geometry, a mode-tracking failure): a failure, never a verdict.
+    """
+
+    value: float
+    speeds: np.ndarray
+    growth_per_revolution: np.ndarray
+    max_multiplier: np.ndarray
+    critical_2pi: np.ndarray
+    critical_4pi: np.ndarray
+    lowest_resolved_speed: float
+    error: str | None = None
+    n_fft: int = 0  # what resolved this design's coefficients (0: not analysed)
+    n_coef_harmonics: int = 0
+
+    def to_json(self) -> dict:
+        def floats(a):
+            return [None if not np.isfinite(v) else float(v) for v in np.asarray(a, dtype=float)]
+
+        return {
+            "value": self.value,
+            "speeds_rad_s": floats(self.speeds),
+            "growth_per_revolution": floats(self.growth_per_revolution),
+            "max_multiplier": floats(self.max_multiplier),
+            "critical_2pi_rad_s": floats(self.critical_2pi),
+            "critical_4pi_rad_s": floats(self.critical_4pi),
+            "lowest_resolved_speed_rad_s": self.lowest_resolved_speed,
+            "error": self.error,
+            "n_fft": self.n_fft,
+            "n_coef_harmonics": self.n_coef_harmonics,
+        }
+
+    @classmethod
+    def from_json(cls, record: dict) -> MapColumn:
+        def arr(key):
+            return np.array([np.nan if v is None else v for v in record[key]], dtype=float)
+
+        return cls(
+            value=float(record["value"]),
+            speeds=arr("speeds_rad_s"),
+            growth_per_revolution=arr("growth_per_revolution"),
+            max_multiplier=arr("max_multiplier"),
+            critical_2pi=arr("critical_2pi_rad_s"),
+            critical_4pi=arr("critical_4pi_rad_s"),
+            lowest_resolved_speed=np.nan
+            if record["lowest_resolved_speed_rad_s"] is None
+            else float(record["lowest_resolved_speed_rad_s"]),
+            error=record.get("error"),
+            n_fft=int(record.get("n_fft", 0)),
+            n_coef_harmonics=int(record.get("n_coef_harmonics", 0)),
+        )
+
+    @classmethod
+    def failed(cls, value: float, speeds, reason: str) -> MapColumn:
+        nan = np.full(np.shape(speeds), np.nan)
+        speeds = np.asarray(speeds, dtype=float)
+        return cls(float(value), speeds, nan, nan.copy(), np.zeros(0), np.zeros(0), np.nan, reason)
+
+
+@single_threaded_blas
+def map_column(mech: Mechanism, speeds, settings: MapSettings | None = None, value: float = np.nan) -> MapColumn:
+    """Floquet growth per revolution at ``speeds`` (rad/s) and the harmonic-balance critical
+    speeds of one design (docs/formulation.md sections 8, 9, 21).
+
+    Each speed is integrated with a fixed step count (the scan's rule, section 12): a symplectic
+    step keeps stable multipliers on the unit circle, so the verdicts are exact and the growth is
+    accurate to the step's O(h^6). Invalid input for this design (FourbarInputError: a geometry
+    that cannot turn, a tracking failure) gives a failed column with the reason.
+    """
+    speeds = np.asarray(speeds, dtype=float)
+    settings = settings or MapSettings()
+    try:
+        system = ReducedSystem(mech)
+        modal, n1 = resolved_modal_model(system, settings)
+        periodic = PeriodicSystem.from_modal(modal, n1)
+        floquet = Floquet()
+        floor = floquet.min_speed(periodic)
+        critical = HarmonicBalance(settings.n_harmonics, n1).critical_speeds(periodic)
+    except FourbarInputError as exc:
+        return MapColumn.failed(value, speeds, str(exc))
+    resolved = speeds >= floor
+    growth = np.full(speeds.shape, np.nan)
+    max_mult = np.full(speeds.shape, np.nan)
+    if np.any(resolved):
+        mult = fixed_step_multipliers(floquet, periodic, speeds[resolved], 1.0, settings.step_factor)
+        modulus = np.max(np.abs(mult), axis=1)
+        max_mult[resolved] = modulus
+        growth[resolved] = np.log(modulus)
+    lo, hi = speeds.min(), speeds.max()
+
+    def inside(w):
+        return w[(w >= lo) & (w <= hi)]
+
+    return MapColumn(
+        value=float(value),
+        speeds=speeds,
+        growth_per_revolution=growth,
+        max_multiplier=max_mult,
+        critical_2pi=inside(critical.period_2pi),
+        critical_4pi=inside(critical.period_4pi),
+        lowest_resolved_speed=float(floor),
+        n_fft=int(modal.phi2.size),
+        n_coef_harmonics=int(n1),
+    )
+
+
+def resolved_modal_model(system: ReducedSystem, settings: MapSettings):
+    """The modal model and N1 that resolve this design's coefficients (see :class:`MapSettings`);
+    UnresolvedCoefficientsError if even ``max_fft`` angles do not."""
+    n_fft = settings.n_fft
+    while True:
+        modal = modal_model(system, settings.n_modes, n_fft)
+        n1 = adequate_coef_harmonics(modal, minimum=settings.n_coef_harmonics)
+        if n1 is not None:
+            return modal, n1
+        if 4 * n_fft > settings.max_fft:
+            res = series_resolution(modal, n_fft // 4)
+            raise UnresolvedCoefficientsError(
+                f"the coefficients of eq. (32) are not resolved even by {n_fft} crank angles "
+                f"({100 * res.truncation_tail:.3g} % of their content above harmonic {n_fft // 4}): two retained modes "
+                "veer too sharply; no verdict for this design"
+            )
+        n_fft *= 4

@@ -1,0 +1,172 @@
+"""Design maps, critical-speed sensitivities and the coefficient-resolution check
+(docs/formulation.md sections 7.1 and 21)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from compare.cli import main
+from compare.design_map import design_maps
+from fem_core import fourier
+from fem_core.assembly import ReducedSystem
+from fem_core.design import DesignParameter, MapSettings, map_column, resolved_modal_model
+from fem_core.errors import FourbarInputError, MechanismError
+from fem_core.mechanism import load_mechanism
+from fem_core.modal import modal_model
+from fem_core.sensitivity import critical_speed_sensitivities
+from fem_core.stability import Floquet, PeriodicSystem
+from fem_core.stability.resolution import series_resolution
+
+STEEL = "tests/data/steel.toml"
+
+
+@pytest.fixture(scope="module")
+def steel():
+    return load_mechanism(STEEL)
+
+
+def run(argv, capsys):
+    try:
+        rc = main(argv)
+    except SystemExit as exc:
+        rc = exc.code
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def test_parameter_names_follow_the_toml(steel):
+    p = DesignParameter.parse("coupler.thickness")
+    assert p.value(steel) == 4e-3 and p.apply(steel, 5e-3).coupler.thickness == 5e-3
+    assert DesignParameter.parse("pin_masses.crank_coupler").apply(steel, 0.1).pin_masses.crank_coupler == 0.1
+    assert DesignParameter.parse("ground_length").apply(steel, 0.36).ground_length == 0.36
+    for bad in ("coupler.colour", "coupler.elements", "wheel.length", "thickness"):
+        with pytest.raises(FourbarInputError, match="parameter"):
+            DesignParameter.parse(bad)
+    with pytest.raises(MechanismError, match="full turn"):
+        DesignParameter.parse("ground_length").apply(steel, 0.9)
+
+
+def test_tail_fraction_is_parseval():
+    # a cos 3 phi + b cos 20 phi: the share above harmonic 16 is |b| / sqrt(a^2 + b^2) exactly
+    phi = fourier.sample_angles(256)
+    x = 3.0 * np.cos(3 * phi) + 4.0 * np.cos(20 * phi)
+    assert fourier.tail_fraction(x, 16) == pytest.approx(0.8, rel=1e-12)
+    assert fourier.tail_fraction(x, 20) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_map_column_matches_adaptive_floquet(steel):
+    # The map integrates each speed with a fixed step count (symplectic, O(h^6)); the adaptive
+    # Floquet of `fourbar growth` converges its steps to 1e-8: the growth agrees to 1e-6.
+    speeds = np.array([150.0, 250.0, 333.5])
+    column = map_column(steel, speeds)
+    modal = modal_model(ReducedSystem(steel), 2, 1024)
+    direct = Floquet().stability(PeriodicSystem.from_modal(modal, 16), speeds)
+    assert column.n_fft == 1024 and column.n_coef_harmonics == 16
+    assert np.allclose(column.growth_per_revolution, np.log(direct.max_multiplier), atol=1e-6)
+    assert column.growth_per_revolution[2] == pytest.approx(0.0505, abs=5e-4)  # the trust issue's band
+
+
+def test_a_sharp_veering_is_refined_not_misjudged(steel):
+    # Coupler 5.6 mm: modes 1 and 2 nearly cross. At N_FFT 1024 and N1 16, Floquet said
+    # max|mu| = 11.8 at 100 rad/s, a silent wrong answer: 13 % of the coefficients' content
+    # lies above harmonic 256. Refined until resolved (N_FFT 4096, N1 1024) it is stable.
+    mech = DesignParameter.parse("coupler.thickness").apply(steel, 5.6e-3)
+    system = ReducedSystem(mech)
+    coarse = modal_model(system, 2, 1024)
+    assert not series_resolution(coarse, 16).sampled
+    assert Floquet().stability(PeriodicSystem.from_modal(coarse, 16), [100.0]).max_multiplier[0] > 10.0
+    modal, n1 = resolved_modal_model(system, MapSettings())
+    assert modal.phi2.size == 4096 and n1 == 1024
+    assert series_resolution(modal, n1).truncation_ok
+    assert Floquet().stability(PeriodicSystem.from_modal(modal, n1), [100.0]).max_multiplier[0] < 1.0 + 1e-6
+
+
+def test_maps_go_on_past_a_failed_design_and_resume(steel, tmp_path):
+    speeds = np.linspace(100.0, 300.0, 9)
+    vary = [("ground_length", np.array([0.35, 0.9])), ("coupler.thickness", np.array([4e-3, 5e-3]))]
+    results = tmp_path / "map.jsonl"
+    maps, records = design_maps(steel, vary, speeds, results=results)
+    assert len(maps) == 2 and maps[0].growth.shape == (2, 9)
+    assert [m.fixed for m in maps] == [("coupler.thickness", 4e-3), ("coupler.thickness", 5e-3)]
+    for m in maps:
+        ((value, reason),) = m.failures  # the 0.9 m ground cannot turn: no verdict, a reason
+        assert value == 0.9 and "full turn" in reason
+        assert np.all(np.isnan(m.growth[1])) and np.all(np.isfinite(m.growth[0]))
+    again, records2 = design_maps(steel, vary, speeds, results=results)
+    assert records2.reused == 4
+    assert np.array_equal(again[1].growth[0], maps[1].growth[0])
+    # a changed design under the same name is recomputed, never reused
+    changed = dataclasses.replace(steel, coupler=dataclasses.replace(steel.coupler, width=21e-3))
+    _, records3 = design_maps(changed, vary, speeds, results=results)
+    assert records3.reused == 0
+
+
+def test_design_map_command(tmp_path, capsys):
+    rc, out, err = run(
+        [
+            "design-map",
+            STEEL,
+            "--vary",
+            "coupler.thickness=3e-3:5e-3:3",
+            "--speed-range",
+            "100:400:12",
+            "--out",
+            str(tmp_path),
+            "--workers",
+            "1",
+            "--json",
+        ],
+        capsys,
+    )
+    assert rc == 0, err
+    summary = json.loads(out)
+    (m,) = summary["maps"]
+    assert m["values"] == pytest.approx([3e-3, 4e-3, 5e-3]) and len(m["growth_per_revolution"][0]) == 12
+    assert (tmp_path / "design_map.png").stat().st_size > 10_000
+    assert (tmp_path / "design_map.csv").read_text().startswith("coupler.thickness,speed_rad_s")
+
+
+@pytest.mark.parametrize(
+    "extra, field",
+    [
+        (["--vary", "coupler.colour=1:2:3"], "colour"),
+        (["--vary", "coupler.thickness=5e-3:3e-3:4"], "LO < HI"),
+        (["--vary", "coupler.thickness=3e-3:5e-3"], "LINK.FIELD=LO:HI:N"),
+        (["--vary", "coupler.thickness=3e-3:5e-3:3", "--speed-range", "0:10:5"], "speed-range"),
+    ],
+)
+def test_design_map_refuses_bad_input(extra, field, tmp_path, capsys):
+    argv = ["design-map", STEEL, "--out", str(tmp_path)] + extra
+    if "--speed-range" not in extra:
+        argv += ["--speed-range", "10:100:5"]
+    rc, _, err = run(argv, capsys)
+    assert rc == 2 and field in err and "Traceback" not in err
+
+
+def test_sensitivity_closed_form_and_two_methods(steel):
+    # With crank and rocker rigid, every term of eq. (32) but Lambda is independent of the
+    # coupler's E and Lambda is proportional to it: w_c grows as sqrt(E), elasticity 1/2 exactly.
+    case4 = load_mechanism("case4").replace_link("crank", rigid=True).replace_link("rocker", rigid=True)
+    rows = critical_speed_sensitivities(case4, DesignParameter.parse("coupler.youngs_modulus"), window=(30.0, 500.0))
+    assert len(rows) > 40
+    assert np.allclose([r.elasticity for r in rows], 0.5, atol=1e-5)
+    # the eigenvalue derivative against central differences of the whole pipeline (measured 1.4e-6)
+    p = DesignParameter.parse("coupler.thickness")
+    eig = critical_speed_sensitivities(steel, p, window=(100.0, 200.0))
+    fd = critical_speed_sensitivities(steel, p, window=(100.0, 200.0), method="pipeline")
+    d, e = np.array([r.derivative for r in eig]), np.array([r.derivative for r in fd])
+    assert len(d) > 20 and np.max(np.abs(d - e) / np.abs(e)) < 1e-4
+
+
+def test_cli_warns_where_coefficients_are_not_resolved(steel, tmp_path, capsys):
+    mech = dataclasses.replace(DesignParameter.parse("coupler.thickness").apply(steel, 5.6e-3), name="veering")
+    path = tmp_path / "veering.toml"
+    path.write_text(mech.to_toml())
+    rc, _, err = run(["growth", str(path), "--speeds", "100"], capsys)
+    assert rc == 0 and "does not resolve them" in err
+    rc, _, err = run(["growth", STEEL, "--speeds", "100"], capsys)
+    assert rc == 0 and "resolve" not in err
