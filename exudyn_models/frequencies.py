@@ -39,6 +39,14 @@ def exudyn_frequencies(mech: Mechanism, phi2, n_modes: int = 10, elements_per_li
     return out
 
 
+def cycle_mean_frequency(mech: Mechanism, mode: int = 1, n_angles: int = 8, elements_per_link: int = 8) -> float:
+    """Mean over ``n_angles`` crank angles of the circular frequency (rad/s) of ``mode`` (1 = the
+    lowest): the frequency at which a modal damping ratio is matched by stiffness-proportional
+    damping, beta = 2 zeta / w (docs/formulation.md section 20)."""
+    angles = 2.0 * np.pi * np.arange(n_angles) / n_angles
+    return float(2.0 * np.pi * np.mean(exudyn_frequencies(mech, angles, mode, elements_per_link)[:, mode - 1]))
+
+
 def mesh_convergence(
     mech: Mechanism, phi2: float = 0.0, n_modes: int = 10, elements=(2, 4, 8, 16)
 ) -> dict[int, np.ndarray]:

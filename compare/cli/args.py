@@ -73,10 +73,10 @@ def refuse_unused(args, options, why: str) -> None:
         raise FourbarInputError(f"{', '.join(used)}: not used {why}")
 
 
-def checked(name: str, kind=float, minimum=None, strict: bool = False, maximum=None):
+def checked(name: str, kind=float, minimum=None, strict: bool = False, maximum=None, below=None):
     """An argparse ``type`` converting to ``kind`` (int or float) and checking that the value
-    is finite and within [minimum, maximum] (``strict``: minimum itself excluded); the error
-    names the option and the value."""
+    is finite and within [minimum, maximum] (``strict``: minimum itself excluded; ``below``: an
+    upper bound itself excluded); the error names the option and the value."""
 
     def convert(text):
         try:
@@ -91,6 +91,8 @@ def checked(name: str, kind=float, minimum=None, strict: bool = False, maximum=N
             raise argparse.ArgumentTypeError(f"{name} = {value!r}: must be {bound}")
         if maximum is not None and value > maximum:
             raise argparse.ArgumentTypeError(f"{name} = {value!r}: must be at most {maximum:g}")
+        if below is not None and value >= below:
+            raise argparse.ArgumentTypeError(f"{name} = {value!r}: must be below {below:g}")
         return value
 
     convert.metavar = "N" if kind is int else "X"
@@ -284,7 +286,7 @@ def add_executor(p) -> None:
 
 #: Options whose value may start with '-' (a negative number, e.g. --mesh -1,4,4): argparse
 #: would take such a value for an option and report a missing argument instead of the value.
-_VALUE_OPTIONS = ("--mesh", "--speed-range", "--damping", "--axial-force-scale", "--scan-resolution")
+_VALUE_OPTIONS = ("--mesh", "--speed-range", "--damping", "--damping-ratio", "--axial-force-scale", "--scan-resolution")
 _NEGATIVE = re.compile(r"^-[\d.]")
 _PLAIN_NEGATIVE = re.compile(r"^-\d+$|^-\d*\.\d+$")  # argparse takes these as values already
 

@@ -48,9 +48,10 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_validity)
 
 
-def exudyn_sweep(args, mech, speeds, linear_stability: bool, label: str):
+def exudyn_sweep(args, mech, speeds, linear_stability: bool, label: str, damping: float | None = None):
     """Run the Exudyn tasks of ``speeds`` on the executor of ``--workers`` / ``--scheduler``,
-    reusing the records of ``--results`` whose whole key matches."""
+    reusing the records of ``--results`` whose whole key matches; ``damping``: beta (s), default
+    ``--damping``."""
     from compare.sweep import make_executor, run_sweep
     from exudyn_models.growth import RunSettings
     from exudyn_models.integrator import check_speeds
@@ -58,7 +59,8 @@ def exudyn_sweep(args, mech, speeds, linear_stability: bool, label: str):
     from exudyn_models.tasks import SpeedTask, run_task, task_key
 
     revolutions = given(args, "revolutions", 12 if linear_stability else 8)
-    common = {"elements_per_link": given(args, "elements_per_link", 8), "damping": args.damping}
+    beta = args.damping if damping is None else damping
+    common = {"elements_per_link": given(args, "elements_per_link", 8), "damping": beta}
     if linear_stability:
         settings = RunSettings(revolutions=revolutions, max_revolutions=max(40, revolutions), **common)
     else:
@@ -82,6 +84,7 @@ def growth_exudyn(args) -> int:
     from exudyn_models.settings import STABLE_GROWTH
 
     from .caveats import warn_where_doubtful
+    from .damping import exudyn_damping
     from .stability import FEM_CORE_ONLY
 
     refuse_unused(args, FEM_CORE_ONLY, "by --method exudyn (it integrates its own ANCF model)")
@@ -89,7 +92,8 @@ def growth_exudyn(args) -> int:
     results_file(args.results)
     writable_file(args.csv, "csv")
     speeds = sampled_speeds(args, default_count=11)
-    records, settings = exudyn_sweep(args, mech, speeds, True, f"{mech.name} Exudyn growth")
+    damping = exudyn_damping(args, mech)
+    records, settings = exudyn_sweep(args, mech, speeds, True, f"{mech.name} Exudyn growth", damping["beta"])
     u, tag = UNITS[args.units], args.units.replace("/", "_")
     rows = [
         {
@@ -116,7 +120,9 @@ def growth_exudyn(args) -> int:
                 "method": "exudyn",
                 "model": "linear-stability",
                 "elements_per_link": settings.elements_per_link,
-                "damping": args.damping,
+                "damping": damping["beta"],
+                "damping_ratio": damping["damping_ratio"],
+                "damping_reference_frequency_rad_s": damping["reference_frequency"],
                 "speeds_rad_s": [float(w) for w in speeds],
                 "growth_rate_per_s": get("growth_rate_per_s"),
                 "growth_per_revolution": get("growth_per_revolution"),

@@ -26,6 +26,15 @@ from .args import (
     writable_file,
 )
 from .caveats import analysed_top, warn_where_doubtful
+from .damping import (
+    add_damping_ratio,
+    add_suppression,
+    critical_speeds_damping,
+    damping_ratio,
+    describe_equivalent,
+    print_damped,
+    threshold_text,
+)
 from .output import Progress, fmt, note, print_json, print_table, write_csv
 
 GROWTH_METHODS = ("floquet-modal", "floquet-nodal", "exudyn")
@@ -95,6 +104,8 @@ def register(sub) -> None:
         metavar="PERCENT",
         help="grid spacing of the Floquet scan of every interval, percent of speed",
     )
+    add_suppression(p)
+    add_damping_ratio(p, "scan every range again with it and print the parts that survive")
     add_json_csv(p)
     p.set_defaults(func=cmd_critical_speeds)
 
@@ -126,6 +137,11 @@ def register(sub) -> None:
         default=0.0,
         metavar="BETA",
         help="stiffness-proportional material damping D = BETA K, seconds",
+    )
+    add_damping_ratio(
+        p,
+        "exact in floquet-modal; floquet-nodal and exudyn take its stiffness-proportional equivalent "
+        "BETA = 2 Z / w1 (w1: the first mode's cycle-mean frequency)",
     )
     p.add_argument(
         "--max-seconds",
@@ -187,12 +203,15 @@ def cmd_critical_speeds(args) -> int:
     mech, system = model_inputs(args)
     writable_file(args.csv, "csv")
     analysis, out = critical_speeds_result(args, mech, system)
+    extra = critical_speeds_damping(args, mech, analysis, out)
     u = UNITS[args.units]
-    write_csv(args.csv, [_band_row(iv, u, args.units) for iv in analysis.intervals])
+    thresholds = dict(zip(map(id, analysis.unstable_ranges), extra["thresholds"] or [], strict=False))
+    write_csv(args.csv, [_band_row(iv, u, args.units, thresholds, args.suppression) for iv in analysis.intervals])
     if args.json:
         print_json(out)
     else:
-        _print_critical_speeds(args, system, analysis, out)
+        _print_critical_speeds(args, system, analysis, out, extra["thresholds"])
+        print_damped(args, extra)
     warn_where_doubtful(mech, [analysed_top(analysis)], args.units)
     return 0
 
@@ -253,7 +272,7 @@ def critical_speeds_result(args, mech, system):
     return analysis, out
 
 
-def _print_critical_speeds(args, system, analysis, out) -> None:
+def _print_critical_speeds(args, system, analysis, out, thresholds=None) -> None:
     u = UNITS[args.units]
     ranges = analysis.unstable_ranges
     print(
@@ -273,20 +292,28 @@ def _print_critical_speeds(args, system, analysis, out) -> None:
             "scan where a complex pair of multipliers leaves the unit circle, two modes resonating together; "
             "order and link of such a band are those of the interval it lies in)"
         )
-    print_table(
-        [
-            ("order", "d", 5),
-            ("lower", ".4f", 11),
-            ("upper", ".4f", 11),
-            ("bounds", "s", 25),
-            ("type", "s", 11),
-            ("width", ".4g", 10),
-            ("link", "s", 8),
-            ("max|mu|", ".6g", 10),
-            ("growth/rev", ".3g", 10),
-        ],
-        [_range_row(iv, u) for iv in ranges],
-    )
+    columns = [
+        ("order", "d", 5),
+        ("lower", ".4f", 11),
+        ("upper", ".4f", 11),
+        ("bounds", "s", 25),
+        ("type", "s", 11),
+        ("width", ".4g", 10),
+        ("link", "s", 8),
+        ("max|mu|", ".6g", 10),
+        ("growth/rev", ".3g", 10),
+    ]
+    rows = [_range_row(iv, u) for iv in ranges]
+    if thresholds is not None:
+        if thresholds:
+            print(
+                "  (zeta supp. %: the modal damping ratio that suppresses the range, max|mu| <= 1 at every speed of "
+                f"it; '>{100 * thresholds[0].max_ratio:g}' if none up to that does)"
+            )
+        columns.append(("zeta supp. %", "s", 12))
+        for row, th in zip(rows, thresholds, strict=True):
+            row["zeta supp. %"] = threshold_text(th)
+    print_table(columns, rows)
     if "paper_table5" in out:
         _print_table5(out["paper_table5"])
     if "paper_table7" in out:
@@ -325,8 +352,12 @@ def _range_row(iv, u: float) -> dict:
     }
 
 
-def _band_row(iv, u: float, units: str) -> dict:
+def _band_row(iv, u: float, units: str, thresholds=None, suppression: bool = False) -> dict:
     tag = units.replace("/", "_")
+    extra = {}
+    if suppression:
+        th = (thresholds or {}).get(id(iv))
+        extra["suppression_damping_ratio"] = None if th is None else th.damping_ratio
     return {
         "state": "unstable" if iv.unstable else "stable",
         "type": iv.kind,
@@ -339,6 +370,7 @@ def _band_row(iv, u: float, units: str) -> dict:
         "max_multiplier": iv.max_multiplier,
         f"peak_{tag}": iv.peak_speed * u,
         f"scanned_to_{tag}": None if iv.scanned_to is None else iv.scanned_to * u,
+        **extra,
     }
 
 
@@ -397,10 +429,12 @@ def cmd_growth(args) -> int:
     mech, system = model_inputs(args)
     writable_file(args.csv, "csv")
     speeds = sampled_speeds(args, default_count=11)
+    zeta = damping_ratio(args)
+    equivalent = None
     if args.method == "floquet-modal":
         modal = modal_model(system, args.modes, args.nfft, args.derivative, args.axial_force_scale)
         result = Floquet().stability(
-            PeriodicSystem.from_modal(modal, args.coef_harmonics), speeds, damping=args.damping
+            PeriodicSystem.from_modal(modal, args.coef_harmonics), speeds, damping=args.damping, damping_ratio=zeta
         )
     else:
         nodal = NodalFloquet(
@@ -409,7 +443,11 @@ def cmd_growth(args) -> int:
             damping=args.damping,
             max_seconds=given(args, "max_seconds", 600.0),
             progress=True,  # its own bar over the steps of all speeds, on a terminal only
+            damping_ratio=zeta,
         )
+        if zeta:
+            equivalent = {"beta_s": nodal.equivalent_beta, "reference_frequency_rad_s": nodal.reference_frequency}
+            note(describe_equivalent(zeta, nodal.equivalent_beta, nodal.reference_frequency, args.units))
         result = _nodal_stability(nodal, speeds)
     u = UNITS[args.units]
     rows = [
@@ -435,6 +473,9 @@ def cmd_growth(args) -> int:
             {
                 "case": mech.name,
                 "method": args.method,
+                "damping_s": args.damping,
+                "damping_ratio": zeta,
+                "damping_ratio_equivalent": equivalent,
                 "speeds_rad_s": speeds.tolist(),
                 "growth_rate_per_s": result.growth_rate_per_s.tolist(),
                 "growth_per_revolution": result.growth_per_revolution.tolist(),
@@ -444,7 +485,10 @@ def cmd_growth(args) -> int:
         )
         warn_where_doubtful(mech, speeds, args.units)
         return 0
-    print(f"{system.describe()}; method {args.method}")
+    damped = (
+        f"; modal damping ratio {zeta:g}" if zeta else (f"; damping D = {args.damping:g} s x K" if args.damping else "")
+    )
+    print(f"{system.describe()}; method {args.method}{damped}")
     print(f"verdict: unstable where max|mu| > 1 + {result.tolerance:.0e} (any growth at all)")
     key = f"speed_{args.units.replace('/', '_')}"
     print_table(

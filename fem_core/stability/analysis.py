@@ -227,12 +227,16 @@ def scan_intervals(
     floquet: Floquet | None = None,
     top_factor: float = 2.0,
     progress=None,
+    damping_ratio: float = 0.0,
 ) -> tuple[list[SpeedInterval], int]:
     """Scan every interval by Floquet (:mod:`fem_core.stability.scan`) and split it where its
     state changes. An unbounded interval is scanned up to its test speed, ``top_factor`` times
     its lower bound. Returns the bands (sorted) and the number of speeds scanned.
     ``progress(total)`` is called once with the number of speeds to scan and returns a callable
     that is called with the number done after each batch (e.g. a tqdm bar's ``update``).
+    With a modal damping ratio ``damping_ratio`` (the intervals' midpoint results must be the
+    damped ones too) every speed is judged with that damping, and the edges the scan finds are
+    labelled "damped" (:func:`fem_core.stability.damping.damped_analysis`).
     """
     settings = settings or ScanSettings()
     floquet = floquet or Floquet()
@@ -245,7 +249,7 @@ def scan_intervals(
         grids.append(points[points != iv.midpoint])
     all_speeds = np.concatenate(grids)
     tick = progress(all_speeds.size) if progress is not None else None
-    mult = fixed_step_multipliers(floquet, system, all_speeds, e, settings.step_factor, tick)
+    mult = fixed_step_multipliers(floquet, system, all_speeds, e, settings.step_factor, tick, damping_ratio)
     tol = intervals[0].tolerance
     scans, start = [], 0
     for iv, points in zip(intervals, grids, strict=True):
@@ -265,16 +269,23 @@ def scan_intervals(
             brackets.append((k, j, sc.speeds[j], sc.speeds[j + 1], bool(unstable[j])))
     if brackets:
         _, _, left, right, left_unstable = zip(*brackets, strict=True)
-        edges, mu = bisect_changes(floquet, system, left, right, left_unstable, e, tol, settings.bisection_rtol)
+        edges, mu = bisect_changes(
+            floquet, system, left, right, left_unstable, e, tol, settings.bisection_rtol, damping_ratio
+        )
     out = []
     for k, (iv, sc) in enumerate(zip(intervals, scans, strict=True)):
         cuts = [(j, float(edges[b]), mu[b]) for b, (kk, j, *_rest) in enumerate(brackets) if kk == k]
-        out += _split(iv, sc, cuts)
+        out += _split(iv, sc, cuts, DAMPED_EDGE if np.any(np.asarray(damping_ratio) > 0.0) else None)
     return out, int(all_speeds.size)
 
 
-def _split(iv: SpeedInterval, sc: IntervalScan, cuts) -> list[SpeedInterval]:
-    """``iv`` cut at the bisected edges ``cuts`` [(grid index left of it, edge, leading mu)]."""
+#: The label of an edge the scan finds with damping: where the damped motion changes state.
+DAMPED_EDGE = "damped"
+
+
+def _split(iv: SpeedInterval, sc: IntervalScan, cuts, edge_label: str | None = None) -> list[SpeedInterval]:
+    """``iv`` cut at the bisected edges ``cuts`` [(grid index left of it, edge, leading mu)],
+    each edge labelled ``edge_label`` or, without one, by its leading multiplier."""
     top = iv.upper if iv.upper is not None else iv.midpoint
     scanned_to = None if iv.upper is not None else float(top)
     if not cuts:
@@ -289,7 +300,7 @@ def _split(iv: SpeedInterval, sc: IntervalScan, cuts) -> list[SpeedInterval]:
             )
         ]
     bounds = [iv.lower] + [c[1] for c in cuts] + [iv.upper]
-    kinds = [iv.lower_period] + [_edge_kind(c[2]) for c in cuts] + [iv.upper_period]
+    kinds = [iv.lower_period] + [edge_label or _edge_kind(c[2]) for c in cuts] + [iv.upper_period]
     index_bounds = [0] + [c[0] + 1 for c in cuts] + [sc.speeds.size]
     out = []
     for p in range(len(cuts) + 1):

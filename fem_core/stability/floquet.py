@@ -28,7 +28,10 @@ tree of batched matrix products, so memory does not grow with the step count.
 
 With stiffness-proportional damping (``damping`` beta > 0, a system with damping matrices) the
 (f, f') form is used with the extra term -(beta / w) (damping_p, damping_c) in its second row;
-the multipliers then move inside the unit circle and the Hamiltonian structure is gone.
+with a modal damping ratio (``damping_ratio`` zeta > 0, one value or one per speed) the term
+-(zeta / w) (0, 2 lam^(1/2)) (docs/formulation.md section 20). The multipliers then move inside
+the unit circle and the Hamiltonian structure is gone. Both terms scale with 1/w, so each is one
+more speed-independent array of the Magnus step, weighted per speed like e and 1/w^2.
 
 Limits, refused rather than answered (:class:`~fem_core.errors.FourbarInputError`): the error of
 a revolution at N steps is about K (2 pi / N)^6 int_0^(2 pi) nu(phi)^7 dphi, nu the fastest phase
@@ -83,6 +86,32 @@ def _check_damping(system: PeriodicSystem, damping) -> float:
     return damping
 
 
+def _check_damping_ratio(system: PeriodicSystem, damping_ratio, shape) -> np.ndarray:
+    """zeta per speed (0 <= zeta < 1, finite), broadcast to ``shape``."""
+    try:
+        ratio = np.broadcast_to(np.asarray(damping_ratio, dtype=float), shape)
+    except (TypeError, ValueError):
+        raise FourbarInputError(f"damping_ratio = {damping_ratio!r}: one number or one per speed") from None
+    flat = np.atleast_1d(ratio)
+    bad = np.nonzero(~np.isfinite(flat) | (flat < 0.0) | (flat >= 1.0))[0]
+    if bad.size:
+        raise FourbarInputError(f"damping_ratio = {float(flat[bad[0]])!r}: must be at least 0 and below 1")
+    if np.any(ratio > 0.0):
+        system.modal_damping  # noqa: B018 (refuses a lam that is not positive definite)
+    return ratio
+
+
+def _damping_terms(system: PeriodicSystem, speeds, damping, damping_ratio) -> list:
+    """The 1/w terms of the generator that are present: [(name, coefficient per speed)], name
+    "beta" (stiffness-proportional, beta in s) or "ratio" (modal, zeta)."""
+    damping = _check_damping(system, damping)
+    ratio = _check_damping_ratio(system, damping_ratio, np.shape(speeds))
+    terms = [("beta", np.full(np.shape(speeds), damping))] if damping else []
+    if np.any(ratio > 0.0):
+        terms.append(("ratio", np.array(ratio, dtype=float)))
+    return terms
+
+
 def checked_speeds(speeds) -> np.ndarray:
     try:
         speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
@@ -103,6 +132,11 @@ def _scales(system: PeriodicSystem):
         p_max = float(np.max(np.linalg.norm(system.p, ord=2, axis=(1, 2))))
         cache["floquet scales"] = (lam_top, c_max, p_max)
     return cache["floquet scales"]
+
+
+def _select(terms, sel) -> list:
+    """The damping terms of the speeds ``sel``."""
+    return [(name, coef[sel]) for name, coef in terms]
 
 
 class Floquet:
@@ -223,7 +257,14 @@ class Floquet:
     # ------------------------------------------------------------------ monodromy
     @single_threaded_blas
     def monodromy(
-        self, system: PeriodicSystem, speeds, e: float = 1.0, n_steps=None, rtol=None, damping: float = 0.0
+        self,
+        system: PeriodicSystem,
+        speeds,
+        e: float = 1.0,
+        n_steps=None,
+        rtol=None,
+        damping: float = 0.0,
+        damping_ratio=0.0,
     ) -> np.ndarray:
         """Monodromy matrices (S, 2n, 2n) over phi in [0, 2 pi] for speeds w (rad/s).
 
@@ -231,15 +272,17 @@ class Floquet:
         changes by less than 63 ``rtol`` (relative, max norm; a scalar or one value per speed,
         default ``self.rtol``); ``self.last_steps`` records the steps used. A fixed
         ``n_steps`` skips the adaptation. ``damping``: beta (s) of stiffness-proportional
-        material damping, used with the system's damping matrices.
+        material damping, used with the system's damping matrices; ``damping_ratio``: the modal
+        damping ratio zeta (0 <= zeta < 1), a scalar or one value per speed (docs/formulation.md
+        section 20). Both may be given; they add.
 
         Raises FourbarInputError for speeds the adaptive integration cannot resolve
         (:meth:`check_speeds`: not finite, below :meth:`min_speed`, above :meth:`max_speed`)
         and when the adaptation reaches ``max_steps`` without converging;
         ``self.last_change`` records the last relative change of each monodromy matrix.
         """
-        damping = _check_damping(system, damping)
         speeds = checked_speeds(speeds)
+        terms = _damping_terms(system, speeds, damping, damping_ratio)
         tol = np.broadcast_to(np.asarray(self.rtol if rtol is None else rtol, dtype=float), speeds.shape)
         e = np.broadcast_to(np.asarray(e, dtype=float), speeds.shape)  # one value per speed allowed
         out = np.empty((speeds.size, 2 * system.n, 2 * system.n))
@@ -252,20 +295,20 @@ class Floquet:
                 )
             self.last_steps = np.full(speeds.size, int(n_steps))
             self.last_change = np.full(speeds.size, np.nan)
-            return self._batched(system, speeds, e, int(n_steps), damping)
+            return self._batched(system, speeds, e, int(n_steps), terms)
         self.check_speeds(system, speeds, e, tol)
         steps = self.steps(system, speeds, float(np.max(np.abs(e))))
         previous = np.full_like(out, np.nan)
         for count in np.unique(steps):
             sel = np.nonzero(steps == count)[0]
-            previous[sel] = self._batched(system, speeds[sel], e[sel], int(count), damping)
+            previous[sel] = self._batched(system, speeds[sel], e[sel], int(count), _select(terms, sel))
         pending = np.arange(speeds.size)
         last_change = np.full(speeds.size, np.inf)
         while pending.size:
             steps[pending] *= 2
             for count in np.unique(steps[pending]):
                 sel = pending[steps[pending] == count]
-                out[sel] = self._batched(system, speeds[sel], e[sel], int(count), damping)
+                out[sel] = self._batched(system, speeds[sel], e[sel], int(count), _select(terms, sel))
             scale = np.max(np.abs(out[pending]), axis=(1, 2))
             change = np.max(np.abs(out[pending] - previous[pending]), axis=(1, 2)) / scale
             # Converged, or round-off reached: a sixth-order method shrinks the change 64-fold
@@ -293,8 +336,9 @@ class Floquet:
         self.last_change = last_change
         return out
 
-    def _batched(self, system, speeds, e, n_steps, damping=0.0):
-        """Monodromy matrices at ``speeds`` with a fixed step count.
+    def _batched(self, system, speeds, e, n_steps, terms=()):
+        """Monodromy matrices at ``speeds`` with a fixed step count; ``terms`` the damping terms
+        [(name, coefficient per speed)] of :func:`_damping_terms`.
 
         The revolution is integrated in blocks of steps, each block's product over all speeds
         at once: the step arrays of a block are a bounded batch (:data:`_BATCH_NUMBERS`), so
@@ -302,16 +346,17 @@ class Floquet:
         several GB).
         """
         n2 = 2 * system.n
-        damped = damping > 0.0
+        damped = tuple(name for name, _ in terms)
         e = np.broadcast_to(np.asarray(e, dtype=float), speeds.shape)
-        n_parts = 5 if damped else 4
+        n_parts = 4 + len(damped)
         whole = n_parts * 3 * n_steps * n2 * n2 <= _CACHE_NUMBERS
         block = n_steps if whole else _power_of_two_below(_BATCH_NUMBERS / (n_parts * 3 * n2 * n2), n_steps)
         out = np.empty((speeds.size, n2, n2))
         for start in range(0, n_steps, block):
             combos = self._step_parts(system, n_steps, damped, start, block, cache=whole)
             for chunk in self._chunks(speeds.size, block, system.n):
-                product = self._block_product(combos, speeds[chunk], e[chunk], damping)
+                weights = [coef[chunk] for _, coef in terms]
+                product = self._block_product(combos, speeds[chunk], e[chunk], weights)
                 out[chunk] = product if start == 0 else product @ out[chunk]
         return out
 
@@ -321,20 +366,22 @@ class Floquet:
         per = max(1, int(_BATCH_NUMBERS // (n_steps * (2 * n) ** 2)))
         return [slice(i, min(i + per, n_speeds)) for i in range(0, n_speeds, per)]
 
-    def _step_parts(self, system, n_steps, damped=False, start=0, count=None, cache=True):
+    def _step_parts(self, system, n_steps, damped=(), start=0, count=None, cache=True):
         """Speed- and e-independent parts of the Magnus quantities a1, a2, a3 of the steps
         ``start`` .. ``start + count - 1`` of a revolution of ``n_steps``.
 
-        A = A0 + e A1 + e^2 A2 + (1/w^2) A3 + (beta/w) A4 (canonical form: A0 = [[0, I], [0, 0]],
-        A1 = [[-S, 0], [-sym(p), -S]] with S = c/2, A2 = [[0, 0], [S^2, 0]], A3 = [[0, 0],
-        [-lam, 0]], A4 = 0; otherwise A1 = [[0, 0], [-p, -c]], A2 = 0, A4 = [[0, 0],
-        [-damping_p, -damping_c]]). a1, a2, a3 are linear in A, so each is the same combination of
-        five fixed arrays: (5, 3, count, 2n, 2n), cached (``cache``) for the last step count.
+        A = A0 + e A1 + e^2 A2 + (1/w^2) A3 + (beta/w) A4 + (zeta/w) A5 (canonical form:
+        A0 = [[0, I], [0, 0]], A1 = [[-S, 0], [-sym(p), -S]] with S = c/2, A2 = [[0, 0], [S^2, 0]],
+        A3 = [[0, 0], [-lam, 0]]; otherwise A1 = [[0, 0], [-p, -c]], A2 = 0; with damping, always
+        the latter, and A4 = [[0, 0], [-damping_p, -damping_c]], A5 = [[0, 0], [0, -2 lam^(1/2)]]).
+        ``damped`` names the damping parts present, in order ("beta", "ratio"). a1, a2, a3 are
+        linear in A, so each is the same combination of 4 + len(damped) fixed arrays:
+        (4 + len(damped), 3, count, 2n, 2n), cached (``cache``) for the last step count.
         """
         canonical = system.is_lagrangian if self.canonical is None else (self.canonical and system.is_lagrangian)
         canonical = canonical and not damped
         count = n_steps if count is None else min(count, n_steps - start)
-        key = ("parts", n_steps, canonical, damped, start, count)
+        key = ("parts", n_steps, canonical, tuple(damped), start, count)
         store = system.solver_cache.setdefault("floquet steps", {})
         if cache and key in store:
             return store[key]
@@ -343,11 +390,14 @@ class Floquet:
         starts = (start + np.arange(count)) * h
         phi = np.concatenate([starts + c * h for c in GAUSS3])
         lam, c, p = system.evaluate(phi)
-        parts = np.zeros((5 if damped else 4, 3 * count, 2 * n, 2 * n))
-        if damped:
-            dc, dp = system.evaluate(phi, ("damping_c", "damping_p"))
-            parts[4, :, n:, :n] = -dp
-            parts[4, :, n:, n:] = -dc
+        parts = np.zeros((4 + len(damped), 3 * count, 2 * n, 2 * n))
+        for k, name in enumerate(damped, start=4):
+            if name == "beta":
+                dc, dp = system.evaluate(phi, ("damping_c", "damping_p"))
+                parts[k, :, n:, :n] = -dp
+                parts[k, :, n:, n:] = -dc
+            else:
+                parts[k, :, n:, n:] = -system.evaluate(phi, ("modal_damping",))[0]
         parts[0, :, :n, n:] = np.eye(n)
         parts[3, :, n:, :n] = -lam
         if canonical:
@@ -360,19 +410,20 @@ class Floquet:
             parts[1, :, n:, :n] = -p
             parts[1, :, n:, n:] = -c
         g1, g2, g3 = parts[:, :count], parts[:, count : 2 * count], parts[:, 2 * count :]
-        combos = np.stack(magnus_alphas(g1, g2, g3, h), axis=1)  # (4 or 5, 3, count, 2n, 2n)
+        combos = np.stack(magnus_alphas(g1, g2, g3, h), axis=1)  # (4 + len(damped), 3, count, 2n, 2n)
         if cache:
             store.clear()  # one step count at a time keeps memory bounded
             store[key] = combos
         return combos
 
     @staticmethod
-    def _block_product(combos, speeds, e, damping=0.0):
-        """Product E_(k-1) ... E_1 E_0 of the (3,3) Pade / sixth-order Magnus steps of a block."""
+    def _block_product(combos, speeds, e, damping_weights=()):
+        """Product E_(k-1) ... E_1 E_0 of the (3,3) Pade / sixth-order Magnus steps of a block;
+        ``damping_weights``: beta or zeta per speed of each damping part, in order."""
         n_parts, _, n_steps, n2, _ = combos.shape
         s = speeds.size
-        columns = [np.ones(s), e, e**2, 1.0 / speeds**2] + ([damping / speeds] if n_parts == 5 else [])
-        coef = np.column_stack(columns)  # (S, 4 or 5)
+        columns = [np.ones(s), e, e**2, 1.0 / speeds**2] + [np.asarray(w) / speeds for w in damping_weights]
+        coef = np.column_stack(columns)  # (S, n_parts)
         alphas = (coef @ combos.reshape(n_parts, -1)).reshape(s, 3, n_steps, n2, n2)
         a1, a2, a3 = alphas[:, 0], alphas[:, 1], alphas[:, 2]
         steps = magnus_steps(a1, a2, a3)
@@ -385,17 +436,34 @@ class Floquet:
         return steps[:, 0]
 
     def multipliers(
-        self, system: PeriodicSystem, speeds, e: float = 1.0, n_steps=None, rtol=None, damping: float = 0.0
+        self,
+        system: PeriodicSystem,
+        speeds,
+        e: float = 1.0,
+        n_steps=None,
+        rtol=None,
+        damping: float = 0.0,
+        damping_ratio=0.0,
     ) -> np.ndarray:
-        """Floquet multipliers (S, 2n), complex."""
-        return np.linalg.eigvals(self.monodromy(system, speeds, e, n_steps, rtol, damping))
+        """Floquet multipliers (S, 2n), complex (arguments as :meth:`monodromy`)."""
+        return np.linalg.eigvals(self.monodromy(system, speeds, e, n_steps, rtol, damping, damping_ratio))
 
     def stability(
-        self, system: PeriodicSystem, speeds, e: float = 1.0, rtol=None, n_steps=None, damping: float = 0.0
+        self,
+        system: PeriodicSystem,
+        speeds,
+        e: float = 1.0,
+        rtol=None,
+        n_steps=None,
+        damping: float = 0.0,
+        damping_ratio=0.0,
     ) -> StabilityResult:
+        """Multipliers at ``speeds`` with their verdict (arguments as :meth:`monodromy`)."""
         speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
-        mult = self.multipliers(system, speeds, e, n_steps=n_steps, rtol=rtol, damping=damping)
-        canonical = self.canonical is not False and not damping
+        mult = self.multipliers(
+            system, speeds, e, n_steps=n_steps, rtol=rtol, damping=damping, damping_ratio=damping_ratio
+        )
+        canonical = self.canonical is not False and not damping and not np.any(np.asarray(damping_ratio) > 0.0)
         tolerance = stability_tolerance(system) if canonical else GENERAL_STABILITY_TOLERANCE
         return StabilityResult(speeds=speeds, multipliers=mult, e=e, method=self.name, tolerance=tolerance)
 

@@ -20,6 +20,10 @@ Stiffness-proportional material damping D = beta K (``damping`` = beta, s) acts 
 DOFs: T^T D (T q' + T' q) w / w^2 adds (beta / w) (K_r q' + T^T K T' q) to the equation, i.e.
 -(beta / w) [[0, 0], [K_T - K_r M^-1 N, K_r M^-1]] to the generator (K_T = T^T K T').
 
+A modal damping ratio zeta (``damping_ratio``) has no exact counterpart here: it is taken as its
+stiffness-proportional equivalent beta = 2 zeta / w_ref (docs/formulation.md section 20), with w_ref
+the cycle mean of the frequency of mode ``reference_mode`` (1: the lowest), added to ``damping``.
+
 Weak spot: the nodal system carries the links' axial and high bending modes, up to w_max of
 order 1e5 - 1e6 rad/s, so a revolution needs about 2 pi w_max / w steps of (2n x 2n) matrices.
 :meth:`NodalFloquet.cost` states it before integrating: steps per revolution, seconds (about
@@ -80,6 +84,8 @@ class NodalFloquet:
     max_seconds : budget of estimated seconds per speed (None: no limit); above it refused
     progress : False, True (a tqdm bar on stderr over the steps of all speeds) or a callable
         ``progress(done_steps, total_steps)`` called after every chunk
+    damping : beta (s) of D = beta K; damping_ratio : a modal damping ratio, taken as
+        beta = 2 zeta / w_ref at mode ``reference_mode`` and added to it
     """
 
     name = "floquet-nodal"
@@ -94,10 +100,20 @@ class NodalFloquet:
         max_steps: int = 1 << 15,
         max_seconds: float | None = 600.0,
         progress=False,
+        damping_ratio: float = 0.0,
+        reference_mode: int = 1,
     ):
+        from .damping import check_damping_ratio, equivalent_stiffness_damping, reference_frequency
+
         if not np.isfinite(damping) or damping < 0.0:
             raise FourbarInputError(f"damping = {damping!r}: must be zero or positive (s)")
-        self.damping = float(damping)
+        #: the modal damping ratio asked for, the frequency it is matched at and its beta (s)
+        self.damping_ratio = check_damping_ratio(damping_ratio)
+        self.reference_frequency = reference_frequency(system, reference_mode) if self.damping_ratio else None
+        self.equivalent_beta = (
+            equivalent_stiffness_damping(self.damping_ratio, self.reference_frequency) if self.damping_ratio else 0.0
+        )
+        self.damping = float(damping) + self.equivalent_beta
         self.system = system
         self.axial_force_scale = axial_force_scale
         self.step_norm = step_norm

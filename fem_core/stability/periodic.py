@@ -8,7 +8,10 @@ after ``n_harmonics`` harmonics if asked (the paper keeps 16).
 
 Optionally, for stiffness-proportional material damping D = beta K (not in the paper), two more
 sampled matrices: the equation gains (beta / w) (damping_c f' + damping_p f); beta (s) is given
-to the Floquet method, not stored here.
+to the Floquet method, not stored here. A modal damping ratio zeta (docs/formulation.md section
+20) needs nothing more: in time it is 2 zeta lam^(1/2) on the modal velocities, in the crank
+angle (zeta / w) modal_damping f' with modal_damping = 2 lam^(1/2), derived from lam; zeta too
+is given to the Floquet method.
 """
 
 from __future__ import annotations
@@ -121,6 +124,23 @@ class PeriodicSystem:
     @property
     def has_damping(self) -> bool:
         return self.damping_c is not None or self.damping_p is not None
+
+    @cached_property
+    def modal_damping(self) -> np.ndarray:
+        """2 lam^(1/2) at the samples (N, n, n): a modal damping ratio zeta adds
+        (zeta / w) modal_damping f' to the equation, 2 zeta w_n,j on each modal velocity in time
+        (docs/formulation.md section 20). For the mechanism lam = diag(w_n,j^2(phi)), so the
+        damping follows each mode's frequency around the cycle; in general the symmetric square
+        root, which needs lam positive definite at every sample."""
+        sym = 0.5 * (self.lam + np.swapaxes(self.lam, 1, 2))
+        values, vectors = np.linalg.eigh(sym)
+        if not np.all(values > 0.0):
+            k = int(np.argmin(np.min(values, axis=1)))
+            raise FourbarInputError(
+                f"damping_ratio: lam has the eigenvalue {float(np.min(values[k])):.3g} at sample {k}; a modal damping "
+                "ratio needs positive natural frequencies (lam positive definite)"
+            )
+        return 2.0 * (vectors * np.sqrt(values)[:, None, :]) @ np.swapaxes(vectors, 1, 2)
 
     def evaluate(self, phi, names=("lam", "c", "p")) -> tuple[np.ndarray, ...]:
         """``names`` (default lam, c, p) at arbitrary angles, (len(phi), n, n) each, from the

@@ -96,14 +96,15 @@ SCAN_BATCH = 512
 
 
 def fixed_step_multipliers(
-    floquet: Floquet, system: PeriodicSystem, speeds, e, step_factor: int, progress=None
+    floquet: Floquet, system: PeriodicSystem, speeds, e, step_factor: int, progress=None, damping_ratio=0.0
 ) -> np.ndarray:
     """Multipliers (S, 2n) at ``speeds`` with ``step_factor`` times the first-guess step count of
-    each speed (no adaptation: one integration per speed). ``e`` is a scalar or one value per
-    speed (the step count follows the largest). ``progress`` is called with the number of speeds
-    done after each batch."""
+    each speed (no adaptation: one integration per speed). ``e`` and the modal damping ratio
+    ``damping_ratio`` are scalars or one value per speed (the step count follows the largest e).
+    ``progress`` is called with the number of speeds done after each batch."""
     speeds = np.asarray(speeds, dtype=float)
     e = np.broadcast_to(np.asarray(e, dtype=float), speeds.shape)
+    ratio = np.broadcast_to(np.asarray(damping_ratio, dtype=float), speeds.shape)
     first = floquet.steps(system, speeds, float(np.max(np.abs(e)))) if speeds.size else np.zeros(0, dtype=int)
     steps = np.minimum(first * step_factor, floquet.max_steps)
     out = np.empty((speeds.size, 2 * system.n), dtype=complex)
@@ -111,7 +112,7 @@ def fixed_step_multipliers(
         group = np.nonzero(steps == count)[0]
         for start in range(0, group.size, SCAN_BATCH):
             sel = group[start : start + SCAN_BATCH]
-            out[sel] = floquet.multipliers(system, speeds[sel], e[sel], n_steps=int(count))
+            out[sel] = floquet.multipliers(system, speeds[sel], e[sel], n_steps=int(count), damping_ratio=ratio[sel])
             if progress is not None:
                 progress(sel.size)
     return out
@@ -132,18 +133,31 @@ def multiplier_kind(mu: complex, tolerance: float = 1e-6) -> str:
 
 
 def bisect_changes(
-    floquet: Floquet, system: PeriodicSystem, left, right, left_unstable, e, tolerance: float, rtol: float
+    floquet: Floquet,
+    system: PeriodicSystem,
+    left,
+    right,
+    left_unstable,
+    e,
+    tolerance: float,
+    rtol: float,
+    damping_ratio: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Bisect all brackets [left_k, right_k] (state ``left_unstable`` at left, the other at right)
-    at once to a relative width ``rtol``. Returns the edges (bracket midpoints) and the leading
-    multiplier on the unstable side of each, which tells the edge's kind."""
+    at once to a relative width ``rtol`` (with the modal damping ratio ``damping_ratio``).
+    Returns the edges (bracket midpoints) and the leading multiplier on the unstable side of each,
+    which tells the edge's kind."""
     a, b = np.array(left, dtype=float), np.array(right, dtype=float)
     left_unstable = np.asarray(left_unstable, dtype=bool)
     unstable_side = np.where(left_unstable, a, b)
-    mu_unstable = leading_multiplier(floquet.multipliers(system, unstable_side, e)) if a.size else np.zeros(0)
+    mu_unstable = (
+        leading_multiplier(floquet.multipliers(system, unstable_side, e, damping_ratio=damping_ratio))
+        if a.size
+        else np.zeros(0)
+    )
     while a.size and np.any(b - a > rtol * b):
         mid = 0.5 * (a + b)
-        mult = floquet.multipliers(system, mid, e)
+        mult = floquet.multipliers(system, mid, e, damping_ratio=damping_ratio)
         unstable = np.max(np.abs(mult), axis=-1) > 1.0 + tolerance
         same_as_left = unstable == left_unstable
         lead = leading_multiplier(mult)
