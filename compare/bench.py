@@ -25,6 +25,7 @@ from fem_core.modal import modal_model
 from fem_core.stability import Floquet, PeriodicSystem
 from fem_core.stability.analysis import stability_analysis
 from fem_core.stability.chart import default_window, stability_chart
+from fem_core.stability.damping import suppression_thresholds
 from fem_core.threads import blas_threads, current_blas_threads, single_threaded_blas
 
 #: the two settings: label -> limit passed to blas_threads (None: BLAS's own default)
@@ -129,6 +130,9 @@ def run_benchmarks(repeats: int = 5, exudyn: bool = True) -> dict[str, object]:
     speeds = np.linspace(30.0, 300.0, 50)
     floquet = Floquet()
     few = max(1, repeats // 2)
+    # case 4's unstable ranges below 500 rad/s (the top one, unbounded from 249.8 rad/s, is scanned to 499.6)
+    case4 = stability_analysis(ReducedSystem(load_mechanism("case4")))
+    case4_ranges = [iv for iv in case4.unstable_ranges if iv.lower < 500.0]
     figures: dict[str, object] = {"blas_threads": blas_thread_counts()}
     figures.update(
         {
@@ -139,6 +143,10 @@ def run_benchmarks(repeats: int = 5, exudyn: bool = True) -> dict[str, object]:
             "critical_speeds_case3_s": _median_times_both(lambda: stability_analysis(case3), few),
             "chart_case2_s": _median_times_both(
                 lambda: stability_chart(periodic2, default_window(periodic2.lam), np.linspace(0, 1, 101)), few
+            ),
+            # the damping ratio that suppresses each range (the analysis built outside the timed region)
+            "suppression_case4_below_500_s": _median_times_both(
+                lambda: suppression_thresholds(case4.system, case4_ranges), few
             ),
             "floquet_2mode_per_speed_ms": _median_times_both(
                 lambda: floquet.monodromy(periodic2, speeds), few, scale=1e3 / speeds.size

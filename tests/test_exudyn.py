@@ -136,6 +136,30 @@ def test_material_damping_lowers_growth_as_in_floquet(case4, case4_reference):
     assert drop_exu == pytest.approx(drop_fem, rel=0.03)
 
 
+def test_modal_damping_ratio_against_exudyn_with_its_stiffness_proportional_equivalent(case4, case4_reference):
+    # zeta = 1 % of every mode in fem_core's Floquet against Exudyn with beta = 2 zeta / w1 (w1 the
+    # cycle mean of Exudyn's own first frequency, 92.146 rad/s), case 4 at 84.68 rad/s, the peak of the
+    # 2pi range 81.95-91.68 rad/s, a first-mode resonance. The two damping models agree on mode 1 and
+    # differ elsewhere (beta K gives mode j the ratio zeta w_j / w1 and damps the moving basis too):
+    # Floquet (8 modes) with the equivalent beta gives 0.71284 per revolution, with zeta 0.71442 (+0.22 %),
+    # its drop 2.2 % smaller. Exudyn (6 revolutions): 0.71296 with damping, 0.78329 without (Floquet
+    # 0.78320). Tolerances: 1 % on the damped growth, 4 % on the drop (the model difference and the run's
+    # resolution, about 1e-4 per revolution here); Floquet's rtol 1e-8 moves neither by 1e-12.
+    from exudyn_models.frequencies import cycle_mean_frequency
+    from fem_core.stability.damping import equivalent_stiffness_damping
+
+    zeta, speed = 0.01, 84.68
+    beta = equivalent_stiffness_damping(zeta, cycle_mean_frequency(case4))
+    floquet = Floquet(rtol=1e-8)
+    undamped_ref = floquet.stability(case4_reference, [speed]).growth_per_revolution[0]
+    damped_ref = floquet.stability(case4_reference, [speed], damping_ratio=zeta).growth_per_revolution[0]
+    undamped = run_growth(case4, speed, revolutions=6, max_revolutions=6).growth_per_revolution
+    damped = run_growth(case4, speed, revolutions=6, max_revolutions=6, damping=beta).growth_per_revolution
+    assert damped == pytest.approx(damped_ref, rel=0.01)
+    assert undamped - damped == pytest.approx(undamped_ref - damped_ref, rel=0.04)
+    assert undamped_ref - damped_ref > 0.06
+
+
 def test_a_sweep_records_solver_and_task_failures_and_goes_on(case4, monkeypatch, tmp_path):
     # Three speeds: 40 rad/s runs, 120 rad/s is the full model whose ramp-up fails in Newton
     # (the coupler deflects by centimetres), and 77 rad/s raises inside the task.

@@ -30,7 +30,7 @@ def _old_csv_line(row: list) -> str:
     return buf.getvalue()
 
 
-def test_sections_are_the_six_in_the_report_order():
+def test_sections_are_the_seven_in_the_report_order():
     assert SECTION_TITLES == (
         "1 Natural frequencies",
         "2 Mode shapes",
@@ -38,6 +38,7 @@ def test_sections_are_the_six_in_the_report_order():
         "4 Stability chart",
         "5 Exudyn cross-check",
         "6 Validity of the linear theory (full model)",
+        "7 Damping: the unstable ranges that survive",
     )
     assert [s.__name__.rsplit(".", 1)[1] for s in SECTIONS] == [
         "frequencies",
@@ -46,8 +47,9 @@ def test_sections_are_the_six_in_the_report_order():
         "chart",
         "exudyn_crosscheck",
         "validity",
+        "damping",
     ]
-    assert [s.NUMBER for s in SECTIONS] == ["1", "2", "3", "4", "5", "6"]
+    assert [s.NUMBER for s in SECTIONS] == ["1", "2", "3", "4", "5", "6", "7"]
     assert all(s.TITLE.startswith(s.NUMBER + " ") for s in SECTIONS)
 
 

@@ -20,7 +20,7 @@ from ..sweep import Executor, SerialExecutor
 from . import plan as growth_plan
 from .checks import Check
 from .profile import PROFILES, Profile
-from .sections import SECTION_TITLES, chart, critical_speeds, exudyn_crosscheck, frequencies, mode_shapes
+from .sections import SECTION_TITLES, chart, critical_speeds, damping, exudyn_crosscheck, frequencies, mode_shapes
 from .writer import ReportWriter, dumps
 
 
@@ -61,7 +61,7 @@ class Report:
 
     # ------------------------------------------------------------------ stages
     def paper_reproduction(self, bar) -> None:
-        """Stage 1: fem_core against the paper (sections 1-4)."""
+        """Stage 1: fem_core against the paper (sections 1-4 and 7)."""
         tables = paper_tables()
         for name in self.cases:
             self.analyses[name] = stability_analysis(ReducedSystem(self.mechs[name]))
@@ -82,6 +82,8 @@ class Report:
         bar.update(1)
         if "case4" in self.cases:
             critical_speeds.table7(self)
+        bar.update(1)
+        damping.survival(self)
         bar.update(1)
 
     def exudyn_frequencies(self, bar) -> None:
@@ -168,7 +170,7 @@ def run_report(
     report = Report(out, PROFILES[profile], tuple(cases), executor or SerialExecutor(), fresh)
     timings = report.data.setdefault("timings_s", {})
     with tqdm(
-        total=len(report.cases) + 6, desc="fem_core: paper tables and figures", disable=not progress, leave=False
+        total=len(report.cases) + 7, desc="fem_core: paper tables and figures", disable=not progress, leave=False
     ) as bar:
         report.paper_reproduction(bar)
     timings["paper_reproduction"] = time.perf_counter() - t0

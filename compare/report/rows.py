@@ -156,3 +156,19 @@ class ValidityRow(Row):
     small: bool | None
     growth_per_revolution: float | None
     status: str | None
+
+
+@dataclass(frozen=True)
+class SuppressionRow(Row):
+    """One unstable range of a case and the modal damping ratio that suppresses it."""
+
+    case: str
+    lower_rad_s: float
+    upper_rad_s: float | None
+    type: str
+    max_multiplier: float
+    suppression_damping_ratio: float | None  # None: not suppressed by any ratio up to max_ratio
+    suppression_speed_rad_s: float
+    survives_0_5_pct: bool
+    survives_1_pct: bool
+    survives_2_pct: bool

@@ -34,6 +34,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..errors import FourbarInputError
+from ..threads import single_threaded_blas
 from .floquet import Floquet
 from .periodic import PeriodicSystem
 from .results import STABILITY_TOLERANCE
@@ -274,6 +275,7 @@ def _range_grids(bounds, settings: SuppressionSettings):
     return np.concatenate(speeds), np.concatenate(group), np.array(spacing)
 
 
+@single_threaded_blas
 def suppression_thresholds(
     system: PeriodicSystem,
     ranges,
@@ -367,6 +369,7 @@ def _confirm(floquet, system, e, settings: SuppressionSettings, inc: _Incumbents
 
 
 # ---------------------------------------------------------------------------- surviving parts
+@single_threaded_blas
 def damped_analysis(analysis, damping_ratio: float, scan: ScanSettings | None = None, progress=None):
     """The bands of a :class:`~fem_core.stability.analysis.StabilityAnalysis` judged again with
     the modal damping ratio ``damping_ratio``: every interval (unstable ranges and stable gaps
