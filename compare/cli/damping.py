@@ -135,6 +135,7 @@ def print_damped(args, extra) -> None:
         f"survive, in part ({args.units}; bounds 'damped': where the damped motion changes state)"
     )
     print(f"checked: {extra['damped'].describe_check()}")
+    _warn_destabilised(args, extra["destabilised"])
     rows = [
         {
             "range lower": s.range.lower * u,
@@ -146,6 +147,9 @@ def print_damped(args, extra) -> None:
         for s in kept
         for b in s.parts
     ]
+    if not rows:
+        print("  none")
+        return
     print_table(
         [
             ("range lower", ".4f", 12),
@@ -156,7 +160,11 @@ def print_damped(args, extra) -> None:
         ],
         rows,
     )
-    for b in extra["destabilised"]:
+
+
+def _warn_destabilised(args, bands) -> None:
+    u = UNITS[args.units]
+    for b in bands:
         note(
             f"warning: {fmt(b.lower * u, '.4f')}-{fmt(None if b.upper is None else b.upper * u, '.4f')} {args.units} "
             f"is unstable with damping but was stable without (max|mu| {b.max_multiplier:.6g})"
