@@ -39,6 +39,7 @@ def test_sections_are_listed_in_the_report_order():
         "5 Exudyn cross-check",
         "6 Validity of the linear theory (full model)",
         "7 What the paper computed",
+        "8 Damping: the unstable ranges that survive",
     )
     assert [s.__name__.rsplit(".", 1)[1] for s in SECTIONS] == [
         "frequencies",
@@ -48,8 +49,9 @@ def test_sections_are_listed_in_the_report_order():
         "exudyn_crosscheck",
         "validity",
         "paper_computed",
+        "damping",
     ]
-    assert [s.NUMBER for s in SECTIONS] == ["1", "2", "3", "4", "5", "6", "7"]
+    assert [s.NUMBER for s in SECTIONS] == ["1", "2", "3", "4", "5", "6", "7", "8"]
     assert all(s.TITLE.startswith(s.NUMBER + " ") for s in SECTIONS)
 
 

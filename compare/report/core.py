@@ -24,6 +24,7 @@ from .sections import (
     SECTION_TITLES,
     chart,
     critical_speeds,
+    damping,
     exudyn_crosscheck,
     frequencies,
     mode_shapes,
@@ -69,7 +70,7 @@ class Report:
 
     # ------------------------------------------------------------------ stages
     def paper_reproduction(self, bar) -> None:
-        """Stage 1: fem_core against the paper (sections 1-4)."""
+        """Stage 1: fem_core against the paper (sections 1-4 and 7)."""
         tables = paper_tables()
         for name in self.cases:
             self.analyses[name] = stability_analysis(ReducedSystem(self.mechs[name]))
@@ -93,6 +94,8 @@ class Report:
         bar.update(1)
         if {"case2", "case3", "case4"} <= set(self.cases):
             paper_computed.what_the_paper_computed(self)
+        bar.update(1)
+        damping.survival(self)
         bar.update(1)
 
     def exudyn_frequencies(self, bar) -> None:
@@ -179,7 +182,7 @@ def run_report(
     report = Report(out, PROFILES[profile], tuple(cases), executor or SerialExecutor(), fresh)
     timings = report.data.setdefault("timings_s", {})
     with tqdm(
-        total=len(report.cases) + 7, desc="fem_core: paper tables and figures", disable=not progress, leave=False
+        total=len(report.cases) + 8, desc="fem_core: paper tables and figures", disable=not progress, leave=False
     ) as bar:
         report.paper_reproduction(bar)
     timings["paper_reproduction"] = time.perf_counter() - t0
