@@ -25,6 +25,7 @@ from .errors import FourbarInputError
 from .mechanism import LINK_NAMES, Link, Mechanism, PinMasses
 from .modal import modal_model
 from .stability import Floquet, HarmonicBalance, PeriodicSystem
+from .stability.damping import check_damping_ratio
 from .stability.resolution import UnresolvedCoefficientsError, adequate_coef_harmonics, series_resolution
 from .stability.scan import fixed_step_multipliers
 from .threads import single_threaded_blas
@@ -100,6 +101,10 @@ class MapSettings:
     n_coef_harmonics: int = 16
     step_factor: int = 1
     max_fft: int = 16384
+    damping_ratio: float = 0.0  # modal damping ratio zeta of every retained mode (section 22)
+
+    def __post_init__(self):
+        check_damping_ratio(self.damping_ratio)
 
     def as_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -171,8 +176,9 @@ class MapColumn:
 
 @single_threaded_blas
 def map_column(mech: Mechanism, speeds, settings: MapSettings | None = None, value: float = np.nan) -> MapColumn:
-    """Floquet growth per revolution at ``speeds`` (rad/s) and the harmonic-balance critical
-    speeds of one design (docs/formulation.md sections 8, 9, 21).
+    """Floquet growth per revolution at ``speeds`` (rad/s), with the modal damping ratio of
+    ``settings`` (docs/formulation.md section 22), and the harmonic-balance critical speeds of one
+    design (undamped: the boundaries of the undamped tongues; sections 8, 9, 21).
 
     Each speed is integrated with a fixed step count (the scan's rule, section 12): a symplectic
     step keeps stable multipliers on the unit circle, so the verdicts are exact and the growth is
@@ -194,7 +200,9 @@ def map_column(mech: Mechanism, speeds, settings: MapSettings | None = None, val
     growth = np.full(speeds.shape, np.nan)
     max_mult = np.full(speeds.shape, np.nan)
     if np.any(resolved):
-        mult = fixed_step_multipliers(floquet, periodic, speeds[resolved], 1.0, settings.step_factor)
+        mult = fixed_step_multipliers(
+            floquet, periodic, speeds[resolved], 1.0, settings.step_factor, damping_ratio=settings.damping_ratio
+        )
         modulus = np.max(np.abs(mult), axis=1)
         max_mult[resolved] = modulus
         growth[resolved] = np.log(modulus)

@@ -170,3 +170,15 @@ def test_cli_warns_where_coefficients_are_not_resolved(steel, tmp_path, capsys):
     assert rc == 0 and "does not resolve them" in err
     rc, _, err = run(["growth", STEEL, "--speeds", "100"], capsys)
     assert rc == 0 and "resolve" not in err
+
+
+def test_damping_only_lowers_the_map(steel):
+    # A modal damping ratio adds dissipation: no cell grows faster, and the narrow tongues at
+    # low speed (growth ~1e-4 per revolution undamped) are suppressed by 1 %.
+    speeds = np.linspace(100.0, 340.0, 25)
+    bare = map_column(steel, speeds)
+    damped = map_column(steel, speeds, MapSettings(damping_ratio=0.01))
+    assert np.all(damped.growth_per_revolution <= bare.growth_per_revolution + 1e-9)
+    assert np.sum(damped.max_multiplier > 1 + 1e-6) < np.sum(bare.max_multiplier > 1 + 1e-6)
+    with pytest.raises(FourbarInputError, match="damping_ratio"):
+        MapSettings(damping_ratio=1.5)

@@ -26,6 +26,7 @@ from .args import (
     results_file,
     to_rad_s,
 )
+from .damping import add_damping_ratio
 from .output import note, print_json, write_csv
 
 #: Map columns are cheap (about 1 s per design at 400 speeds, 2 modes): a bound on the work.
@@ -59,6 +60,7 @@ def register(sub) -> None:
     add_units(p)
     p.add_argument("--modes", type=checked("modes", int, 1), default=2, help="modal coordinates")
     p.add_argument("--nfft", type=checked("nfft", int, 4), default=1024, help="crank angles of the eigen sweep")
+    add_damping_ratio(p, "the map's growth and its safe region include it (the drawn critical speeds stay undamped)")
     p.add_argument("--out", type=Path, metavar="DIR", help="output folder (default results/NAME)")
     p.add_argument(
         "--results", type=Path, metavar="FILE", help="JSON lines of the map columns: reused on a rerun when identical"
@@ -107,7 +109,7 @@ def cmd_design_map(args) -> int:
     speeds = to_rad_s(np.linspace(lo, hi, n), args.units, "speed-range")
     out_dir = case_output_dir(args, mech)
     results = results_file(args.results)
-    settings = MapSettings(n_modes=args.modes, n_fft=args.nfft)
+    settings = MapSettings(n_modes=args.modes, n_fft=args.nfft, damping_ratio=args.damping_ratio or 0.0)
     executor = make_executor(args.workers, args.scheduler)
     try:
         maps, records = design_maps(mech, vary, speeds, settings, executor, results, progress="design map")
@@ -122,7 +124,8 @@ def cmd_design_map(args) -> int:
     files = []
     for dmap in maps:
         suffix = "" if dmap.fixed is None else f"_{dmap.fixed[0]}={dmap.fixed[1]:.6g}"
-        title = f"{mech.name}: Floquet growth ({args.modes} modes)" + (
+        zeta = f", damping ratio {100 * settings.damping_ratio:g} %" if settings.damping_ratio else ""
+        title = f"{mech.name}: Floquet growth ({args.modes} modes{zeta})" + (
             "" if dmap.fixed is None else f", {dmap.fixed[0]} = {dmap.fixed[1]:.6g}"
         )
         png = plots.design_map(dmap, out_dir / f"design_map{suffix}.png", title, args.units, u)
@@ -142,7 +145,11 @@ def cmd_design_map(args) -> int:
     if args.json:
         print_json(summary)
         return 0
-    print(f"{mech.name}: {designs} designs x {speeds.size} speeds, {lo:g} to {hi:g} {args.units}, {args.modes} modes")
+    zeta = f", modal damping ratio {settings.damping_ratio:g}" if settings.damping_ratio else ", undamped"
+    print(
+        f"{mech.name}: {designs} designs x {speeds.size} speeds, {lo:g} to {hi:g} {args.units}, "
+        f"{args.modes} modes{zeta}"
+    )
     print(f"checked: {summary['checked']}")
     for dmap in maps:
         head = dmap.parameter if dmap.fixed is None else f"{dmap.parameter} ({dmap.fixed[0]} = {dmap.fixed[1]:.6g})"
