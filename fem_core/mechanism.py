@@ -2,9 +2,11 @@
 
 A :class:`Mechanism` is what flows unchanged from the CLI through ``fem_core``,
 ``exudyn_models`` and ``compare``. The paper's four cases (Yu & Cleghorn 2002, Table 2) ship as
-package data and load by name (``case1`` .. ``case4``); any other mechanism loads from a path.
+package data and load by name (``case1`` .. ``case4``), as does a plain steel crank-rocker that
+is not the paper's (``steel-crank-rocker``); any other mechanism loads from a path.
 
-File format (all keys of a link are required except ``elements`` and ``rigid``)::
+File format (all keys of a link are required except ``elements``, ``rigid`` and
+``yield_strength``)::
 
     name = "case1"
     description = "..."
@@ -18,6 +20,7 @@ File format (all keys of a link are required except ``elements`` and ``rigid``):
     width = 25.4e-3              # m, out-of-plane dimension b
     elements = 2                 # finite elements along the link
     rigid = false                # true: no elastic DOF, mass kept for the force analysis
+    yield_strength = 250e6       # Pa, optional: the forced response's stress ratio (none if absent)
     [coupler]                    # link 3
     ...
     [rocker]                     # link 4, pinned to ground at O41
@@ -43,11 +46,15 @@ from .errors import MechanismError
 
 LINK_NAMES = ("crank", "coupler", "rocker")
 BRANCHES = ("open", "crossed")
+#: The paper's cases (Table 2), which the report, the baselines and the paper's checks iterate.
 BUILTIN_CASES = ("case1", "case2", "case3", "case4")
+#: Every case that ships with the package and loads by name: the paper's and a plain steel
+#: crank-rocker of the project's own (the trust issue's new-user trial, tests/data/steel.toml).
+SHIPPED_CASES = BUILTIN_CASES + ("steel-crank-rocker",)
 DEFAULT_ELEMENTS = {"crank": 2, "coupler": 4, "rocker": 4}  # the paper's mesh 2
 
 _LINK_REQUIRED = ("length", "youngs_modulus", "density", "thickness", "width")
-_LINK_OPTIONAL = ("elements", "rigid")
+_LINK_OPTIONAL = ("elements", "rigid", "yield_strength")
 _TOP_REQUIRED = ("name", "ground_length", "crank", "coupler", "rocker")
 _TOP_OPTIONAL = ("description", "branch", "pin_masses")
 _PIN_KEYS = ("crank_coupler", "coupler_rocker")
@@ -77,6 +84,10 @@ class Link:
     rigid : bool
         No elastic deformation; the link keeps its mass for the force analysis and its small
         rigid-body motion where the joints allow it (a rigid rocker can still turn about O41).
+    yield_strength : float or None
+        Yield strength of the material (Pa), used only for the forced response's ratio of peak
+        bending stress to it (:mod:`fem_core.response`); None (absent from the TOML): no ratio is
+        given (it is null in the output), nothing is assumed.
     """
 
     length: float
@@ -86,6 +97,7 @@ class Link:
     width: float
     elements: int = 1
     rigid: bool = False
+    yield_strength: float | None = None
 
     @property
     def area(self) -> float:
@@ -202,7 +214,13 @@ class Mechanism:
         """SHA-256 of the canonical JSON of every field (name and description included): two
         mechanisms share a fingerprint only if they are the same description, so a cached
         result keyed on it is never reused for a changed design."""
-        text = json.dumps(dataclasses.asdict(self), sort_keys=True, separators=(",", ":"))
+        data = dataclasses.asdict(self)
+        # an absent yield strength (no dynamics uses it) keeps the fingerprints, and the results cached
+        # under them, of descriptions that predate the field
+        for name in LINK_NAMES:
+            if data[name]["yield_strength"] is None:
+                del data[name]["yield_strength"]
+        text = json.dumps(data, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()
 
     def to_toml(self) -> str:
@@ -218,6 +236,8 @@ class Mechanism:
             lines.append(f"\n[{link_name}]")
             for f in dataclasses.fields(Link):
                 value = getattr(link, f.name)
+                if value is None:  # optional and absent (TOML has no null)
+                    continue
                 lines.append(f"{f.name} = {str(value).lower() if isinstance(value, bool) else repr(value)}")
         lines.append("\n[pin_masses]")
         for key in _PIN_KEYS:
@@ -253,6 +273,8 @@ def _check_link(link_name: str, link: Link) -> None:
         raise MechanismError(f"{link_name}.elements = {link.elements!r}: must be at least 1")
     if not isinstance(link.rigid, bool):
         raise MechanismError(f"{link_name}.rigid = {link.rigid!r}: must be true or false")
+    if link.yield_strength is not None:
+        _check_positive(f"{link_name}.yield_strength", link.yield_strength)
 
 
 def _check_full_turn(mech: Mechanism) -> None:
@@ -284,6 +306,7 @@ def mechanism_from_dict(data: dict, source: str = "mechanism") -> Mechanism:
         kwargs = {key: table[key] for key in _LINK_REQUIRED}
         kwargs["elements"] = table.get("elements", DEFAULT_ELEMENTS[link_name])
         kwargs["rigid"] = table.get("rigid", False)
+        kwargs["yield_strength"] = table.get("yield_strength")
         links[link_name] = Link(**kwargs)
     pins = data.get("pin_masses", {})
     if not isinstance(pins, dict):
@@ -315,12 +338,13 @@ def _check_keys(table: dict, required, optional, prefix: str) -> None:
 
 
 def builtin_case_path(name: str):
-    """The package resource holding a built-in case file."""
+    """The package resource holding a shipped case file (:data:`SHIPPED_CASES`)."""
     return resources.files("fem_core").joinpath(f"cases/{name}.toml")
 
 
 def load_mechanism(spec: str | Path) -> Mechanism:
-    """Load a built-in case by name (``case1`` .. ``case4``) or a mechanism TOML file by path.
+    """Load a shipped case by name (:data:`SHIPPED_CASES`: ``case1`` .. ``case4``,
+    ``steel-crank-rocker``) or a mechanism TOML file by path.
 
     Raises
     ------
@@ -328,14 +352,14 @@ def load_mechanism(spec: str | Path) -> Mechanism:
         Unknown case name, unreadable or malformed file, or an invalid description.
     """
     spec_text = str(spec)
-    if spec_text in BUILTIN_CASES:
+    if spec_text in SHIPPED_CASES:
         text = builtin_case_path(spec_text).read_text(encoding="utf-8")
         source = spec_text
     else:
         path = Path(spec_text)
         if not path.is_file():
             raise MechanismError(
-                f"case = {spec_text!r}: unknown case name and no such file (built-in cases: {', '.join(BUILTIN_CASES)})"
+                f"case = {spec_text!r}: unknown case name and no such file (built-in cases: {', '.join(SHIPPED_CASES)})"
             )
         try:
             text = path.read_text(encoding="utf-8")

@@ -1,6 +1,7 @@
 """Mechanism files: the built-in cases, and one clear error per bad input (CLI exit status 2)."""
 
 import dataclasses
+from pathlib import Path
 
 import pytest
 
@@ -26,6 +27,32 @@ def test_round_trip_through_toml(tmp_path):
     path = tmp_path / "m.toml"
     path.write_text(mech.to_toml())
     assert load_mechanism(path) == mech
+    with_yield = mech.replace_link("coupler", yield_strength=2.5e8)
+    path.write_text(with_yield.to_toml())
+    assert load_mechanism(path) == with_yield and load_mechanism(path).coupler.yield_strength == 2.5e8
+
+
+def test_the_shipped_steel_crank_rocker_is_the_test_linkage_with_a_yield_strength():
+    # the shipped case (loaded by name) and tests/data/steel.toml (the README's quick start, the
+    # trust tests) describe one linkage: every field equal but the name, the description and the
+    # shipped case's assumed yield strength (250 MPa, A36 steel)
+    shipped = load_mechanism("steel-crank-rocker")
+    test_copy = load_mechanism(Path(__file__).parent / "data" / "steel.toml")
+    assert shipped.name == "steel-crank-rocker" and test_copy.name == "my-steel"
+    assert all(link.yield_strength == 250e6 for link in shipped.links)
+    assert all(link.yield_strength is None for link in test_copy.links)
+    same = dataclasses.replace(shipped, name=test_copy.name, description=test_copy.description)
+    for name in ("crank", "coupler", "rocker"):
+        same = same.replace_link(name, yield_strength=None)
+    assert same == test_copy
+
+
+def test_an_absent_yield_strength_keeps_the_fingerprint_and_a_given_one_changes_it():
+    # results cached under a mechanism's fingerprint stay valid for files without the new field;
+    # the sha-256 of case 1's description is that of the release before the field existed
+    case1 = load_mechanism("case1")
+    assert case1.fingerprint().startswith("0fcb82940244")
+    assert case1.replace_link("crank", yield_strength=3e8).fingerprint() != case1.fingerprint()
 
 
 BASE = load_mechanism("case1").to_toml()
@@ -52,6 +79,18 @@ BAD_FILES = {
     "negative pin mass": (
         _edit(BASE, "crank_coupler = 0.0", "crank_coupler = -1.0"),
         "pin_masses.crank_coupler = -1.0",
+    ),
+    "zero yield strength": (
+        _edit(BASE, "rigid = false\n", "rigid = false\nyield_strength = 0.0\n"),
+        "crank.yield_strength = 0.0: must be positive",
+    ),
+    "infinite yield strength": (
+        _edit(BASE, "rigid = false\n", "rigid = false\nyield_strength = inf\n"),
+        "crank.yield_strength = inf: must be finite",
+    ),
+    "string yield strength": (
+        _edit(BASE, "rigid = false\n", "rigid = false\nyield_strength = '250 MPa'\n"),
+        "crank.yield_strength = '250 MPa': must be a number",
     ),
 }
 

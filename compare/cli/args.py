@@ -242,7 +242,11 @@ def case_output_dir(args, mech: Mechanism) -> Path:
 
 # ------------------------------------------------------------------------------ common options
 def add_case(p) -> None:
-    p.add_argument("case", metavar="CASE", help="built-in case (case1..case4) or the path of a mechanism TOML file")
+    p.add_argument(
+        "case",
+        metavar="CASE",
+        help="built-in case (case1..case4, steel-crank-rocker) or the path of a mechanism TOML file",
+    )
 
 
 def add_model(p, element: bool = True) -> None:
