@@ -62,6 +62,9 @@ class GrowthRun:
     log_growth: list = field(default_factory=list)
     peak_deflection: float = 0.0  # m, nominal copy, lateral, largest over links and samples
     peak_deflection_ratio: float = 0.0  # the same over its link's length
+    # m, each flexible link's own peak over the measured revolutions (the ramp-up left out), and per revolution
+    peak_deflection_by_link: dict = field(default_factory=dict)
+    deflection_by_link_per_revolution: list = field(default_factory=list)
     peak_compression_ratio: float = 0.0  # largest axial compression over the link's Euler load
     axial_force_deviation: float = 0.0  # max |N_exudyn - N_rigid| / max |N_rigid|
     deflection_per_revolution: list = field(default_factory=list)
@@ -216,21 +219,24 @@ def _measure(setup: _Setup, q, v, t_begin: float) -> None:
             g, se = run.growth_per_revolution, run.growth_uncertainty
             if np.isfinite(se) and (se <= cfg.resolution or se <= 0.05 * abs(g)):
                 break
-        q, v, log_growth, peak = _revolution(setup, k, q, v, d0, t_begin, step, pieces)
+        q, v, log_growth, peak, by_link = _revolution(setup, k, q, v, d0, t_begin, step, pieces)
         if run.failed:
             break
         step += setup.steps
         run.log_growth.append(log_growth)
         run.deflection_per_revolution.append(peak)
+        run.deflection_by_link_per_revolution.append(by_link)
+        for name, value in by_link.items():
+            run.peak_deflection_by_link[name] = max(run.peak_deflection_by_link.get(name, 0.0), value)
         pieces = _next_pieces(cfg, pieces, log_growth, peak, setup.steps)
 
 
 def _revolution(setup: _Setup, k: int, q, v, d0: float, t_begin: float, step: int, pieces: int):
     """Revolution k (from 0) in ``pieces`` renormalisation intervals, starting at time t_begin
-    + step h: (q, v, log growth, peak deflection ratio of the nominal copy). A failure is
-    recorded in the run's status."""
+    + step h: (q, v, log growth, peak deflection ratio of the nominal copy, each flexible link's
+    peak deflection in m). A failure is recorded in the run's status."""
     cfg, run, mbs, h = setup.cfg, setup.run, setup.model.mbs, setup.h
-    log_growth, peak = 0.0, 0.0
+    log_growth, peak, by_link = 0.0, 0.0, {}
     bounds = [round(i * setup.steps / pieces) for i in range(pieces + 1)]
     for n0, n1 in zip(bounds[:-1], bounds[1:], strict=True):
         set_state(mbs, q, v)
@@ -250,13 +256,15 @@ def _revolution(setup: _Setup, k: int, q, v, d0: float, t_begin: float, step: in
         log_growth += math.log(d / d0)
         peaks = setup.recorder.measure(cfg.linear_stability)
         peak = max(peak, peaks.deflection_ratio)
+        for name, value in peaks.deflection_by_link.items():
+            by_link[name] = max(by_link.get(name, 0.0), value)
         if k >= cfg.transient or not cfg.linear_stability:  # the peaks of the measured revolutions
             peaks.fold_into(run)
         # Renormalise the perturbed copy back to the initial distance; in linear-stability
         # mode also put the nominal copy back on the exact straight solution, so that a
         # nominal drifting by round-off cannot carry the linearisation point away.
         q, v = renormalise(setup.model, setup.norm, q, v, d0 / d, t1 if cfg.linear_stability else None)
-    return q, v, log_growth, peak
+    return q, v, log_growth, peak, by_link
 
 
 def _next_pieces(cfg: RunSettings, pieces: int, log_growth: float, peak: float, steps: int) -> int:

@@ -4,7 +4,7 @@ and the axial force against the rigid-body analysis, per solve."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import exudyn
@@ -28,6 +28,7 @@ class Peaks:
     deflection_ratio: float = 0.0
     compression_ratio: float = 0.0
     axial_force_deviation: float = 0.0
+    deflection_by_link: dict = field(default_factory=dict)  # m, each flexible link's own peak (not folded)
 
     def fold_into(self, run: GrowthRun) -> None:
         run.peak_deflection = max(run.peak_deflection, self.deflection)
@@ -106,6 +107,7 @@ class Recorder:
                 normal = np.array([-chord[1], chord[0]]) / math.hypot(chord[0], chord[1])
                 lateral = float(np.max(np.abs((xy - xy[0]) @ normal)))
                 peaks.deflection = max(peaks.deflection, lateral)
+                peaks.deflection_by_link[name] = max(peaks.deflection_by_link.get(name, 0.0), lateral)
                 peaks.deflection_ratio = max(peaks.deflection_ratio, lateral / link.length)
                 f = forces[name][:, j]
                 peaks.compression_ratio = max(

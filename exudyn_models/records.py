@@ -13,7 +13,7 @@ COMMON = ("status", "wall_time_s", "growth_per_revolution", "growth_uncertainty"
           "peak_deflection_ratio", "peak_compression_ratio")  # fmt: skip
 LINEAR = ("growth_rate_per_s", "multiplier_per_revolution", "verdict", "converged", "spread",
           "axial_force_deviation", "runs")  # fmt: skip
-FULL = ("failed", "verdict", "bounded", "small", "revolutions", "steps_per_revolution")
+FULL = ("failed", "verdict", "bounded", "small", "revolutions", "steps_per_revolution", "peak_deflection_by_link_m")
 #: The key that :func:`compare.sweep.run_sweep` adds (:meth:`~exudyn_models.tasks.SpeedTask.key`).
 KEY = ("case", "model", "speed_rad_s", "elements_per_link", "damping", "mechanism_sha256", "settings_sha256",
        "record_format", "task")  # fmt: skip
@@ -47,6 +47,7 @@ class SpeedRecord:
     small: bool | None = None
     revolutions: int | None = None
     steps_per_revolution: int | None = None
+    peak_deflection_by_link_m: dict = field(default_factory=dict)  # full model: each flexible link's own peak
     elements_per_link: int | None = None
     damping: float | None = None
     mechanism_sha256: str | None = None

@@ -82,6 +82,7 @@ def run_task(task: SpeedTask) -> dict:
             growth_uncertainty=point.growth_uncertainty,
             revolutions=point.revolutions,
             steps_per_revolution=point.steps_per_revolution,
+            peak_deflection_by_link_m=dict(point.peak_deflection_by_link),
             status=point.status,
             wall_time_s=point.wall_time,
         )

@@ -21,7 +21,7 @@ outside its range (the paper's mechanisms deflect by centimetres near the wide r
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
@@ -56,6 +56,8 @@ class ValidityPoint:
     steps_per_revolution: int
     status: str
     wall_time: float
+    # m, each flexible link's own peak deflection from its chord over the measured revolutions
+    peak_deflection_by_link: dict = field(default_factory=dict)
 
     def __post_init__(self):
         if self.failed and (self.bounded is not None or self.small is not None):
@@ -122,4 +124,5 @@ def validity_point(mech: Mechanism, speed: float, settings: RunSettings | None =
         steps_per_revolution=run.steps_per_revolution,
         status=status,
         wall_time=run.wall_time,
+        peak_deflection_by_link=dict(run.peak_deflection_by_link),
     )

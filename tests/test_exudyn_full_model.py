@@ -12,12 +12,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from closed_forms import quasi_static_peak
 
 import exudyn_models.integrator as integrator
 import exudyn_models.solver as solver
 from exudyn_models.builder import Motion, build_fourbar
 from exudyn_models.validity import ValidityPoint, validity_point
-from fem_core.kinematics import kinematics
 from fem_core.mechanism import load_mechanism
 
 STEEL = Path(__file__).parent / "data" / "steel.toml"
@@ -29,31 +29,10 @@ def steel():
 
 
 def quasi_static_peak_deflection(mech, speed: float, nodes: int = 9, samples: int = 16) -> float:
-    """Largest lateral deflection (m) of coupler and rocker from their chords at constant crank
-    speed, quasi-statically: each a simply supported Euler-Bernoulli beam under the d'Alembert
-    load -rhoA a_n(x) w2^2 of its rigid-body normal acceleration a_n(x) = a0 + a1 x (fem_core's
-    kinematics), at the nodes of an 8-element link and the 16 sampled crank angles. Closed form:
-    uniform load q0, w = q0 x (L^3 - 2 L x^2 + x^3) / (24 EI); triangular load qL x / L,
-    w = qL x (7 L^4 - 10 L^2 x^2 + 3 x^4) / (360 EI L)."""
-    phi2 = 2.0 * np.pi * np.arange(samples) / samples
-    kin = kinematics(mech, phi2)
-    peak = 0.0
-    for name in ("coupler", "rocker"):
-        link = getattr(mech, name)
-        length, ei = link.length, link.bending_stiffness
-        x = np.linspace(0.0, length, nodes)[None, :]
-        if name == "coupler":  # a_O23 = -L2 e2 w2^2 (crank at constant speed), plus alpha3 x
-            n3 = np.stack([-np.sin(kin.phi3), np.cos(kin.phi3)], axis=-1)
-            e2 = np.stack([np.cos(phi2), np.sin(phi2)], axis=-1)
-            a0, a1 = -mech.crank.length * np.sum(e2 * n3, axis=-1), kin.g3
-        else:  # pivoted at O41
-            a0, a1 = np.zeros_like(phi2), kin.g4
-        q0 = (-link.mass_per_length * a0 * speed**2)[:, None]
-        ql = (-link.mass_per_length * a1 * length * speed**2)[:, None]
-        w = q0 * x * (length**3 - 2.0 * length * x**2 + x**3) / (24.0 * ei)
-        w = w + ql * x * (7.0 * length**4 - 10.0 * length**2 * x**2 + 3.0 * x**4) / (360.0 * ei * length)
-        peak = max(peak, float(np.abs(w).max()))
-    return peak
+    """Largest lateral deflection (m) of coupler and rocker from their chords, quasi-statically
+    (:func:`closed_forms.quasi_static_chord_deflection`), at the nodes of an 8-element link and
+    the 16 sampled crank angles."""
+    return max(quasi_static_peak(mech, name, speed, nodes, samples) for name in ("coupler", "rocker"))
 
 
 def test_steel_crank_rocker_at_5_rad_s_is_bounded_and_bends_like_quasi_static_beams(steel):
@@ -77,6 +56,10 @@ def test_steel_crank_rocker_at_5_rad_s_is_bounded_and_bends_like_quasi_static_be
     assert reference == pytest.approx(1.1386e-5, rel=1e-3)  # the closed form itself, 11.4 um
     assert point.peak_deflection == pytest.approx(reference, rel=1e-2)
     assert point.peak_deflection_ratio == pytest.approx(reference / steel.coupler.length, rel=1e-2)
+    # each link's own peak over the measured revolutions (the ramp-up left out), same tolerance
+    for name in ("coupler", "rocker"):
+        assert point.peak_deflection_by_link[name] == pytest.approx(quasi_static_peak(steel, name, 5.0), rel=1e-2)
+    assert set(point.peak_deflection_by_link) == {"crank", "coupler", "rocker"}
 
 
 def _stalled_residual(mech, elements_per_link: int = 8):
