@@ -31,6 +31,7 @@ from .elements import (
     ElementMatrices,
     RigidLinkElement,
     Section,
+    ShapeFunctions,
     get_element,
 )
 from .errors import FourbarInputError, IllConditionedError, MechanismError, ResourceLimitError
@@ -123,6 +124,23 @@ class LinkModel:
             for target, part in zip(out, (sf.u, sf.u_x, sf.v, sf.v_x, sf.v_xx), strict=True):
                 target[np.ix_(pts, dofs)] = part
         return tuple(out)
+
+    def element_samples(self, points_per_element: int) -> tuple[np.ndarray, ShapeFunctions]:
+        """Link coordinates x (P,) and the rows (u, u_x, v, v_x, v_xx), each (P, n_dof) over the
+        link DOFs, at ``points_per_element`` evenly spaced points of every element, its ends
+        included. A node shared by two elements appears once for each, so that a quantity that
+        is discontinuous there (the curvature of a C1 element) is seen from both sides."""
+        s = np.linspace(0.0, 1.0, int(points_per_element))
+        le = self._element_length
+        xs, rows = [], [[] for _ in range(5)]
+        for e, dofs in enumerate(self._element_dofs):
+            sf = self.element.shape_functions(s, le)
+            xs.append(e * le + s * le)
+            for target, part in zip(rows, (sf.u, sf.u_x, sf.v, sf.v_x, sf.v_xx), strict=True):
+                full = np.zeros((s.size, self.n_dof))
+                full[:, dofs] = part
+                target.append(full)
+        return np.concatenate(xs), ShapeFunctions(*(np.vstack(r) for r in rows))
 
     def translation(self, x: float) -> np.ndarray:
         """(2, n_dof): the rows giving (u, v) at link coordinate x."""

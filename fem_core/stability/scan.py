@@ -96,12 +96,12 @@ SCAN_BATCH = 512
 
 
 def fixed_step_multipliers(
-    floquet: Floquet, system: PeriodicSystem, speeds, e, step_factor: int, progress=None
+    floquet: Floquet, system: PeriodicSystem, speeds, e, step_factor: int, progress=None, damping: float = 0.0
 ) -> np.ndarray:
     """Multipliers (S, 2n) at ``speeds`` with ``step_factor`` times the first-guess step count of
     each speed (no adaptation: one integration per speed). ``e`` is a scalar or one value per
     speed (the step count follows the largest). ``progress`` is called with the number of speeds
-    done after each batch."""
+    done after each batch. ``damping``: as in :meth:`Floquet.monodromy`."""
     speeds = np.asarray(speeds, dtype=float)
     e = np.broadcast_to(np.asarray(e, dtype=float), speeds.shape)
     first = floquet.steps(system, speeds, float(np.max(np.abs(e)))) if speeds.size else np.zeros(0, dtype=int)
@@ -111,7 +111,7 @@ def fixed_step_multipliers(
         group = np.nonzero(steps == count)[0]
         for start in range(0, group.size, SCAN_BATCH):
             sel = group[start : start + SCAN_BATCH]
-            out[sel] = floquet.multipliers(system, speeds[sel], e[sel], n_steps=int(count))
+            out[sel] = floquet.multipliers(system, speeds[sel], e[sel], n_steps=int(count), damping=damping)
             if progress is not None:
                 progress(sel.size)
     return out

@@ -1,0 +1,644 @@
+"""Forced steady-state response of the linkage to its rigid-body inertia loading, and the bending
+stress it causes (docs/formulation.md section 20; Cleghorn, Fenton & Tabarrok 1981, the paper's
+reference [18]).
+
+The stability analysis keeps the terms of the link Lagrangian that are quadratic in the
+deformation (section 2). The terms linear in it, left out there, force the system: every material
+point of a link moves rigidly with the acceleration w2^2 abar(x, phi2), and the d'Alembert load
+-rhoA w2^2 abar acts on the elastic links. In each link's frame (section 2: reference point O,
+unit vectors e along and n across the link)
+
+    abar . e = abar_ox - w~^2 x,        abar . n = abar_on + g x
+
+with w~, g and abar_ox of section 5 and abar_on the reference point's normal acceleration per
+w2^2: 0 for crank and rocker (fixed pivots), -L2 sin(phi2 - phi3) for the coupler (O23 on a crank
+at constant speed). The load on the link DOFs, per w2^2, is
+
+    Fbar = -( abar_ox int rhoA N_u^T - w~^2 int rhoA x N_u^T + abar_on int rhoA N_v^T + g int rhoA x N_v^T )
+           - sum over pin masses m ( n_u abar.e(x_m) + n_v abar.n(x_m) )
+
+The joint reactions do no work on the admissible motions q_full = T q_r, so the reduced load is
+T^T Fbar and the modal load psi^T Fbar (psi = T Phi, section 7). Written in the crank angle (the
+time form divided by w2^2), eq. (32) at e = 1 gains a right side that does not depend on speed:
+
+    f'' + (1/w2^2) Lambda f + C f' + P f + (1/w2) (D_v f' + D_d f) = g(phi2) = psi^T Fbar      (R1)
+
+(1/w2) (D_v f' + D_d f) is any damping of that form (:class:`ViscousDamping`): beta K damping
+(section 15: D_v = beta damping_c, D_d = beta damping_p) or a modal damping ratio zeta
+(D_v = 2 zeta diag(w_n(phi2)), D_d = 0).
+
+**Periodic solution by harmonic balance.** f = a_0 + sum_{j=1..H} a_j cos(j phi2) + b_j sin(j phi2)
+in (R1), with the coefficient series truncated after 2H harmonics (all that H harmonics of f can
+couple), gives one real linear system per speed:
+
+    [ D + B + (1/w2^2) L + (1/w2) B_d ] x = G
+
+with D, L, B as in section 8 (2 pi periodic) and B_d the damping's B. It is singular exactly at
+the 2 pi critical speeds of section 8: forced resonance. Three speed-independent matrices are
+built once and every speed is one solve (batched).
+
+**The same by the monodromy** (:func:`monodromy_state`): the state y = (f, f') with the
+constant 1 appended, z' = [[A(phi2), b(phi2)], [0, 0]] z, is homogeneous and is integrated over a
+revolution by the sixth-order Magnus step of section 9; its transition matrix is
+[[Phi(2 pi), y_p], [0, 1]] and the periodic solution starts at y0 = (I - Phi(2 pi))^-1 y_p. A
+test checks the one against the other.
+
+**Static correction of the modes left out** (mode acceleration). m modes represent a
+quasi-static deflection under a distributed load well but its curvature poorly (one mode gives
+the uniform load's peak moment 3 % off on a simply supported beam). The modes above m respond
+quasi-statically at any speed where their frequencies are well above the loading harmonics, so
+their part is added in closed form at every crank angle:
+
+    q_r = Phi f + w2^2 (K_r^-1 - Phi Lambda^-1 Phi^T) T^T Fbar
+
+(the modes are K_r-orthogonal, so the bracket is the static flexibility of the modes above m).
+At low speed the response then tends to the exact quasi-static deflection of the discretised
+linkage whatever m.
+
+**Deflection and stress.** In each flexible link, the deflection is the distance from the chord
+through the deformed ends, v(x) - (1 - x/L) v(0) - (x/L) v(L) to first order (what the full Exudyn
+model measures, section 18), and the bending stress is E (h/2) |v_xx| (axial stress, N/A, is not
+included). Both are evaluated at every crank angle of the sweep and at ``POINTS_PER_ELEMENT``
+points of every element (its ends from both sides); the peak over the cycle and the link, where it
+occurs, and for a link with a ``yield_strength`` the ratio of peak stress to it (no yield
+strength: no ratio, nothing is assumed).
+
+**Stability of that solution.** The periodic solution exists wherever the system matrix is
+regular, also inside unstable ranges, where it is unstable: :func:`response_stability` gives the
+Floquet verdict of the same equations at each speed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse
+
+from .assembly import ReducedSystem
+from .errors import FourbarInputError
+from .kinematics import kinematics
+from .modal import ModalModel, modal_model
+from .stability.floquet import Floquet, checked_speeds
+from .stability.harmonic_balance import _real_basis, _toeplitz
+from .stability.magnus import GAUSS3, magnus_alphas, magnus_steps
+from .stability.periodic import PeriodicSystem
+from .stability.results import GENERAL_STABILITY_TOLERANCE, stability_tolerance
+from .threads import single_threaded_blas
+
+#: Harmonics H of the periodic response (the coefficients keep 2H). Case 1, the richest in
+#: harmonics, changes its peaks by less than 1e-3 from 32 to 64 (docs/formulation.md section 20).
+DEFAULT_HARMONICS = 32
+#: Evaluation points per element (ends included) for the peaks along a link.
+POINTS_PER_ELEMENT = 9
+#: Numbers (float64) per batch of the per-speed arrays: 8e6 (64 MB).
+_BATCH_NUMBERS = 8e6
+
+
+# ------------------------------------------------------------------------------ the load
+def reference_normal_acceleration(system: ReducedSystem, phi2) -> dict:
+    """abar_on per link, (N,) each: the normal acceleration (per w2^2) of each link's reference
+    point in its own frame; 0 for crank and rocker, -L2 sin(phi2 - phi3) for the coupler."""
+    phi2 = np.atleast_1d(np.asarray(phi2, dtype=float))
+    kin = kinematics(system.mechanism, phi2)
+    zeros = np.zeros(phi2.size)
+    return {"crank": zeros, "coupler": -system.mechanism.crank.length * np.sin(phi2 - kin.phi3), "rocker": zeros}
+
+
+def _load_integrals(lm) -> tuple[np.ndarray, ...]:
+    """int rhoA N_u^T, int rhoA x N_u^T, int rhoA N_v^T, int rhoA x N_v^T over a link (Gauss
+    points of each element: exact, the integrands have at most the mass matrix's degree)."""
+    gauss_s, gauss_w = np.polynomial.legendre.leggauss(lm.element.quadrature_points)
+    le = lm.length / lm.n_elements
+    x = np.concatenate([e * le + 0.5 * (gauss_s + 1.0) * le for e in range(lm.n_elements)])
+    weight = np.tile(0.5 * gauss_w * le, lm.n_elements) * lm.link.mass_per_length
+    u, _, v, _, _ = lm.shape_functions(x)
+    return weight @ u, (weight * x) @ u, weight @ v, (weight * x) @ v
+
+
+def inertia_load(system: ReducedSystem, phi2, motion=None) -> np.ndarray:
+    """The d'Alembert load of the rigid-body motion on the link DOFs, per w2^2: Fbar (N, n_full)
+    (module docstring). ``motion``: a :class:`~fem_core.modal.LinkMotion` at ``phi2`` to reuse."""
+    from .modal import link_motion
+
+    phi2 = np.atleast_1d(np.asarray(phi2, dtype=float))
+    motion = motion or link_motion(system, phi2)
+    normal = reference_normal_acceleration(system, phi2)
+    load = np.zeros((phi2.size, system.n_full))
+    for lm in system.links:
+        name = lm.name
+        rate2, g = motion.rate[name] ** 2, motion.acceleration[name]
+        axial, across = motion.axial_acceleration[name], normal[name]
+        fu0, fu1, fv0, fv1 = _load_integrals(lm)
+        part = -(np.outer(axial, fu0) - np.outer(rate2, fu1) + np.outer(across, fv0) + np.outer(g, fv1))
+        for pm in lm.point_masses:
+            n_u, n_v = lm.translation(pm.x)
+            part -= pm.mass * (np.outer(axial - rate2 * pm.x, n_u) + np.outer(across + g * pm.x, n_v))
+        load[:, system.link_slices[name]] = part
+    return load
+
+
+# ------------------------------------------------------------------------------ damping
+@dataclass(frozen=True)
+class ViscousDamping:
+    """A damping term of (R1) that scales with 1/w2: (1/w2) (velocity(phi2) f' + displacement(phi2) f),
+    both sampled (N, m, m) at the modal model's angles. ``beta``: the stiffness-proportional
+    beta (s) it stands for, where it is one (0 otherwise); ``label`` says what it is."""
+
+    velocity: np.ndarray
+    displacement: np.ndarray
+    label: str
+    beta: float = 0.0
+
+    @classmethod
+    def stiffness_proportional(cls, modal: ModalModel, beta: float) -> ViscousDamping:
+        """D = beta K on the link DOFs (docs/formulation.md section 15)."""
+        beta = float(beta)
+        if not (np.isfinite(beta) and beta >= 0.0):
+            raise FourbarInputError(f"damping = {beta!r}: must be zero or positive (s)")
+        return cls(beta * modal.damping_c, beta * modal.damping_p, f"beta K, beta = {beta:g} s", beta)
+
+    @classmethod
+    def modal_ratio(cls, modal: ModalModel, ratio) -> ViscousDamping:
+        """A damping ratio per retained mode (a scalar or one per mode): 2 zeta_j w_n,j(phi2) / w2 on
+        f_j' in (R1), w_n,j(phi2) the frozen-configuration frequency."""
+        ratio = np.broadcast_to(np.asarray(ratio, dtype=float), (modal.n_modes,))
+        if not np.all(np.isfinite(ratio) & (ratio >= 0.0)):
+            raise FourbarInputError(f"damping ratio = {ratio.tolist()!r}: must be zero or positive")
+        omega = np.sqrt(np.maximum(np.diagonal(modal.lam, axis1=1, axis2=2), 0.0))
+        velocity = np.zeros_like(modal.lam)
+        idx = np.arange(modal.n_modes)
+        velocity[:, idx, idx] = 2.0 * ratio * omega
+        return cls(velocity, np.zeros_like(velocity), f"modal damping ratio {ratio.tolist()}")
+
+
+# ------------------------------------------------------------------------------ the model
+@dataclass(frozen=True)
+class LinkSampling:
+    """Where a flexible link's peaks are looked for: link coordinates ``x`` (P,), and the rows
+    over its DOFs giving the deflection from the chord and the curvature there, (P, n_link)."""
+
+    name: str
+    slice: slice
+    length: float
+    x: np.ndarray
+    deflection_rows: np.ndarray
+    curvature_rows: np.ndarray
+    stress_factor: float  # E h / 2 (Pa m): stress = stress_factor |curvature|
+    yield_strength: float | None
+
+
+@dataclass
+class ResponseModel:
+    """Everything speed-independent of the forced response (:func:`response_model`).
+
+    Attributes
+    ----------
+    modal : the ModalModel (eq. 32)
+    periodic : its PeriodicSystem with the coefficient series kept to 2 ``harmonics``
+    forcing : (N, m) the modal load g(phi2) of (R1), per w2^2 ... divided out: dimensionless
+        in the crank-angle form
+    psi : (N, n_full, m) the modes over the link DOFs
+    residual : (N, n_full) the static correction per w2^2 (zero without it)
+    links : the flexible links' sampling
+    harmonics : H
+    """
+
+    modal: ModalModel
+    periodic: PeriodicSystem
+    forcing: np.ndarray
+    psi: np.ndarray
+    residual: np.ndarray
+    links: tuple[LinkSampling, ...]
+    harmonics: int
+    static_correction: bool
+    points_per_element: int
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def n_modes(self) -> int:
+        return self.modal.n_modes
+
+    @property
+    def phi2(self) -> np.ndarray:
+        return self.modal.phi2
+
+
+def _link_sampling(system: ReducedSystem, points_per_element: int, sample_points=None) -> tuple[LinkSampling, ...]:
+    """The flexible links' evaluation points: ``points_per_element`` per element (ends from both
+    sides), or for a link named in ``sample_points`` exactly those link coordinates (m)."""
+    out = []
+    for lm in system.links:
+        if lm.link.rigid:
+            continue
+        if sample_points and lm.name in sample_points:
+            x = np.asarray(sample_points[lm.name], dtype=float)
+            if x.ndim != 1 or not x.size or np.any((x < 0.0) | (x > lm.length)):
+                raise FourbarInputError(f"sample_points[{lm.name!r}]: link coordinates between 0 and {lm.length} m")
+            _, _, v, _, v_xx = lm.shape_functions(x)
+        else:
+            x, sf = lm.element_samples(points_per_element)
+            v, v_xx = sf.v, sf.v_xx
+        v0, vl = lm.translation(0.0)[1], lm.translation(lm.length)[1]
+        s = (x / lm.length)[:, None]
+        link = lm.link
+        out.append(
+            LinkSampling(
+                name=lm.name,
+                slice=system.link_slices[lm.name],
+                length=lm.length,
+                x=x,
+                deflection_rows=v - (1.0 - s) * v0[None, :] - s * vl[None, :],
+                curvature_rows=v_xx,
+                stress_factor=0.5 * link.youngs_modulus * link.thickness,
+                yield_strength=link.yield_strength,
+            )
+        )
+    return tuple(out)
+
+
+def _static_residual(system: ReducedSystem, modal: ModalModel, load: np.ndarray) -> np.ndarray:
+    """T (K_r^-1 - X Lambda^-1 X^T) T^T Fbar at every angle (N, n_full), per w2^2."""
+    phi2 = modal.phi2
+    modes = modal.sweep.modes[:, :, : modal.n_modes]
+    lam = np.diagonal(modal.lam, axis1=1, axis2=2)
+    out = np.zeros((phi2.size, system.n_full))
+    chunk = max(1, int(4e6 // max(system.n**2, 1)))
+    for start in range(0, phi2.size, chunk):
+        sel = slice(start, min(start + chunk, phi2.size))
+        (s_map,) = system.dependent_map(phi2[sel], 0)
+        f_r = load[sel][:, system.independent] + np.einsum("kdi,kd->ki", s_map, load[sel][:, system.dependent])
+        static = np.linalg.solve(system.stiffness(phi2[sel]), f_r[..., None])[..., 0]
+        x = modes[sel]
+        retained = np.einsum("kim,km->ki", x, np.einsum("kim,ki->km", x, f_r) / lam[sel])
+        q_r = static - retained
+        out[sel, system.independent] = q_r
+        out[sel, system.dependent] = np.einsum("kdi,ki->kd", s_map, q_r)
+    return out
+
+
+@single_threaded_blas
+def response_model(
+    system: ReducedSystem,
+    n_modes: int = 2,
+    harmonics: int = DEFAULT_HARMONICS,
+    n_fft: int = 1024,
+    derivative: str = "five-point",
+    axial_force_scale: float = 1.0,
+    static_correction: bool = True,
+    modal: ModalModel | None = None,
+    points_per_element: int = POINTS_PER_ELEMENT,
+    sample_points: dict | None = None,
+) -> ResponseModel:
+    """The speed-independent parts of the forced response of ``system`` with ``n_modes`` modal
+    coordinates (the modal model of the stability analysis, :func:`fem_core.modal.modal_model`,
+    or ``modal``) and ``harmonics`` harmonics H in the periodic response (module docstring).
+
+    Parameters
+    ----------
+    static_correction : add the quasi-static part of the modes above ``n_modes``
+    points_per_element : evaluation points per element for the peaks (ends included)
+    sample_points : {link name: link coordinates (m)} to look for that link's peaks at exactly
+        those points instead (to measure where another model measures, e.g. Exudyn's nodes)
+    """
+    if isinstance(harmonics, bool) or not isinstance(harmonics, (int, np.integer)) or harmonics < 1:
+        raise FourbarInputError(f"harmonics = {harmonics!r}: must be a whole number of at least 1")
+    modal = modal or modal_model(system, n_modes, n_fft, derivative, axial_force_scale)
+    n_samples = modal.phi2.size
+    if 2 * harmonics > n_samples // 2:
+        raise FourbarInputError(
+            f"harmonics = {harmonics}: the coefficients need 2H = {2 * harmonics} harmonics, more than the "
+            f"{n_samples // 2} that {n_samples} crank angles resolve (raise nfft or lower harmonics)"
+        )
+    phi2 = modal.phi2
+    load = inertia_load(system, phi2)
+    psi = system.full_vectors(modal.sweep.modes[:, :, : modal.n_modes], phi2)
+    forcing = np.einsum("kim,ki->km", psi, load)
+    residual = _static_residual(system, modal, load) if static_correction else np.zeros_like(load)
+    periodic = PeriodicSystem(modal.lam, modal.c, modal.p, 2 * int(harmonics), modal.damping_c, modal.damping_p)
+    return ResponseModel(
+        modal=modal,
+        periodic=periodic,
+        forcing=forcing,
+        psi=psi,
+        residual=residual,
+        links=_link_sampling(system, points_per_element, sample_points),
+        harmonics=int(harmonics),
+        static_correction=bool(static_correction),
+        points_per_element=int(points_per_element),
+    )
+
+
+# ------------------------------------------------------------------------------ harmonic balance
+def _series(samples: np.ndarray, h: int) -> np.ndarray:
+    """Complex Fourier coefficients m = -h..h (index m + h) of samples at 2 pi k / N along axis 0
+    (h below the Nyquist order)."""
+    spec = np.fft.fft(samples, axis=0) / samples.shape[0]
+    return spec[np.mod(np.arange(-h, h + 1), samples.shape[0])]
+
+
+def _balance_matrices(model: ResponseModel, damping: ViscousDamping | None):
+    """Real-basis matrices of the 2 pi periodic harmonic balance of (R1): (A0, L, B_d or None,
+    the forcing G, Q^-1 to go back to complex harmonics, j)."""
+    key = ("balance", None if damping is None else id(damping))
+    if key in model._cache:
+        return model._cache[key]
+    h = model.harmonics
+    j = np.arange(-h, h + 1, dtype=float)
+    n = model.n_modes
+    q_small, q_small_inv = _real_basis(j, 1)
+    size = j.size
+    # Q = Q_1 (x) I_n with two entries per column: the change of basis costs O(size^2 n^2) as
+    # sparse products (a dense triple product would cost size^3 n^2)
+    left, right = scipy.sparse.csr_matrix(q_small_inv), scipy.sparse.csr_matrix(q_small.T)
+
+    def to_real(m):
+        blocks = (left @ m.reshape(size, -1)).reshape(size, n, size, n)
+        moved = (right @ blocks.transpose(2, 0, 1, 3).reshape(size, -1)).reshape(size, size, n, n)
+        return moved.transpose(1, 2, 0, 3).real.reshape(size * n, size * n)
+
+    jj = np.kron(j, np.ones(n))
+    coef = {k: model.periodic.coefficients(k, 2 * h) for k in ("lam", "c", "p")}
+    a0 = to_real(np.kron(np.diag(-(j**2)), np.eye(n)) + _toeplitz(coef["p"], j) + _toeplitz(coef["c"], j) * (1j * jj))
+    ell = to_real(_toeplitz(coef["lam"], j))
+    b_d = None
+    if damping is not None:
+        velocity, displacement = (_series(a, 2 * h) for a in (damping.velocity, damping.displacement))
+        b_d = to_real(_toeplitz(displacement, j) + _toeplitz(velocity, j) * (1j * jj))
+    g = _series(model.forcing, h)  # (2h + 1, m)
+    forcing = (q_small_inv @ g).real.reshape(-1)  # (a_0, a_1, b_1, ...) per mode, slot-major
+    out = (a0, ell, b_d, forcing, q_small)
+    if damping is None:
+        model._cache[key] = out
+    return out
+
+
+def _real_to_samples(x: np.ndarray, n_samples: int) -> np.ndarray:
+    """(S, 2H + 1, m) real coefficients (a_0, a_1, b_1, ...) to f at 2 pi k / n_samples: (S, N, m)."""
+    h = (x.shape[1] - 1) // 2
+    spec = np.zeros((x.shape[0], n_samples // 2 + 1, x.shape[2]), dtype=complex)
+    spec[:, 0] = x[:, 0] * n_samples
+    spec[:, 1 : h + 1] = 0.5 * n_samples * (x[:, 1::2] - 1j * x[:, 2::2])
+    return np.fft.irfft(spec, n=n_samples, axis=1)
+
+
+@dataclass(frozen=True)
+class LinkPeaks:
+    """Peaks of one flexible link over the cycle, per speed (each (S,)).
+
+    deflection : m, largest distance from the chord through the deformed ends
+    deflection_x, deflection_phi2 : where and when (m from the link's reference end; rad)
+    stress : Pa, largest bending stress E (h/2) |v_xx|
+    stress_x, stress_phi2 : where and when
+    yield_strength : Pa, from the link's description; None: no ratio
+    """
+
+    link: str
+    length: float
+    deflection: np.ndarray
+    deflection_x: np.ndarray
+    deflection_phi2: np.ndarray
+    stress: np.ndarray
+    stress_x: np.ndarray
+    stress_phi2: np.ndarray
+    yield_strength: float | None
+
+    @property
+    def deflection_ratio(self) -> np.ndarray:
+        """Peak deflection over the link's length."""
+        return self.deflection / self.length
+
+    @property
+    def stress_ratio(self) -> np.ndarray | None:
+        """Peak bending stress over the yield strength; None where the link has none."""
+        return None if self.yield_strength is None else self.stress / self.yield_strength
+
+
+@dataclass
+class ForcedResponse:
+    """The periodic forced response at ``speeds`` (rad/s): per flexible link its peaks
+    (:class:`LinkPeaks`), the real harmonic coefficients of the modal coordinates
+    ``coefficients`` (S, 2H + 1, m: a_0, a_1, b_1, ...), and ``truncation`` (S,): the share of the
+    top quarter of the harmonics in the modal response (RMS), an estimate of the harmonic balance's
+    truncation error."""
+
+    speeds: np.ndarray
+    links: dict
+    coefficients: np.ndarray
+    truncation: np.ndarray
+    damping: str
+    settings: dict
+
+
+@single_threaded_blas
+def forced_response(model: ResponseModel, speeds, damping: ViscousDamping | None = None) -> ForcedResponse:
+    """The periodic solution of (R1) at each speed (rad/s) by harmonic balance, and each flexible
+    link's peak deflection and bending stress over the cycle (module docstring). At a 2 pi critical
+    speed the system is singular (forced resonance) and the peaks are infinite."""
+    speeds = checked_speeds(speeds)
+    if damping is not None and damping.velocity.shape != model.modal.lam.shape:
+        raise FourbarInputError(
+            f"damping: matrices of shape {damping.velocity.shape}, the model's are {model.modal.lam.shape}"
+        )
+    a0, ell, b_d, forcing, _ = _balance_matrices(model, damping)
+    size, n, h = a0.shape[0], model.n_modes, model.harmonics
+    coefficients = np.empty((speeds.size, 2 * h + 1, n))
+    per = max(1, int(_BATCH_NUMBERS // (size * size)))
+    for start in range(0, speeds.size, per):
+        w = speeds[start : start + per]
+        system = np.multiply(ell[None], (1.0 / w**2)[:, None, None])  # one (S, size, size) array, in place
+        system += a0[None]
+        if b_d is not None:
+            system += b_d[None] / w[:, None, None]
+        with np.errstate(all="ignore"):
+            try:
+                x = np.linalg.solve(system, np.broadcast_to(forcing, (w.size, size))[..., None])[..., 0]
+            except np.linalg.LinAlgError:  # exactly singular: a 2 pi critical speed hit exactly
+                x = np.stack([_solve_or_inf(s, forcing) for s in system])
+        coefficients[start : start + w.size] = x.reshape(w.size, 2 * h + 1, n)
+    top = 2 * int(np.ceil(0.75 * h)) + 1
+    total = np.sqrt(np.sum(coefficients**2, axis=(1, 2)))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        truncation = np.sqrt(np.sum(coefficients[:, top:] ** 2, axis=(1, 2))) / total
+    links = _link_peaks(model, speeds, coefficients)
+    settings = {
+        "modes": n,
+        "harmonics": h,
+        "coef_harmonics": 2 * h,
+        "nfft": int(model.phi2.size),
+        "static_correction": model.static_correction,
+        "points_per_element": model.points_per_element,
+    }
+    return ForcedResponse(
+        speeds=speeds,
+        links=links,
+        coefficients=coefficients,
+        truncation=truncation,
+        damping="none" if damping is None else damping.label,
+        settings=settings,
+    )
+
+
+def _solve_or_inf(matrix, rhs):
+    try:
+        return np.linalg.solve(matrix, rhs)
+    except np.linalg.LinAlgError:
+        return np.full(rhs.shape, np.inf)
+
+
+#: The peaks are searched on every ``COARSE_STRIDE``-th crank angle of the sweep, then on every
+#: angle within one stride of the best: a component of harmonic j loses at most
+#: 1 - cos(pi j stride / N) of its amplitude on the coarse grid (0.75 % for j = 10 at 256 of 1024
+#: angles), the refinement takes the peak from there to the sweep's own resolution.
+COARSE_STRIDE = 4
+
+
+def _link_peaks(model: ResponseModel, speeds, coefficients) -> dict:
+    """Each flexible link's peaks (:class:`LinkPeaks`) over the sweep's angles and its sampling
+    points, searched coarse to fine in the crank angle (:data:`COARSE_STRIDE`)."""
+    phi2 = model.phi2
+    n_samples = phi2.size
+    stride = max(1, min(COARSE_STRIDE, n_samples // 64))
+    coarse = np.arange(0, n_samples, stride)
+    window = np.arange(-stride + 1, stride)
+    # per link and quantity: the rows over the modal coordinates (N, m, P) and of the static
+    # correction (N, P), so that a value is f(phi2_k) @ rows[k] + w2^2 residual[k]
+    rows = {}
+    for ls in model.links:
+        psi, r = model.psi[:, ls.slice, :], model.residual[:, ls.slice]
+        rows[ls.name] = [
+            (np.einsum("pi,kim->kmp", mat, psi), r @ mat.T) for mat in (ls.deflection_rows, ls.curvature_rows)
+        ]
+    results = {ls.name: [[] for _ in range(6)] for ls in model.links}
+    p_max = max((ls.x.size for ls in model.links), default=1)
+    per = max(1, int(_BATCH_NUMBERS // (coarse.size * (p_max + model.n_modes))))
+    for start in range(0, speeds.size, per):
+        w = speeds[start : start + per]
+        w2 = (w**2)[:, None, None]
+        f = _real_to_samples(coefficients[start : start + w.size], n_samples)  # (S, N, m)
+        for ls in model.links:
+            for q, (modal_rows, residual_rows) in enumerate(rows[ls.name]):
+                values = np.swapaxes(np.swapaxes(f[:, coarse], 0, 1) @ modal_rows[coarse], 0, 1)  # (S, Nc, P)
+                values += w2 * residual_rows[coarse][None]
+                best = np.argmax(np.abs(values).reshape(w.size, -1), axis=1)
+                k_coarse = coarse[best // ls.x.size]
+                k = np.mod(k_coarse[:, None] + window[None, :], n_samples)  # (S, W) angles around it
+                f_w = np.take_along_axis(f, k[..., None], axis=1)  # (S, W, m)
+                fine = np.einsum("swm,swmp->swp", f_w, modal_rows[k]) + w2 * residual_rows[k]
+                flat = np.abs(fine).reshape(w.size, -1)
+                idx = np.argmax(flat, axis=1)
+                kk, pp = np.unravel_index(idx, fine.shape[1:])
+                peak = flat[np.arange(w.size), idx] * (1.0 if q == 0 else ls.stress_factor)
+                for i, a in enumerate((peak, ls.x[pp], phi2[k[np.arange(w.size), kk]])):
+                    results[ls.name][3 * q + i].append(a)
+    out = {}
+    for ls in model.links:
+        d, dx, dphi, s, sx, sphi = (np.concatenate(a) for a in results[ls.name])
+        out[ls.name] = LinkPeaks(ls.name, ls.length, d, dx, dphi, s, sx, sphi, ls.yield_strength)
+    return out
+
+
+# ------------------------------------------------------------------------------ the monodromy route
+def _evaluate_series(samples: np.ndarray, h: int, phi: np.ndarray) -> np.ndarray:
+    """The trigonometric interpolant of ``samples`` (N, ...) truncated after h harmonics, at phi."""
+    coef = _series(samples, h)
+    basis = np.exp(1j * np.outer(phi, np.arange(-h, h + 1)))
+    return np.tensordot(basis, coef, axes=(1, 0)).real
+
+
+@single_threaded_blas
+def monodromy_state(model: ResponseModel, speed: float, n_steps: int = 2048, damping: ViscousDamping | None = None):
+    """The periodic solution's modal state (f, f') at phi2 = 0 (2m,) by the monodromy of the
+    augmented system (module docstring), ``n_steps`` sixth-order Magnus steps per revolution,
+    with the same truncated series as :func:`forced_response`; and the Floquet multipliers of
+    the homogeneous part (2m,)."""
+    (speed,) = checked_speeds([speed])
+    n, h = model.n_modes, model.harmonics
+    step = 2.0 * np.pi / n_steps
+    starts = np.arange(n_steps) * step
+    phi = np.concatenate([starts + c * step for c in GAUSS3])
+    lam, c, p = model.periodic.evaluate(phi)
+    stiffness, velocity = lam / speed**2 + p, c
+    if damping is not None:
+        velocity = velocity + _evaluate_series(damping.velocity, 2 * h, phi) / speed
+        stiffness = stiffness + _evaluate_series(damping.displacement, 2 * h, phi) / speed
+    g = _evaluate_series(model.forcing, h, phi)
+    size = 2 * n + 1
+    gen = np.zeros((phi.size, size, size))
+    gen[:, :n, n : 2 * n] = np.eye(n)
+    gen[:, n : 2 * n, :n] = -stiffness
+    gen[:, n : 2 * n, n : 2 * n] = -velocity
+    gen[:, n : 2 * n, 2 * n] = g
+    g1, g2, g3 = gen[:n_steps], gen[n_steps : 2 * n_steps], gen[2 * n_steps :]
+    steps = magnus_steps(*magnus_alphas(g1, g2, g3, step))
+    total = np.eye(size)
+    for e in steps:
+        total = e @ total
+    phi_t, y_p = total[: 2 * n, : 2 * n], total[: 2 * n, 2 * n]
+    state = np.linalg.solve(np.eye(2 * n) - phi_t, y_p)
+    return state, np.linalg.eigvals(phi_t)
+
+
+def harmonic_state(response: ForcedResponse, index: int = 0) -> np.ndarray:
+    """(f, f') at phi2 = 0 of the harmonic-balance solution at speed ``index``: (2m,)."""
+    x = response.coefficients[index]
+    j = np.arange(1, (x.shape[0] - 1) // 2 + 1)
+    f0 = x[0] + np.sum(x[1::2], axis=0)
+    df0 = np.sum(j[:, None] * x[2::2], axis=0)
+    return np.concatenate([f0, df0])
+
+
+# ------------------------------------------------------------------------------ stability of the solution
+@dataclass
+class ResponseStability:
+    """Floquet verdict on the periodic solution at each speed: ``max_multiplier`` (S,) (NaN where
+    not judged), ``verdicts`` ("stable", "unstable" or "not judged"), and ``reason`` for speeds
+    not judged (below the lowest speed Floquet resolves for this system)."""
+
+    speeds: np.ndarray
+    max_multiplier: np.ndarray
+    verdicts: tuple
+    tolerance: float
+    reason: str = ""
+
+    @property
+    def unstable(self) -> np.ndarray:
+        return np.array([v == "unstable" for v in self.verdicts])
+
+
+def response_stability(model: ResponseModel, speeds, damping: ViscousDamping | None = None) -> ResponseStability:
+    """The Floquet multipliers of the homogeneous part of (R1) (the same truncated series and
+    damping) at each speed, one integration per speed with the first-guess step count of
+    :meth:`Floquet.steps` as in the Floquet scan (docs/formulation.md section 12: the symplectic
+    step keeps stable multipliers on the unit circle, so away from a boundary the verdict does
+    not depend on the step). Speeds outside [:meth:`Floquet.min_speed`, :meth:`Floquet.max_speed`]
+    are not judged, as everywhere in the project."""
+    from .stability.scan import fixed_step_multipliers
+
+    speeds = checked_speeds(speeds)
+    periodic = model.periodic
+    beta = 0.0
+    if damping is not None:
+        periodic = PeriodicSystem(
+            periodic.lam, periodic.c, periodic.p, periodic.n_harmonics, damping.velocity, damping.displacement
+        )
+        beta = 1.0  # the damping matrices carry their own scale
+    floquet = Floquet()
+    floor, top = floquet.min_speed(periodic), floquet.max_speed(periodic)
+    judged = (speeds >= floor) & (speeds <= top)
+    mult = np.full(speeds.size, np.nan)
+    tolerance = stability_tolerance(periodic) if beta == 0.0 else GENERAL_STABILITY_TOLERANCE
+    if np.any(judged):
+        mu = fixed_step_multipliers(floquet, periodic, speeds[judged], 1.0, 1, damping=beta)
+        mult[judged] = np.max(np.abs(mu), axis=-1)
+    verdicts = tuple(
+        "not judged" if not ok else ("unstable" if m > 1.0 + tolerance else "stable")
+        for ok, m in zip(judged, mult, strict=True)
+    )
+    reason = ""
+    if not np.all(judged):
+        reason = (
+            f"Floquet resolves this system with {model.n_modes} modes from {floor:.4g} to {top:.4g} rad/s; "
+            "outside, the periodic solution's stability is not judged"
+        )
+    return ResponseStability(speeds, mult, verdicts, float(tolerance), reason)
