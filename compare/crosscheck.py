@@ -254,3 +254,83 @@ def compare_growth(sel: SelectedSpeed, record: SpeedRecord, reference: float, pa
 
 def _float(value) -> float:
     return float("nan") if value is None else float(value)
+
+
+# ------------------------------------------------------------------------------ forced response
+#: Samples per revolution of the full model's deflection in the forced-response cross-check. Near
+#: a forced resonance the response carries high harmonics (case 1 at 12.5-20 rad/s: orders 7 to 17
+#: of the crank speed): 64 samples lose up to 12 % of such a peak (measured, 20 rad/s), the
+#: validity map's 16 a third; 512 lose at most 1 - cos(pi 17 / 512) = 0.5 %.
+FORCED_SAMPLES = 512
+
+
+def forced_settings(damping: float = 0.0, elements_per_link: int = 8, **changes) -> RunSettings:
+    """The full model's settings for the forced-response cross-check: the validity map's
+    (:meth:`RunSettings.full_model`) with :data:`FORCED_SAMPLES` samples per revolution."""
+    return RunSettings.full_model(
+        samples=FORCED_SAMPLES, damping=damping, elements_per_link=elements_per_link, **changes
+    )
+
+
+def exudyn_nodes(mech: Mechanism, elements_per_link: int = 8) -> dict:
+    """Link coordinates (m) of the full model's nodes on each flexible link, where it measures the
+    deflection: fem_core's peaks taken there measure the same thing."""
+    return {
+        name: np.linspace(0.0, link.length, elements_per_link + 1)
+        for name, link in zip(("crank", "coupler", "rocker"), mech.links, strict=True)
+        if not link.rigid
+    }
+
+
+@dataclass(frozen=True)
+class ForcedComparison:
+    """One link at one speed: fem_core's peak deflection from the chord (over its own fine
+    sampling, and at the full model's nodes) and the full Exudyn model's over its measured
+    revolutions, m."""
+
+    speed: float
+    link: str
+    length: float
+    fem_core: float
+    fem_core_at_nodes: float
+    exudyn: float
+    status: str
+    bounded: bool | None
+
+    @property
+    def difference(self) -> float:
+        """Exudyn over fem_core at the same points, minus 1 (NaN where the run failed)."""
+        return self.exudyn / self.fem_core_at_nodes - 1.0 if self.status == "ok" else float("nan")
+
+    @property
+    def deflection_ratio(self) -> float:
+        """Exudyn's peak over the link's length."""
+        return self.exudyn / self.length
+
+    def as_dict(self) -> dict:
+        out = asdict(self)
+        out.update(difference=self.difference, deflection_ratio=self.deflection_ratio)
+        return out
+
+
+def forced_comparison(response, at_nodes, records) -> list[ForcedComparison]:
+    """Rows of the forced-response cross-check: fem_core's :class:`~fem_core.response.ForcedResponse`
+    (``response``, and ``at_nodes`` measured at :func:`exudyn_nodes`) against the full model's
+    records (:class:`~exudyn_models.records.SpeedRecord`, one per speed, in the same order)."""
+    rows = []
+    for i, (w, rec) in enumerate(zip(response.speeds, records, strict=True)):
+        for name, peaks in response.links.items():
+            exudyn = (rec.peak_deflection_by_link_m or {}).get(name)
+            rows.append(
+                ForcedComparison(
+                    speed=float(w),
+                    link=name,
+                    length=peaks.length,
+                    fem_core=float(peaks.deflection[i]),
+                    fem_core_at_nodes=float(at_nodes.links[name].deflection[i]),
+                    exudyn=_float(exudyn),
+                    status=str(rec.status),
+                    bounded=rec.bounded,
+                )
+            )
+    return rows

@@ -188,3 +188,56 @@ def growth_and_validity(data: dict, path: Path, title: str) -> Path:
     bx.legend(fontsize=7, loc="lower right")
     bx.set_xlim(lo, hi)
     return _save(fig, path)
+
+
+def _unstable_spans(speeds: np.ndarray, flags: np.ndarray):
+    """(lo, hi) of each run of flagged speeds, each reaching half-way to its unflagged neighbours."""
+    edges = np.concatenate([[speeds[0]], 0.5 * (speeds[1:] + speeds[:-1]), [speeds[-1]]])
+    spans, start = [], None
+    for i, flag in enumerate(list(flags) + [False]):
+        if flag and start is None:
+            start = i
+        elif not flag and start is not None:
+            spans.append((edges[start], edges[i]))
+            start = None
+    return spans
+
+
+def forced_response(response, stability, path: Path, title: str, units: str = "rad/s") -> Path:
+    """Peak deflection from the chord and peak bending stress of each flexible link against crank
+    speed (:class:`fem_core.response.ForcedResponse`), log scale; where the Floquet verdict of the
+    periodic solution at the sampled speeds is unstable, shaded (grey: not judged); the links'
+    1 % of length and yield strengths as dotted lines."""
+    scale = 60.0 / (2.0 * np.pi) if units == "rpm" else 1.0
+    speeds = response.speeds * scale
+    fig, (ax, bx) = plt.subplots(2, 1, figsize=(7.0, 6.4), sharex=True)
+    colors = {"crank": "#1f77b4", "coupler": "#d62728", "rocker": "#2ca02c"}
+    unstable = stability.unstable
+    unjudged = np.array([v == "not judged" for v in stability.verdicts])
+    for a in (ax, bx):
+        if speeds.size > 1:
+            for lo, hi in _unstable_spans(speeds, unstable):
+                a.axvspan(lo, hi, color="#f4b6b6", alpha=0.6, lw=0)
+            for lo, hi in _unstable_spans(speeds, unjudged):
+                a.axvspan(lo, hi, color="0.85", alpha=0.6, lw=0)
+    for name, pk in response.links.items():
+        color = colors.get(name, "k")
+        ax.semilogy(speeds, 1e3 * pk.deflection, "-", color=color, lw=1.3, label=name)
+        ax.axhline(10.0 * pk.length, color=color, lw=0.8, ls=":")
+        bx.semilogy(speeds, 1e-6 * pk.stress, "-", color=color, lw=1.3, label=name)
+        if pk.yield_strength is not None:
+            bx.axhline(1e-6 * pk.yield_strength, color=color, lw=0.8, ls=":")
+    ax.fill_between([], [], [], color="#f4b6b6", label="periodic solution unstable (Floquet at these speeds)")
+    if unjudged.any():
+        ax.fill_between([], [], [], color="0.85", label="stability not judged")
+    ax.plot([], [], ":", color="0.4", label="1 % of link length")
+    bx.plot([], [], ":", color="0.4", label="yield strength")
+    ax.set_ylabel("peak deflection from chord (mm)")
+    bx.set_ylabel("peak bending stress (MPa)")
+    bx.set_xlabel(f"crank speed w2 ({units})")
+    for a in (ax, bx):
+        a.grid(alpha=0.3, which="both")
+        a.legend(fontsize=7, loc="upper left")
+    bx.set_xlim(speeds[0], speeds[-1]) if speeds.size > 1 else None
+    ax.set_title(f"{title} ({response.settings['modes']} modes, damping: {response.damping})", fontsize=10)
+    return _save(fig, path)

@@ -5,8 +5,8 @@ path of a TOML file. Bad input ends with one line ``fourbar <command>: error: ..
 exit status 2, never a traceback; Ctrl-C with one line and status 130, keeping every result
 already written. SI units inside; Hz, rpm and degrees only here at the edge.
 
-The commands are grouped in modules (:mod:`.frequencies`, :mod:`.stability`, :mod:`.exudyn`,
-:mod:`.harness`), each with a ``register(subparsers)``; :data:`COMMAND_MODULES` is their order.
+The commands are grouped in modules (:mod:`.frequencies`, :mod:`.stability`, :mod:`.response`,
+:mod:`.exudyn`, :mod:`.harness`), each with a ``register(subparsers)``; :data:`COMMAND_MODULES` is their order.
 """
 
 from __future__ import annotations
@@ -17,10 +17,10 @@ from importlib.metadata import PackageNotFoundError, version
 
 from fem_core.errors import FourbarInputError
 
-from . import exudyn, frequencies, harness, stability
+from . import exudyn, frequencies, harness, response, stability
 from .args import Formatter, Parser, given_options, join_negative_values
 
-COMMAND_MODULES = (frequencies, stability, exudyn, harness)
+COMMAND_MODULES = (frequencies, stability, response, exudyn, harness)
 
 DESCRIPTION = """\
 Where does a high-speed flexible four-bar linkage become dynamically unstable? The finite-element

@@ -48,9 +48,10 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_validity)
 
 
-def exudyn_sweep(args, mech, speeds, linear_stability: bool, label: str):
+def exudyn_sweep(args, mech, speeds, linear_stability: bool, label: str, **changes):
     """Run the Exudyn tasks of ``speeds`` on the executor of ``--workers`` / ``--scheduler``,
-    reusing the records of ``--results`` whose whole key matches."""
+    reusing the records of ``--results`` whose whole key matches. ``changes``: run settings other
+    than the command line's (the full model's ``samples`` per revolution, say)."""
     from compare.sweep import make_executor, run_sweep
     from exudyn_models.growth import RunSettings
     from exudyn_models.integrator import check_speeds
@@ -58,7 +59,7 @@ def exudyn_sweep(args, mech, speeds, linear_stability: bool, label: str):
     from exudyn_models.tasks import SpeedTask, run_task, task_key
 
     revolutions = given(args, "revolutions", 12 if linear_stability else 8)
-    common = {"elements_per_link": given(args, "elements_per_link", 8), "damping": args.damping}
+    common = {"elements_per_link": given(args, "elements_per_link", 8), "damping": args.damping, **changes}
     if linear_stability:
         settings = RunSettings(revolutions=revolutions, max_revolutions=max(40, revolutions), **common)
     else:

@@ -46,16 +46,19 @@ FEM_CORE_ONLY = [
 ]
 
 
-def add_stability_model(p) -> None:
+def add_stability_model(p, modes: int = 2, modes_help: str = "modal coordinates (the paper: 2)", coef_harmonics=True):
+    """fem_core's model options: mesh, element, the modal reduction (``modes`` by default) and,
+    with ``coef_harmonics``, N1 (a command that sets it itself leaves it out)."""
     add_model(p)
-    p.add_argument("--modes", type=checked("modes", int, 1), default=2, help="modal coordinates (the paper: 2)")
+    p.add_argument("--modes", type=checked("modes", int, 1), default=modes, help=modes_help)
     p.add_argument("--nfft", type=checked("nfft", int, 4), default=1024, help="crank angles of the eigen sweep")
-    p.add_argument(
-        "--coef-harmonics",
-        type=checked("coef-harmonics", int, 1),
-        default=16,
-        help="N1, harmonics kept in Lambda, C, P (the paper: 16)",
-    )
+    if coef_harmonics:
+        p.add_argument(
+            "--coef-harmonics",
+            type=checked("coef-harmonics", int, 1),
+            default=16,
+            help="N1, harmonics kept in Lambda, C, P (the paper: 16)",
+        )
     p.add_argument(
         "--derivative", choices=("five-point", "spectral"), default="five-point", help="phi2-derivatives of the modes"
     )

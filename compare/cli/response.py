@@ -1,0 +1,303 @@
+"""``fourbar response``: the forced steady-state response of every flexible link against crank
+speed (peak deflection and bending stress, where and when, against the yield strength), with the
+Floquet verdict on that periodic solution, optionally next to the full Exudyn model
+(:mod:`fem_core.response`; docs/formulation.md section 20)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .args import (
+    UNITS,
+    add_case,
+    add_command,
+    add_json_csv,
+    add_speeds,
+    add_units,
+    checked,
+    given,
+    model_inputs,
+    refuse_unused,
+    results_file,
+    sampled_speeds,
+    writable_dir,
+    writable_file,
+)
+from .output import note, print_json, print_table, write_csv
+
+#: Options of the Exudyn cross-check, refused without --exudyn.
+EXUDYN_ONLY = ["--elements-per-link", "--revolutions", "--workers", "--scheduler", "--results"]
+#: Share of the top quarter of the harmonics above which the harmonic balance is reported as not
+#: converged at a speed.
+TRUNCATION_WARNING = 1e-2
+#: The linear theory's small-deflection limit used across the project (peak over link length).
+SMALL_DEFLECTION = 0.01
+
+ASSUMPTIONS = (
+    "deflection: distance from the chord through the link's deformed ends (the full Exudyn model's measure); "
+    "stress: bending only, E (h/2) |v''| (the rigid-body axial stress N/A is not included); stress ratio: peak "
+    "bending stress over the link's yield_strength, none (null) where the link's TOML gives none (nothing is "
+    "assumed); x: from the link's reference end (crank O12, coupler O23, rocker O41)"
+)
+
+
+def register(sub) -> None:
+    from .stability import add_exudyn_options, add_stability_model
+
+    p = add_command(
+        sub,
+        "response",
+        "forced steady-state response: peak deflection and bending stress of each flexible link per speed",
+        [
+            "fourbar response case1 --speed-range 5:30:6",
+            "fourbar response steel-crank-rocker --speed-range 5:600:200 --out results/steel-crank-rocker",
+            "fourbar response my.toml --speeds 100 200 --damping 1e-4 --json",
+            "fourbar response case1 --speeds 5 12.5 20 --damping 2e-4 --exudyn",
+        ],
+        exit_status="0 done, 1 some Exudyn run failed (--exudyn; reported per speed), 2 bad input, 130 interrupted",
+    )
+    add_case(p)
+    add_speeds(p, default_count=50)
+    add_units(p)
+    add_stability_model(
+        p, modes=10, modes_help="modal coordinates (the modes above: quasi-static correction)", coef_harmonics=False
+    )
+    p.add_argument(
+        "--harmonics",
+        type=checked("harmonics", int, 1),
+        default=32,
+        help="H, harmonics of the periodic response (the coefficients keep 2H)",
+    )
+    p.add_argument(
+        "--damping",
+        type=checked("damping", float, 0.0),
+        default=0.0,
+        metavar="BETA",
+        help="stiffness-proportional material damping D = BETA K, seconds (also in the Exudyn runs)",
+    )
+    p.add_argument("--out", type=Path, metavar="DIR", help="write response.png and response.csv to this folder")
+    p.add_argument(
+        "--exudyn",
+        action="store_true",
+        help="also run the full (nonlinear) Exudyn model at the speeds and compare each link's peak deflection",
+    )
+    add_exudyn_options(p, revolutions=8)
+    add_json_csv(p)
+    p.set_defaults(func=cmd_response)
+
+
+def cmd_response(args) -> int:
+    from fem_core.response import ViscousDamping, forced_response, response_model, response_stability
+
+    from .caveats import warn_where_doubtful
+
+    if not args.exudyn:
+        refuse_unused(args, EXUDYN_ONLY, "without --exudyn (options of the full model's runs)")
+    mech, system = model_inputs(args)
+    writable_file(args.csv, "csv")
+    out_dir = writable_dir(args.out) if args.out is not None else None
+    if args.exudyn:
+        results_file(args.results)
+    speeds = sampled_speeds(args, default_count=50)
+    model = response_model(system, args.modes, args.harmonics, args.nfft, args.derivative, args.axial_force_scale)
+    damping = ViscousDamping.stiffness_proportional(model.modal, args.damping) if args.damping else None
+    response = forced_response(model, speeds, damping)
+    stability = response_stability(model, speeds, damping)
+    comparison = _exudyn_comparison(args, mech, system, model, response, damping) if args.exudyn else None
+    u, tag = UNITS[args.units], args.units.replace("/", "_")
+    rows = _rows(response, stability, u, tag)
+    write_csv(args.csv, rows)
+    files = {}
+    if out_dir is not None:
+        from compare import plots
+
+        files["csv"] = str(write_csv(out_dir / "response.csv", rows))
+        files["figure_png"] = str(
+            plots.forced_response(
+                response, stability, out_dir / "response.png", f"{mech.name}: forced response", args.units
+            )
+        )
+    failed = comparison is not None and any(c.status != "ok" for c in comparison)
+    if args.json:
+        print_json(_json(mech, response, stability, comparison, files))
+    else:
+        _print(system, response, stability, rows, comparison, args.units, files)
+    _warn(response, stability, speeds, args.units)
+    warn_where_doubtful(mech, speeds, args.units, [getattr(args, "results", None)])
+    return 1 if failed else 0
+
+
+def _exudyn_comparison(args, mech, system, model, response, damping):
+    """The full model at the same speeds (per-link peaks at its nodes, 512 samples per
+    revolution) against fem_core's response measured at those nodes."""
+    from compare.crosscheck import FORCED_SAMPLES, exudyn_nodes, forced_comparison
+    from fem_core.response import forced_response, response_model
+
+    from .exudyn import exudyn_sweep
+
+    elements = given(args, "elements_per_link", 8)
+    nodes = response_model(
+        system, modal=model.modal, harmonics=model.harmonics, sample_points=exudyn_nodes(mech, elements)
+    )
+    at_nodes = forced_response(nodes, response.speeds, damping)
+    records, _ = exudyn_sweep(
+        args, mech, response.speeds, False, f"{mech.name} Exudyn full model", samples=FORCED_SAMPLES
+    )
+    for r in records:
+        if r.status != "ok":
+            note(f"failed at {r.speed_rad_s:.6g} rad/s: {r.status}")
+    return forced_comparison(response, at_nodes, records)
+
+
+def _rows(response, stability, u: float, tag: str) -> list[dict]:
+    rows = []
+    for i, w in enumerate(response.speeds):
+        for name, pk in response.links.items():
+            ratio = pk.stress_ratio
+            rows.append(
+                {
+                    f"speed_{tag}": float(w * u),
+                    "link": name,
+                    "peak_deflection_mm": 1e3 * float(pk.deflection[i]),
+                    "deflection_x_mm": 1e3 * float(pk.deflection_x[i]),
+                    "deflection_phi2_deg": math.degrees(float(pk.deflection_phi2[i])),
+                    "deflection_percent_of_length": 100.0 * float(pk.deflection_ratio[i]),
+                    "peak_stress_mpa": 1e-6 * float(pk.stress[i]),
+                    "stress_x_mm": 1e3 * float(pk.stress_x[i]),
+                    "stress_phi2_deg": math.degrees(float(pk.stress_phi2[i])),
+                    "stress_ratio": None if ratio is None else float(ratio[i]),
+                    "solution": stability.verdicts[i],
+                    "max_multiplier": float(stability.max_multiplier[i]),
+                }
+            )
+    return rows
+
+
+def _json(mech, response, stability, comparison, files) -> dict:
+    links = {}
+    for name, pk in response.links.items():
+        ratio = pk.stress_ratio
+        links[name] = {
+            "length_m": pk.length,
+            "yield_strength_pa": pk.yield_strength,
+            "peak_deflection_m": pk.deflection.tolist(),
+            "peak_deflection_x_m": pk.deflection_x.tolist(),
+            "peak_deflection_phi2_deg": np.degrees(pk.deflection_phi2).tolist(),
+            "peak_deflection_ratio": pk.deflection_ratio.tolist(),
+            "peak_stress_pa": pk.stress.tolist(),
+            "peak_stress_x_m": pk.stress_x.tolist(),
+            "peak_stress_phi2_deg": np.degrees(pk.stress_phi2).tolist(),
+            "stress_ratio": None if ratio is None else ratio.tolist(),
+        }
+    out = {
+        "case": mech.name,
+        "settings": {**response.settings, "damping": response.damping},
+        "assumptions": ASSUMPTIONS,
+        "speeds_rad_s": response.speeds.tolist(),
+        "links": links,
+        "stability": {
+            "verdict": list(stability.verdicts),
+            "max_multiplier": stability.max_multiplier.tolist(),
+            "checked": _checked(stability),
+        },
+        "harmonic_truncation": response.truncation.tolist(),
+    }
+    if comparison is not None:
+        out["exudyn"] = [c.as_dict() for c in comparison]
+    if files:
+        out["files"] = files
+    return out
+
+
+def _checked(stability) -> str:
+    text = (
+        "the periodic solution's stability: Floquet multipliers of the same equations at each speed (one "
+        "integration with the first-guess step count, as the Floquet scan); unstable where max|mu| > 1 + "
+        f"{stability.tolerance:.0e}: the solution exists there but small disturbances about it grow"
+    )
+    return text + (f"; {stability.reason}" if stability.reason else "")
+
+
+def _print(system, response, stability, rows, comparison, units, files) -> None:
+    s = response.settings
+    print(
+        f"{system.describe()}; {s['modes']} modes (the modes above: quasi-static correction), H = {s['harmonics']} "
+        f"harmonics, coefficients to {s['coef_harmonics']}; damping: {response.damping}"
+    )
+    print(ASSUMPTIONS)
+    print(_checked(stability))
+    tag = units.replace("/", "_")
+    print_table(
+        [
+            (f"speed_{tag}", ".4f", 12),
+            ("link", "s", 8),
+            ("peak_deflection_mm", ".4g", 18),
+            ("deflection_x_mm", ".1f", 15),
+            ("deflection_phi2_deg", ".1f", 19),
+            ("deflection_percent_of_length", ".3g", 12),
+            ("peak_stress_mpa", ".4g", 15),
+            ("stress_x_mm", ".1f", 11),
+            ("stress_phi2_deg", ".1f", 15),
+            ("stress_ratio", ".3g", 12),
+            ("solution", "s", 10),
+        ],
+        rows,
+    )
+    if comparison is not None:
+        print("\nagainst the full (nonlinear) Exudyn model, peak deflection from the chord at its nodes (mm):")
+        print_table(
+            [
+                (f"speed_{tag}", ".4f", 12),
+                ("link", "s", 8),
+                ("fem_core", ".5g", 10),
+                ("fem_core_at_nodes", ".5g", 17),
+                ("exudyn", ".5g", 10),
+                ("difference_percent", "+.2f", 18),
+                ("exudyn_percent_of_length", ".3g", 24),
+                ("status", "s", 8),
+            ],
+            [
+                {
+                    f"speed_{tag}": c.speed * UNITS[units],
+                    "link": c.link,
+                    "fem_core": 1e3 * c.fem_core,
+                    "fem_core_at_nodes": 1e3 * c.fem_core_at_nodes,
+                    "exudyn": 1e3 * c.exudyn,
+                    "difference_percent": 100.0 * c.difference,
+                    "exudyn_percent_of_length": 100.0 * c.deflection_ratio,
+                    "status": c.status if c.status == "ok" else "failed",
+                }
+                for c in comparison
+            ],
+        )
+    if files:
+        print(f"wrote {', '.join(files.values())}")
+
+
+def _warn(response, stability, speeds, units: str) -> None:
+    u = UNITS[units]
+    bad = np.nonzero(response.truncation > TRUNCATION_WARNING)[0]
+    if bad.size:
+        worst = int(bad[np.argmax(response.truncation[bad])])
+        note(
+            f"warning: the harmonic balance is not converged at {bad.size} speed(s) (the top quarter of the "
+            f"harmonics carries {100 * response.truncation[worst]:.2g} % of the response at "
+            f"{speeds[worst] * u:.4g} {units}): raise --harmonics, or add damping (--damping) where high-order "
+            "forced resonances of the undamped theory dominate"
+        )
+    for name, pk in response.links.items():
+        large = np.nonzero(pk.deflection_ratio > SMALL_DEFLECTION)[0]
+        if large.size:
+            note(
+                f"warning: from {speeds[large[0]] * u:.4g} {units} the {name} deflects by more than "
+                f"{100 * SMALL_DEFLECTION:g} % of its length: beyond the small-deflection theory (see --exudyn)"
+            )
+    unstable = np.nonzero(stability.unstable)[0]
+    if unstable.size:
+        note(
+            f"note: at {unstable.size} of {speeds.size} speeds the periodic solution is unstable (column solution): "
+            "the numbers are the periodic solution's, which small disturbances leave"
+        )
