@@ -22,6 +22,7 @@ from fem_core.assembly import ReducedSystem
 from fem_core.eigen import eigen_sweep
 from fem_core.mechanism import load_mechanism
 from fem_core.modal import modal_model
+from fem_core.response import forced_response, response_model, response_stability
 from fem_core.stability import Floquet, PeriodicSystem
 from fem_core.stability.analysis import stability_analysis
 from fem_core.stability.chart import default_window, stability_chart
@@ -116,6 +117,26 @@ def exudyn_benchmarks(revolutions: int = 4) -> dict[str, float]:
     return out
 
 
+#: Forced-response benchmark: 200 speeds over case 1's first resonances and unstable ranges.
+RESPONSE_SPEEDS = np.linspace(5.0, 300.0, 200)
+
+
+def response_benchmarks(system: ReducedSystem, repeats: int) -> dict[str, object]:
+    """The forced response at :data:`RESPONSE_SPEEDS` with 2 and 10 modes (the modal model, the
+    harmonic balance with H = 32 and every flexible link's peaks: what ``fourbar response``
+    computes), and the Floquet verdict on the periodic solution at the same speeds."""
+    out = {}
+    for modes in (2, 10):
+        out[f"forced_response_200_speeds_{modes}_modes_s"] = _median_times_both(
+            lambda modes=modes: forced_response(response_model(system, modes), RESPONSE_SPEEDS), repeats
+        )
+        model = response_model(system, modes)
+        out[f"response_verdicts_200_speeds_{modes}_modes_s"] = _median_times_both(
+            lambda model=model: response_stability(model, RESPONSE_SPEEDS), repeats
+        )
+    return out
+
+
 def run_benchmarks(repeats: int = 5, exudyn: bool = True) -> dict[str, object]:
     """Figures: ``blas_threads`` (threads in each setting), each fem_core figure as
     {"single", "default", "ratio"}, the limit's entry cost, and the Exudyn figures (one value)."""
@@ -146,6 +167,7 @@ def run_benchmarks(repeats: int = 5, exudyn: bool = True) -> dict[str, object]:
             "blas_limit_enter_exit_us": limit_overhead_us(),
         }
     )
+    figures.update(response_benchmarks(mesh2, few))
     if exudyn:
         figures.update(exudyn_benchmarks())
     return figures
@@ -157,13 +179,13 @@ def format_benchmarks(figures: dict[str, object]) -> str:
     lines = [
         f"BLAS threads: {threads.get('single', '?')} (single) against {threads.get('default', '?')} (default); "
         "ratio = default / single",
-        f"{'figure':32s} {'single':>10s} {'default':>10s} {'ratio':>7s}",
+        f"{'figure':40s} {'single':>10s} {'default':>10s} {'ratio':>7s}",
     ]
     for key, value in figures.items():
         if key == "blas_threads":
             continue
         if isinstance(value, dict):
-            lines.append(f"{key:32s} {value['single']:10.4f} {value['default']:10.4f} {value['ratio']:7.2f}")
+            lines.append(f"{key:40s} {value['single']:10.4f} {value['default']:10.4f} {value['ratio']:7.2f}")
         else:
-            lines.append(f"{key:32s} {value:10.4f}")
+            lines.append(f"{key:40s} {value:10.4f}")
     return "\n".join(lines)

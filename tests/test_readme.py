@@ -29,3 +29,12 @@ def test_the_readme_example_prints_what_it_says():
     assert "[0.635] [False]" in squash
     growth = float(namespace["result"].growth_per_revolution[0])
     assert growth == pytest.approx(0.643, rel=0.02)  # Exudyn, 8 ANCF elements per link
+
+
+def test_the_readme_forced_response_example_prints_what_it_says():
+    text = README.read_text().split("## Forced response and stress", 1)[1]
+    code = text.split("```python\n", 1)[1].split("```", 1)[0]
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        exec(compile(code, "README.md", "exec"), {})  # noqa: S102 - our own README
+    assert " ".join(printed.getvalue().split()) == "[0.737 5.049] [ 23.2 159.7] [0.093 0.639]"

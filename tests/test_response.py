@@ -147,16 +147,16 @@ def test_the_periodic_solution_is_flagged_unstable_inside_an_unstable_range(stee
 
 
 def test_the_full_exudyn_model_bends_the_links_as_much_at_a_dynamic_speed():
-    # Case 1 at 12.5 rad/s with beta K damping (2e-4 s, 1.5 to 3 % of critical for the first mode):
-    # the first mode (147-280 rad/s over the cycle) meets the loading harmonics 12-22, so the
-    # response is dynamic, not quasi-static (its peaks are 1.5 times the low-speed w2^2 scaling),
-    # and needs H = 64 harmonics (with H = 32 the rocker's peak moves by 3 %). Same measure on both
-    # sides: the deflection from the chord at the full model's 9 nodes per link, Exudyn sampled 512
-    # times per revolution after the ramp-up's transient has decayed (each measured revolution
-    # repeats the last to 1e-4). Tolerance 2 %: the peaks are 0.11 to 0.15 % of the links'
-    # lengths, where the geometric nonlinearity is negligible; measured -0.05 % (crank), -0.06 %
-    # (coupler), +0.37 % (rocker). The full table, to 30 rad/s and on the steel linkage, is in
-    # docs/formulation.md section 20.
+    # Case 1 at 12.5 rad/s with beta K damping (2e-4 s, 1.4 to 2.6 % of critical for the first
+    # mode): the first mode (137-264 rad/s over the cycle) lies among the loading harmonics 11-21,
+    # so the response is dynamic, not quasi-static (its peaks are 1.1 to 1.4 times the w2^2 scaling
+    # of those at 5 rad/s), and needs H = 64 harmonics (with H = 32 the rocker's peak moves by 3 %).
+    # Same measure on both sides: the deflection from the chord at the full model's 9 nodes per
+    # link, Exudyn sampled 512 times per revolution after the ramp-up's transient has decayed
+    # (each measured revolution repeats the last to 1e-4). Tolerance 2 %: the peaks are 0.11 to
+    # 0.15 % of the links' lengths, where the geometric nonlinearity is negligible; measured
+    # -0.05 % (crank), -0.06 % (coupler), +0.37 % (rocker). The full table, to 30 rad/s and on the
+    # steel linkage, is in docs/formulation.md section 20.
     from compare.crosscheck import exudyn_nodes, forced_settings
     from exudyn_models.validity import validity_point
 

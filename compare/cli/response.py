@@ -292,8 +292,9 @@ def _warn(response, stability, speeds, units: str) -> None:
         large = np.nonzero(pk.deflection_ratio > SMALL_DEFLECTION)[0]
         if large.size:
             note(
-                f"warning: from {speeds[large[0]] * u:.4g} {units} the {name} deflects by more than "
-                f"{100 * SMALL_DEFLECTION:g} % of its length: beyond the small-deflection theory (see --exudyn)"
+                f"warning: at {large.size} speed(s) the {name} deflects by more than {100 * SMALL_DEFLECTION:g} % of "
+                f"its length (the lowest: {speeds[large].min() * u:.4g} {units}): beyond the small-deflection theory "
+                "(see --exudyn)"
             )
     unstable = np.nonzero(stability.unstable)[0]
     if unstable.size:
