@@ -231,13 +231,15 @@ def forced_response(response, stability, path: Path, title: str, units: str = "r
     if unjudged.any():
         ax.fill_between([], [], [], color="0.85", label="stability not judged")
     ax.plot([], [], ":", color="0.4", label="1 % of link length")
-    bx.plot([], [], ":", color="0.4", label="yield strength")
+    if any(pk.yield_strength is not None for pk in response.links.values()):
+        bx.plot([], [], ":", color="0.4", label="yield strength")
     ax.set_ylabel("peak deflection from chord (mm)")
     bx.set_ylabel("peak bending stress (MPa)")
     bx.set_xlabel(f"crank speed w2 ({units})")
     for a in (ax, bx):
         a.grid(alpha=0.3, which="both")
         a.legend(fontsize=7, loc="upper left")
-    bx.set_xlim(speeds[0], speeds[-1]) if speeds.size > 1 else None
+    if speeds.size > 1:
+        bx.set_xlim(speeds[0], speeds[-1])
     ax.set_title(f"{title} ({response.settings['modes']} modes, damping: {response.damping})", fontsize=10)
     return _save(fig, path)

@@ -78,7 +78,7 @@ import scipy.sparse
 from .assembly import ReducedSystem
 from .errors import FourbarInputError
 from .kinematics import kinematics
-from .modal import ModalModel, modal_model
+from .modal import ModalModel, link_motion, modal_model
 from .stability.floquet import Floquet, checked_speeds
 from .stability.harmonic_balance import _real_basis, _toeplitz
 from .stability.magnus import GAUSS3, magnus_alphas, magnus_steps
@@ -86,8 +86,10 @@ from .stability.periodic import PeriodicSystem
 from .stability.results import GENERAL_STABILITY_TOLERANCE, stability_tolerance
 from .threads import single_threaded_blas
 
-#: Harmonics H of the periodic response (the coefficients keep 2H). Case 1, the richest in
-#: harmonics, changes its peaks by less than 1e-3 from 32 to 64 (docs/formulation.md section 20).
+#: Harmonics H of the periodic response (the coefficients keep 2H), as the stability analysis'
+#: N2 = 33: the steel linkage at 150 rad/s is within 2e-4 of the time-domain solution. Case 1,
+#: rich in harmonics, needs 64 where forced resonances of high order carry its undamped response
+#: (docs/formulation.md section 20); :attr:`ForcedResponse.truncation` says where.
 DEFAULT_HARMONICS = 32
 #: Evaluation points per element (ends included) for the peaks along a link.
 POINTS_PER_ELEMENT = 9
@@ -116,13 +118,11 @@ def _load_integrals(lm) -> tuple[np.ndarray, ...]:
     return weight @ u, (weight * x) @ u, weight @ v, (weight * x) @ v
 
 
-def inertia_load(system: ReducedSystem, phi2, motion=None) -> np.ndarray:
+def inertia_load(system: ReducedSystem, phi2) -> np.ndarray:
     """The d'Alembert load of the rigid-body motion on the link DOFs, per w2^2: Fbar (N, n_full)
-    (module docstring). ``motion``: a :class:`~fem_core.modal.LinkMotion` at ``phi2`` to reuse."""
-    from .modal import link_motion
-
+    (module docstring)."""
     phi2 = np.atleast_1d(np.asarray(phi2, dtype=float))
-    motion = motion or link_motion(system, phi2)
+    motion = link_motion(system, phi2)
     normal = reference_normal_acceleration(system, phi2)
     load = np.zeros((phi2.size, system.n_full))
     for lm in system.links:
@@ -196,8 +196,8 @@ class ResponseModel:
     ----------
     modal : the ModalModel (eq. 32)
     periodic : its PeriodicSystem with the coefficient series kept to 2 ``harmonics``
-    forcing : (N, m) the modal load g(phi2) of (R1), per w2^2 ... divided out: dimensionless
-        in the crank-angle form
+    forcing : (N, m) the modal load g(phi2) = psi^T Fbar of (R1) (per w2^2, as (R1) is written
+        in the crank angle)
     psi : (N, n_full, m) the modes over the link DOFs
     residual : (N, n_full) the static correction per w2^2 (zero without it)
     links : the flexible links' sampling

@@ -43,10 +43,15 @@ def steel_model(steel_system):
 def test_harmonic_balance_and_the_monodromy_give_the_same_periodic_solution(steel_system, steel_model):
     # Two routes to the periodic solution of (R1): harmonic balance in the frequency domain, and
     # x0 = (I - Phi(2 pi))^-1 x_p from the sixth-order Magnus integration of the augmented system
-    # over one revolution (same truncated series). 40 rad/s, 2 modes, undamped and with beta K
-    # damping: measured 2e-10 and 9e-10 of the state (the harmonics of the response there decay
-    # below 1e-8, the time integration is converged at 1024 steps to 1e-12); tolerance 1e-8.
-    for damping in (None, ViscousDamping.stiffness_proportional(steel_model.modal, 2e-4)):
+    # over one revolution (same truncated series). 40 rad/s, 2 modes, undamped, with beta K damping
+    # and with a modal damping ratio of 2 %: measured 2e-10, 9e-10 and 9e-10 of the state (the
+    # harmonics of the response there decay below 1e-8, the time integration is converged at 1024
+    # steps to 1e-12); tolerance 1e-8.
+    for damping in (
+        None,
+        ViscousDamping.stiffness_proportional(steel_model.modal, 2e-4),
+        ViscousDamping.modal_ratio(steel_model.modal, 0.02),
+    ):
         response = forced_response(steel_model, [40.0], damping)
         state, _ = monodromy_state(steel_model, 40.0, 1024, damping)
         hb = harmonic_state(response)

@@ -68,7 +68,7 @@ def register(sub) -> None:
     p.add_argument(
         "--harmonics",
         type=checked("harmonics", int, 1),
-        default=32,
+        default=32,  # fem_core.response.DEFAULT_HARMONICS (not imported: the parser stays light)
         help="H, harmonics of the periodic response (the coefficients keep 2H)",
     )
     p.add_argument(
