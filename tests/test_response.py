@@ -230,3 +230,35 @@ def _exit_code(argv) -> int:
         return main(argv)
     except SystemExit as exc:
         return int(exc.code)
+
+
+def test_response_exudyn_compares_each_link_with_the_full_models_record(tmp_path, capsys):
+    # The full model's record of the steel linkage at 40 rad/s, as `fourbar response
+    # steel-crank-rocker --speeds 40 --exudyn` wrote it (13.5 s of Exudyn; 512 samples per
+    # revolution, each link's own peak at its 9 nodes), reused from --results by its whole key:
+    # the command compares without running Exudyn again. fem_core at the same nodes gives those
+    # peaks within 0.05 % (measured -0.04, +0.01, +0.03 %; the deflection is 0.2 % of the length,
+    # quasi-static: first mode 470 rad/s); tolerance 0.1 %.
+    from compare.crosscheck import forced_settings
+    from compare.sweep import key_text
+    from exudyn_models.records import SpeedRecord
+    from exudyn_models.tasks import SpeedTask
+
+    steel = load_mechanism("steel-crank-rocker")
+    key = SpeedTask(steel, 40.0, forced_settings(0.0)).key()
+    measured = {"crank": 1.5422144795938513e-05, "coupler": 7.374308284580402e-04, "rocker": 4.629779401516455e-04}
+    record = SpeedRecord(
+        status="ok", failed=False, verdict="small", bounded=True, small=True, peak_deflection_by_link_m=measured
+    ).to_json()
+    results = tmp_path / "steel.jsonl"
+    results.write_text(json.dumps({**record, **key, "task": key_text(key)}) + "\n")
+    argv = ["response", "steel-crank-rocker", "--speeds", "40", "--exudyn", "--results", str(results)]
+    assert main([*argv, "--harmonics", "64", "--json"]) == 0
+    captured = capsys.readouterr()
+    assert "1 of 1 results reused" in captured.err
+    rows = {row["link"]: row for row in json.loads(captured.out)["exudyn"]}
+    assert set(rows) == set(measured)
+    for name, value in measured.items():
+        assert rows[name]["exudyn"] == value and rows[name]["status"] == "ok"
+        assert abs(rows[name]["difference"]) < 1e-3
+        assert rows[name]["fem_core_at_nodes"] <= rows[name]["fem_core"]  # 9 nodes within the fine sampling
