@@ -48,10 +48,11 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_validity)
 
 
-def exudyn_sweep(args, mech, speeds, linear_stability: bool, label: str, damping: float | None = None):
+def exudyn_sweep(args, mech, speeds, linear_stability: bool, label: str, damping: float | None = None, **changes):
     """Run the Exudyn tasks of ``speeds`` on the executor of ``--workers`` / ``--scheduler``,
     reusing the records of ``--results`` whose whole key matches; ``damping``: beta (s), default
-    ``--damping``."""
+    ``--damping``. ``changes``: other run settings than the command line's (the full model's
+    ``samples`` per revolution, say)."""
     from compare.sweep import make_executor, run_sweep
     from exudyn_models.growth import RunSettings
     from exudyn_models.integrator import check_speeds
@@ -60,7 +61,7 @@ def exudyn_sweep(args, mech, speeds, linear_stability: bool, label: str, damping
 
     revolutions = given(args, "revolutions", 12 if linear_stability else 8)
     beta = args.damping if damping is None else damping
-    common = {"elements_per_link": given(args, "elements_per_link", 8), "damping": beta}
+    common = {"elements_per_link": given(args, "elements_per_link", 8), "damping": beta, **changes}
     if linear_stability:
         settings = RunSettings(revolutions=revolutions, max_revolutions=max(40, revolutions), **common)
     else:

@@ -96,12 +96,20 @@ SCAN_BATCH = 512
 
 
 def fixed_step_multipliers(
-    floquet: Floquet, system: PeriodicSystem, speeds, e, step_factor: int, progress=None, damping_ratio=0.0
+    floquet: Floquet,
+    system: PeriodicSystem,
+    speeds,
+    e,
+    step_factor: int,
+    progress=None,
+    damping_ratio=0.0,
+    damping: float = 0.0,
 ) -> np.ndarray:
     """Multipliers (S, 2n) at ``speeds`` with ``step_factor`` times the first-guess step count of
     each speed (no adaptation: one integration per speed). ``e`` and the modal damping ratio
     ``damping_ratio`` are scalars or one value per speed (the step count follows the largest e).
-    ``progress`` is called with the number of speeds done after each batch."""
+    ``progress`` is called with the number of speeds done after each batch. ``damping``: beta of
+    the system's damping matrices, as in :meth:`Floquet.monodromy`."""
     speeds = np.asarray(speeds, dtype=float)
     e = np.broadcast_to(np.asarray(e, dtype=float), speeds.shape)
     ratio = np.broadcast_to(np.asarray(damping_ratio, dtype=float), speeds.shape)
@@ -112,7 +120,9 @@ def fixed_step_multipliers(
         group = np.nonzero(steps == count)[0]
         for start in range(0, group.size, SCAN_BATCH):
             sel = group[start : start + SCAN_BATCH]
-            out[sel] = floquet.multipliers(system, speeds[sel], e[sel], n_steps=int(count), damping_ratio=ratio[sel])
+            out[sel] = floquet.multipliers(
+                system, speeds[sel], e[sel], n_steps=int(count), damping=damping, damping_ratio=ratio[sel]
+            )
             if progress is not None:
                 progress(sel.size)
     return out
