@@ -20,7 +20,7 @@ from fem_core.stability.results import STABILITY_TOLERANCE
 from .sweep import Executor, run_sweep
 
 #: Raise when what a map record means changes (part of every key).
-MAP_RECORD_FORMAT = 1
+MAP_RECORD_FORMAT = 2
 
 
 def _sha256(obj) -> str:
@@ -117,6 +117,9 @@ class DesignMap:
             "max_multiplier": self.max_multiplier.tolist(),
             "stable_fraction": float(np.mean(~self.unstable[self.resolved])) if self.resolved.any() else None,
             "safe": self.safe.tolist(),
+            "deflection_ratio": None if self.deflection_ratio is None else self.deflection_ratio.tolist(),
+            "stress_ratio": None if self.stress_ratio is None else self.stress_ratio.tolist(),
+            "deflection_limit": self.deflection_limit,
             "critical_speeds_rad_s": [
                 {"value": float(v), "2pi": c["2pi"].tolist(), "4pi": c["4pi"].tolist()}
                 for v, c in zip(self.values, self.critical, strict=True)
@@ -141,6 +144,8 @@ class DesignMap:
                         "growth_per_revolution": self.growth[i, j],
                         "max_multiplier": mu,
                         "state": state,
+                        "deflection_ratio": None if self.deflection_ratio is None else self.deflection_ratio[i, j],
+                        "stress_ratio": None if self.stress_ratio is None else self.stress_ratio[i, j],
                     }
                 )
                 out.append(row)
@@ -164,7 +169,16 @@ def _assemble(parameter: str, values, speeds, records: list[dict], fixed) -> Des
         lowest_resolved_speed=np.array([c.lowest_resolved_speed for c in columns]),
         failures=[(float(c.value), c.error) for c in columns if c.error is not None],
         fixed=fixed,
+        stress_ratio=_stack([c.stress_ratio for c in columns], len(speeds)),
+        deflection_ratio=_stack([c.deflection_ratio for c in columns], len(speeds)),
     )
+
+
+def _stack(rows: list, n: int) -> np.ndarray | None:
+    """(P, S) from per-design rows, NaN where a design has none; None if no design has any."""
+    if all(r is None for r in rows):
+        return None
+    return np.array([np.full(n, np.nan) if r is None else r for r in rows])
 
 
 def design_maps(

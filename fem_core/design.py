@@ -24,6 +24,7 @@ from .assembly import ReducedSystem
 from .errors import FourbarInputError
 from .mechanism import LINK_NAMES, Link, Mechanism, PinMasses
 from .modal import modal_model
+from .response import ViscousDamping, forced_response, response_model
 from .stability import Floquet, HarmonicBalance, PeriodicSystem
 from .stability.damping import check_damping_ratio
 from .stability.resolution import UnresolvedCoefficientsError, adequate_coef_harmonics, series_resolution
@@ -129,6 +130,8 @@ class MapColumn:
     error: str | None = None
     n_fft: int = 0  # what resolved this design's coefficients (0: not analysed)
     n_coef_harmonics: int = 0
+    deflection_ratio: np.ndarray | None = None  # (S,) largest peak deflection / length of any flexible link
+    stress_ratio: np.ndarray | None = None  # (S,) largest peak bending stress / yield (links with one)
 
     def to_json(self) -> dict:
         def floats(a):
@@ -145,6 +148,8 @@ class MapColumn:
             "error": self.error,
             "n_fft": self.n_fft,
             "n_coef_harmonics": self.n_coef_harmonics,
+            "deflection_ratio": None if self.deflection_ratio is None else floats(self.deflection_ratio),
+            "stress_ratio": None if self.stress_ratio is None else floats(self.stress_ratio),
         }
 
     @classmethod
@@ -165,6 +170,8 @@ class MapColumn:
             error=record.get("error"),
             n_fft=int(record.get("n_fft", 0)),
             n_coef_harmonics=int(record.get("n_coef_harmonics", 0)),
+            deflection_ratio=None if record.get("deflection_ratio") is None else arr("deflection_ratio"),
+            stress_ratio=None if record.get("stress_ratio") is None else arr("stress_ratio"),
         )
 
     @classmethod
@@ -206,6 +213,7 @@ def map_column(mech: Mechanism, speeds, settings: MapSettings | None = None, val
         modulus = np.max(np.abs(mult), axis=1)
         max_mult[resolved] = modulus
         growth[resolved] = np.log(modulus)
+    deflection, stress = _response_ratios(system, modal, speeds, settings.damping_ratio)
     lo, hi = speeds.min(), speeds.max()
 
     def inside(w):
@@ -221,7 +229,21 @@ def map_column(mech: Mechanism, speeds, settings: MapSettings | None = None, val
         lowest_resolved_speed=float(floor),
         n_fft=int(modal.phi2.size),
         n_coef_harmonics=int(n1),
+        deflection_ratio=deflection,
+        stress_ratio=stress,
     )
+
+
+def _response_ratios(system: ReducedSystem, modal, speeds: np.ndarray, damping_ratio: float):
+    """The forced periodic response's largest deflection / length and bending stress / yield over
+    the flexible links at ``speeds`` (docs/formulation.md section 23); stress None when no link
+    has a yield strength. At a 2 pi critical speed the undamped response is unbounded (inf)."""
+    model = response_model(system, modal=modal)
+    damping = ViscousDamping.modal_ratio(modal, damping_ratio) if damping_ratio else None
+    links = forced_response(model, speeds, damping).links.values()
+    deflection = np.max([pk.deflection_ratio for pk in links], axis=0) if links else None
+    stresses = [pk.stress_ratio for pk in links if pk.stress_ratio is not None]
+    return deflection, (np.max(stresses, axis=0) if stresses else None)
 
 
 def resolved_modal_model(system: ReducedSystem, settings: MapSettings):

@@ -182,3 +182,16 @@ def test_damping_only_lowers_the_map(steel):
     assert np.sum(damped.max_multiplier > 1 + 1e-6) < np.sum(bare.max_multiplier > 1 + 1e-6)
     with pytest.raises(FourbarInputError, match="damping_ratio"):
         MapSettings(damping_ratio=1.5)
+
+
+def test_map_carries_the_forced_response_limits():
+    # The shipped steel case has a yield strength (250 MPa): the map's stress and deflection ratios are
+    # the forced response's (section 23), and at 5 rad/s the linkage is far inside both limits.
+    mech = load_mechanism("steel-crank-rocker")
+    column = map_column(mech, np.array([5.0, 40.0]))
+    from fem_core.response import forced_response, response_model
+
+    resp = forced_response(response_model(ReducedSystem(mech)), np.array([5.0, 40.0]))
+    expected = np.max([pk.deflection_ratio for pk in resp.links.values()], axis=0)
+    assert np.allclose(column.deflection_ratio, expected, rtol=1e-9)
+    assert column.stress_ratio is not None and column.stress_ratio[0] < 0.01 and column.deflection_ratio[0] < 1e-3
