@@ -40,6 +40,7 @@ def test_sections_are_listed_in_the_report_order():
         "6 Validity of the linear theory (full model)",
         "7 What the paper computed",
         "8 Damping: the unstable ranges that survive",
+        "9 For the designer",
     )
     assert [s.__name__.rsplit(".", 1)[1] for s in SECTIONS] == [
         "frequencies",
@@ -50,8 +51,9 @@ def test_sections_are_listed_in_the_report_order():
         "validity",
         "paper_computed",
         "damping",
+        "designer",
     ]
-    assert [s.NUMBER for s in SECTIONS] == ["1", "2", "3", "4", "5", "6", "7", "8"]
+    assert [s.NUMBER for s in SECTIONS] == ["1", "2", "3", "4", "5", "6", "7", "8", "9"]
     assert all(s.TITLE.startswith(s.NUMBER + " ") for s in SECTIONS)
 
 

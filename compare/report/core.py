@@ -25,6 +25,7 @@ from .sections import (
     chart,
     critical_speeds,
     damping,
+    designer,
     exudyn_crosscheck,
     frequencies,
     mode_shapes,
@@ -108,6 +109,13 @@ class Report:
         exudyn_crosscheck.growth(self, plan, by_task)
         if "case4" in self.cases:
             exudyn_crosscheck.damping_check(self, by_task)
+
+    def designer(self) -> None:
+        """Stage 4: for the designer (section 9): the forced response against the full model, a
+        design map, the ranges that survive damping."""
+        designer.forced_response_check(self)
+        designer.design_map(self)
+        designer.surviving_ranges(self)
 
     # ------------------------------------------------------------------ output
     def _reuse_note(self) -> str:
@@ -193,5 +201,8 @@ def run_report(
     t1 = time.perf_counter()
     report.exudyn_growth(progress)
     timings["sweep_and_growth_sections"] = time.perf_counter() - t1
+    t1 = time.perf_counter()
+    report.designer()
+    timings["designer"] = time.perf_counter() - t1
     report.write(time.perf_counter() - t0)
     return report

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from exudyn_models.growth import RunSettings
 
@@ -31,6 +31,16 @@ class Profile:
     damping_beta: float = 2e-4  # s
     damping_revolutions: int = 6
     paper_fit_grid_points: int = 45  # force-analysis scales on the fit's grid (section 7)
+    # section 9: full-model speeds of the forced-response check per case, (rad/s, beta K damping in s)
+    designer_response_points: dict = field(
+        default_factory=lambda: {
+            "case1": ((7.5, 2e-4), (12.5, 2e-4), (17.5, 2e-4), (20.0, 2e-4), (25.0, 2e-4)),
+            "steel-crank-rocker": ((5.0, 0.0), (20.0, 0.0), (40.0, 0.0), (60.0, 2e-4), (100.0, 2e-4)),
+        }
+    )
+    designer_map: tuple = ((2e-3, 8e-3), (10.0, 600.0))  # coupler thickness (m), speeds (rad/s)
+    designer_map_values: int = 41
+    designer_map_speeds: int = 400
 
     def growth_settings(self) -> RunSettings:
         """Exudyn's linear-stability growth runs at the chosen speeds."""
@@ -48,7 +58,21 @@ class Profile:
 
 
 PROFILES = {
-    "quick": Profile("quick", 2, 1, 0, 3, 4, 20, 26, 8, paper_fit_grid_points=25),
+    "quick": Profile(
+        "quick",
+        2,
+        1,
+        0,
+        3,
+        4,
+        20,
+        26,
+        8,
+        paper_fit_grid_points=25,
+        designer_response_points={"case1": ((12.5, 2e-4),), "steel-crank-rocker": ((20.0, 0.0),)},
+        designer_map_values=13,
+        designer_map_speeds=120,
+    ),
     "default": Profile("default", 5, 3, 2, 8, 8, 48, 101, 12),
     "full": Profile("full", 8, 4, 3, 16, 12, 96, 201, 24),
 }

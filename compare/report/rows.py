@@ -204,3 +204,18 @@ class SuppressionRow(Row):
     survives_0_5_pct: bool
     survives_1_pct: bool
     survives_2_pct: bool
+
+
+@dataclass(frozen=True)
+class ForcedResponseRow(Row):
+    """One link at one speed: fem_core's periodic forced response against the full Exudyn model."""
+
+    case: str
+    speed_rad_s: float
+    damping_beta_s: float
+    link: str
+    fem_core_m: float
+    exudyn_m: float
+    difference_pct: float
+    exudyn_deflection_pct_of_length: float
+    status: str

@@ -1,0 +1,215 @@
+"""Section 9: for the designer. The forced response of case 1 and of the steel crank-rocker
+against the full Exudyn model, a design map of the steel crank-rocker over its coupler thickness,
+the ranges that survive 1 % damping, and how to read a map (docs/formulation.md sections 21-23)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ... import plots
+from ..rows import ForcedResponseRow
+
+NUMBER = "9"
+TITLE = "9 For the designer"
+
+STEEL = "steel-crank-rocker"
+#: the forced-response cross-check passes where the deflection is below this share of the link's
+#: length (the linear theory's range), within :data:`RESPONSE_TOLERANCE`
+SMALL_DEFLECTION = 0.005
+RESPONSE_TOLERANCE = 0.05
+MAP_DAMPING_RATIO = 0.01
+
+
+def _response_rows(report, name: str, points) -> list[ForcedResponseRow]:
+    """fem_core's periodic response (10 modes, H = 64, at the full model's nodes) against the full
+    Exudyn model's per-link peaks, at ``points`` [(speed, beta)], through the report's executor."""
+    from compare.crosscheck import exudyn_nodes, forced_comparison, forced_settings
+    from compare.sweep import run_sweep
+    from exudyn_models.records import SpeedRecord
+    from exudyn_models.tasks import SpeedTask, run_task, task_key
+    from fem_core.assembly import ReducedSystem
+    from fem_core.mechanism import load_mechanism
+    from fem_core.response import ViscousDamping, forced_response, response_model
+
+    mech = report.mechs.get(name) or load_mechanism(name)
+    system = ReducedSystem(mech)
+    model = response_model(system, 10, 64, sample_points=exudyn_nodes(mech))
+    fine = response_model(system, modal=model.modal, harmonics=64)
+    settings = {
+        beta: forced_settings(beta, revolutions=2, ramp_revolutions=2.0, settle_revolutions=1.0)
+        for beta in {b for _, b in points}
+    }
+    tasks = [SpeedTask(mech, float(w), settings[beta]) for w, beta in points]
+    records = run_sweep(run_task, tasks, task_key, report.writer.results_file("designer_sweep.jsonl"), report.executor)
+    rows = []
+    for (w, beta), record in zip(points, records, strict=True):
+        damping = ViscousDamping.stiffness_proportional(model.modal, beta) if beta else None
+        comparison = forced_comparison(
+            forced_response(fine, [w], damping), forced_response(model, [w], damping), [SpeedRecord.from_json(record)]
+        )
+        for c in comparison:
+            rows.append(
+                ForcedResponseRow(
+                    case=name,
+                    speed_rad_s=c.speed,
+                    damping_beta_s=beta,
+                    link=c.link,
+                    fem_core_m=c.fem_core_at_nodes,
+                    exudyn_m=c.exudyn,
+                    difference_pct=100.0 * c.difference,
+                    exudyn_deflection_pct_of_length=100.0 * c.deflection_ratio,
+                    status=c.status,
+                )
+            )
+    return rows
+
+
+def _response_markdown(rows: list[ForcedResponseRow]) -> list[str]:
+    md = [
+        "### Forced response against the full Exudyn model",
+        "",
+        "The periodic elastic response of the linear equations to the rigid-body inertia loading (section 23 "
+        "of docs/formulation.md: 10 modes, H = 64 harmonics, measured at the full model's nodes) against the "
+        "full nonlinear Exudyn model's peak deflection from each link's chord (512 samples per revolution, "
+        "after the ramp-up). Where the ramp-up's free vibration would not decay, both sides carry the same "
+        "beta K damping.",
+        "",
+        "| case | rad/s | beta (s) | link | fem_core (mm) | Exudyn (mm) | difference | deflection / length |",
+        "|---|---:|---:|---|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        md.append(
+            f"| {r.case} | {r.speed_rad_s:g} | {r.damping_beta_s:g} | {r.link} | {1e3 * r.fem_core_m:.4g} | "
+            f"{1e3 * r.exudyn_m:.4g} | {r.difference_pct:+.2f} % | {r.exudyn_deflection_pct_of_length:.3f} % |"
+        )
+    md += [
+        "",
+        f"Below {100 * SMALL_DEFLECTION:g} % of a link's length the two agree within the check's "
+        f"{100 * RESPONSE_TOLERANCE:g} %; beyond it the difference grows with the deflection: that is the "
+        "geometric nonlinearity the linear theory leaves out.",
+        "",
+    ]
+    return md
+
+
+def forced_response_check(report) -> None:
+    points = report.profile.designer_response_points
+    rows = []
+    for name, pts in points.items():
+        if name in report.cases or name == STEEL:
+            rows += _response_rows(report, name, pts)
+    report.writer.write_csv("forced_response_crosscheck.csv", ForcedResponseRow, rows)
+    small = [r for r in rows if r.status == "ok" and r.exudyn_deflection_pct_of_length < 100 * SMALL_DEFLECTION]
+    failed = [r for r in rows if r.status != "ok"]
+    worst = max((abs(r.difference_pct) for r in small), default=float("nan"))
+    report.check(
+        "Forced response: peak deflection per link against the full Exudyn model (below 0.5 % of length)",
+        f"{100 * RESPONSE_TOLERANCE:g} %",
+        f"max {worst:.2f} % over {len(small)} link-speeds" + (f"; {len(failed)} failed runs" if failed else ""),
+        bool(small) and worst <= 100 * RESPONSE_TOLERANCE and not failed,
+        NUMBER,
+    )
+    report.writer.add(TITLE, "\n".join(_response_markdown(rows)))
+
+
+def _safe_limit(row: np.ndarray, grid: np.ndarray) -> float | None:
+    """The highest map speed up to which a design is safe at every sampled speed from the map's
+    lowest (None if it is not safe even there)."""
+    if not row[0]:
+        return None
+    bad = np.flatnonzero(~row)
+    return float(grid[-1]) if bad.size == 0 else float(grid[bad[0] - 1])
+
+
+def design_map(report) -> None:
+    from compare.design_map import design_maps
+    from fem_core.design import MapSettings
+    from fem_core.mechanism import load_mechanism
+
+    mech = load_mechanism(STEEL)
+    values, speeds = report.profile.designer_map
+    lo, hi = speeds
+    grid = np.linspace(lo, hi, report.profile.designer_map_speeds)
+    (dmap,), _ = design_maps(
+        mech,
+        [("coupler.thickness", np.linspace(values[0], values[1], report.profile.designer_map_values))],
+        grid,
+        MapSettings(damping_ratio=MAP_DAMPING_RATIO),
+        report.executor,
+        report.writer.results_file("design_map.jsonl"),
+    )
+    png = plots.design_map(
+        dmap,
+        report.writer.path("design_map_steel.png"),
+        f"{STEEL}: growth with {100 * MAP_DAMPING_RATIO:g} % modal damping, coupler thickness 2-8 mm",
+    )
+    report.writer.write_json("design_map_steel.json", dmap.to_json())
+    judged = dmap.resolved
+    limits = [_safe_limit(row, grid) for row in dmap.safe]
+    report.data["design_map_steel"] = {
+        "coupler_thickness_m": dmap.values.tolist(),
+        "safe_up_to_rad_s": limits,
+        "damping_ratio": MAP_DAMPING_RATIO,
+    }
+    candidates = [(v, lim) for v, lim in zip(dmap.values, limits, strict=True) if lim is not None]
+    best = max(candidates, key=lambda t: t[1], default=None)
+    report.info(
+        "Design map, steel crank-rocker over coupler thickness (1 % damping)",
+        "-",
+        f"{dmap.values.size} x {grid.size} cells, {100 * np.mean(dmap.safe):.1f} % safe"
+        + ("" if best is None else f"; safe from {lo:g} up to {best[1]:.0f} rad/s at {1e3 * best[0]:.2f} mm"),
+        NUMBER,
+    )
+    strengths = sorted({link.yield_strength for link in mech.links if getattr(link, "yield_strength", None)})
+    yield_text = " / ".join(f"{y / 1e6:g} MPa" for y in strengths) or "(no)"
+    md = [
+        "### Design map: the steel crank-rocker over its coupler thickness",
+        "",
+        f"![design map]({png.name})",
+        "",
+        f"Floquet growth per revolution with a modal damping ratio of {100 * MAP_DAMPING_RATIO:g} % over crank "
+        f"speed ({lo:g}-{hi:g} rad/s, {grid.size} speeds) and coupler thickness ({1e3 * values[0]:g}-"
+        f"{1e3 * values[1]:g} mm, {dmap.values.size} designs), each design analysed anew "
+        f"(`fourbar design-map {STEEL} --vary coupler.thickness={values[0]:g}:{values[1]:g}:"
+        f"{dmap.values.size} --speed-range {lo:g}:{hi:g}:{grid.size} --damping-ratio {MAP_DAMPING_RATIO:g}`). "
+        f"{int((~judged).sum())} cells have no verdict. The highest speed up to which each design stays safe "
+        f"(stable, peak stress below the {yield_text} yield strength, deflection below 1 % of every link's "
+        "length) is in `design_map_steel.json`.",
+        "",
+        "**How to read a map.** White is stable at that speed and design; colour is the growth of a small "
+        "disturbance per crank revolution (ln max|mu|; 0.1 means 10 % per revolution), on a log scale, so the "
+        "faint narrow tongues matter little and the dark regions are violent. The dots are the undamped "
+        "harmonic-balance critical speeds, the exact edges of the tongues, of period 2 pi (dark) and 4 pi "
+        "(light); with damping the coloured region shrinks inside them. The red contour is where the forced "
+        "response's bending stress reaches the yield strength, the blue one where a link deflects by 1 % of "
+        "its length (the linear theory's edge); the green region is safe on all three counts. A design is good "
+        "for a speed range when a horizontal line through it stays green over that range. The colours are "
+        "samples: a band narrower than the speed spacing can fall between them, so check a chosen design with "
+        "`fourbar critical-speeds`, which scans every interval.",
+        "",
+    ]
+    report.writer.add(TITLE, "\n".join(md))
+
+
+def surviving_ranges(report) -> None:
+    from ..rows import SuppressionRow
+
+    rows = report.data.get("damping_thresholds", [])
+    column = {name: k for k, name in enumerate(SuppressionRow.header())}
+    lower, upper, survives = column["lower_rad_s"], column["upper_rad_s"], column["survives_1_pct"]
+    md = ["### Unstable ranges that survive 1 % damping", ""]
+    if not rows:
+        report.writer.add(TITLE, "\n".join(md + ["(section 8 did not run)", ""]))
+        return
+    md += ["| case | ranges | survive 1 % | the widest survivors (rad/s) |", "|---|---:|---:|---|"]
+    for name in report.cases:
+        mine = [r for r in rows if r[column["case"]] == name]
+        survive = [r for r in mine if r[survives]]
+        widest = sorted(survive, key=lambda r: -((np.inf if r[upper] is None else r[upper]) - r[lower]))[:3]
+        text = (
+            ", ".join(f"{r[lower]:.1f}-{'unbounded' if r[upper] is None else f'{r[upper]:.1f}'}" for r in widest)
+            or "none"
+        )
+        md.append(f"| {name} | {len(mine)} | {len(survive)} | {text} |")
+    md += ["", "Section 8 lists every range with the damping ratio that suppresses it (`damping_thresholds.csv`).", ""]
+    report.writer.add(TITLE, "\n".join(md))
