@@ -138,6 +138,30 @@ def response_benchmarks(system: ReducedSystem, repeats: int) -> dict[str, object
     return out
 
 
+def design_map_benchmark(workers: int = 2) -> float:
+    """Seconds (one run) of the issue's design map: the steel crank-rocker over 41 coupler
+    thicknesses (2-8 mm) x 400 speeds (10-600 rad/s), 2 modes, 1 % modal damping, each design's
+    forced response included, on ``workers`` processes (each single-threaded)."""
+    from compare.design_map import design_maps
+    from compare.sweep import make_executor
+    from fem_core.design import MapSettings
+
+    mech = load_mechanism("steel-crank-rocker")
+    executor = make_executor(workers)
+    try:
+        t0 = time.perf_counter()
+        design_maps(
+            mech,
+            [("coupler.thickness", np.linspace(2e-3, 8e-3, 41))],
+            np.linspace(10.0, 600.0, 400),
+            MapSettings(damping_ratio=0.01),
+            executor,
+        )
+        return time.perf_counter() - t0
+    finally:
+        executor.close()
+
+
 def run_benchmarks(repeats: int = 5, exudyn: bool = True) -> dict[str, object]:
     """Figures: ``blas_threads`` (threads in each setting), each fem_core figure as
     {"single", "default", "ratio"}, the limit's entry cost, and the Exudyn figures (one value)."""
@@ -176,6 +200,7 @@ def run_benchmarks(repeats: int = 5, exudyn: bool = True) -> dict[str, object]:
         }
     )
     figures.update(response_benchmarks(mesh2, few))
+    figures["design_map_41x400_2_workers_s"] = design_map_benchmark()
     if exudyn:
         figures.update(exudyn_benchmarks())
     return figures
