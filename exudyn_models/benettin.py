@@ -142,39 +142,71 @@ class _Setup:
 
 def _set_up(mech: Mechanism, speed: float, cfg: RunSettings) -> _Setup:
     """Steps, the two-copy model (the simulation mechanism), sensors, norm and solver settings."""
-    sim = simulation_mechanism(mech)
-    period = 2.0 * math.pi / speed
-    steps = cfg.steps_per_revolution or default_steps(mech, speed, cfg.elements_per_link, cfg.phi2)
-    h = period / steps
+    integrated = IntegratedModel.build(mech, speed, cfg, copies=2)
     run = GrowthRun(
         speed=speed,
-        steps_per_revolution=steps,
+        steps_per_revolution=integrated.steps,
         perturbation=cfg.perturbation,
         linear_stability=cfg.linear_stability,
         transient=cfg.transient,
     )
-    ramp = 0.0 if cfg.linear_stability else cfg.ramp_revolutions * period
-    model = build_fourbar(
-        sim,
-        cfg.phi2,
-        cfg.elements_per_link,
-        motion=Motion(speed=speed, ramp_time=ramp),
-        cancel_forcing=cfg.linear_stability,
-        damping=cfg.damping,
-        copies=2,
-    )
-    model.set_step_size(h)
-    recorder = Recorder(model)
     omega_ref = float(modal_scales(mech, cfg.elements_per_link, cfg.phi2)[0])
-    norm = SeparationNorm(model, omega_ref)
-    solve_settings = functools.partial(
-        simulation_settings,
-        h,
-        spectral_radius=cfg.spectral_radius,
-        sample_period=period / cfg.samples,
-        absolute_tolerance=newton_tolerance(model),
+    norm = SeparationNorm(integrated.model, omega_ref)
+    return _Setup(
+        cfg,
+        run,
+        integrated.model,
+        integrated.recorder,
+        norm,
+        integrated.solve,
+        integrated.period,
+        integrated.steps,
+        integrated.h,
+        integrated.ramp,
+        omega_ref,
     )
-    return _Setup(cfg, run, model, recorder, norm, solve_settings, period, steps, h, ramp, omega_ref)
+
+
+@dataclass
+class IntegratedModel:
+    """The Exudyn system a run integrates at crank speed ``speed``: ``copies`` copies of the
+    simulation mechanism (copy 0 the nominal, with the recorder's sensors), the fixed step h
+    (``steps`` per revolution of length ``period``) and ``solve(start, end)``, the solver
+    settings of one fixed-step integration."""
+
+    model: FourBarModel
+    recorder: Recorder
+    solve: Callable  # (start, end) -> exudyn.SimulationSettings
+    period: float
+    steps: int
+    h: float
+    ramp: float
+
+    @classmethod
+    def build(cls, mech: Mechanism, speed: float, cfg: RunSettings, copies: int) -> IntegratedModel:
+        period = 2.0 * math.pi / speed
+        steps = cfg.steps_per_revolution or default_steps(mech, speed, cfg.elements_per_link, cfg.phi2)
+        h = period / steps
+        ramp = 0.0 if cfg.linear_stability else cfg.ramp_revolutions * period
+        model = build_fourbar(
+            simulation_mechanism(mech),
+            cfg.phi2,
+            cfg.elements_per_link,
+            motion=Motion(speed=speed, ramp_time=ramp),
+            cancel_forcing=cfg.linear_stability,
+            damping=cfg.damping,
+            copies=copies,
+        )
+        model.set_step_size(h)
+        recorder = Recorder(model)
+        solve_settings = functools.partial(
+            simulation_settings,
+            h,
+            spectral_radius=cfg.spectral_radius,
+            sample_period=period / cfg.samples,
+            absolute_tolerance=newton_tolerance(model),
+        )
+        return cls(model, recorder, solve_settings, period, steps, h, ramp)
 
 
 def _start(setup: _Setup):

@@ -25,18 +25,28 @@ def exudyn_frequencies(mech: Mechanism, phi2, n_modes: int = 10, elements_per_li
     phi2 = np.atleast_1d(np.asarray(phi2, dtype=float))
     out = np.empty((phi2.size, n_modes))
     for i, angle in enumerate(phi2):
-        model = build_fourbar(mech, float(angle), elements_per_link)
-        values, _ = model.mbs.ComputeODE2Eigenvalues(ignoreAlgebraicEquations=False, useAbsoluteValues=False)
-        values = np.sort(np.asarray(values))
-        if values[0] <= 0.0:
-            raise RuntimeError(
-                f"Exudyn model has a non-positive eigenvalue {values[0]:.3g} at phi2 = {angle:.4g}: "
-                "a mechanism DOF is not constrained"
-            )
-        if values.size < n_modes:
-            raise FourbarInputError(f"modes = {n_modes}: the Exudyn model has only {values.size} modes")
-        out[i] = np.sqrt(values[:n_modes]) / (2.0 * np.pi)
+        omega, _ = constrained_modes(build_fourbar(mech, float(angle), elements_per_link).mbs, f"phi2 = {angle:.4g}")
+        if omega.size < n_modes:
+            raise FourbarInputError(f"modes = {n_modes}: the Exudyn model has only {omega.size} modes")
+        out[i] = omega[:n_modes] / (2.0 * np.pi)
     return out
+
+
+def constrained_modes(mbs, where: str = "") -> tuple[np.ndarray, np.ndarray]:
+    """All constrained natural frequencies (rad/s, ascending) of an assembled Exudyn system at
+    its initial state, and the mode shapes as columns in its ODE2 coordinates, mass-orthonormal
+    (Exudyn's null-space eigenproblem: the shapes satisfy the linearised constraints). A
+    non-positive eigenvalue (a degree of freedom no joint holds) raises RuntimeError."""
+    values, vectors = mbs.ComputeODE2Eigenvalues(ignoreAlgebraicEquations=False, useAbsoluteValues=False)
+    values, vectors = np.asarray(values), np.asarray(vectors)
+    order = np.argsort(values)
+    values, vectors = values[order], vectors[:, order]
+    if values[0] <= 0.0:
+        raise RuntimeError(
+            f"Exudyn model has a non-positive eigenvalue {values[0]:.3g}{' at ' + where if where else ''}: "
+            "a mechanism DOF is not constrained"
+        )
+    return np.sqrt(values), vectors
 
 
 def mesh_convergence(

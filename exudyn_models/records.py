@@ -14,6 +14,11 @@ COMMON = ("status", "wall_time_s", "growth_per_revolution", "growth_uncertainty"
 LINEAR = ("growth_rate_per_s", "multiplier_per_revolution", "verdict", "converged", "spread",
           "axial_force_deviation", "runs")  # fmt: skip
 FULL = ("failed", "verdict", "bounded", "small", "revolutions", "steps_per_revolution")
+MULTIPLIERS = ("multipliers", "multiplier_residuals", "leading_kind", "multiplier_per_revolution", "verdict",
+               "numerical_damping", "resolution", "spread", "modes", "revolutions", "steps_per_revolution",
+               "runs")  # fmt: skip
+#: The fields of each model besides COMMON.
+MODEL_FIELDS = {"linear-stability": LINEAR, "full": FULL, "multipliers": MULTIPLIERS}
 #: The key that :func:`compare.sweep.run_sweep` adds (:meth:`~exudyn_models.tasks.SpeedTask.key`).
 KEY = ("case", "model", "speed_rad_s", "elements_per_link", "damping", "mechanism_sha256", "settings_sha256",
        "record_format", "task")  # fmt: skip
@@ -23,7 +28,11 @@ KEY = ("case", "model", "speed_rad_s", "elements_per_link", "damping", "mechanis
 class SpeedRecord:
     """One speed's result. ``model`` "linear-stability": a converged growth rate (``runs``
     holds each run of the convergence study by name); "full": the full model's validity point
-    (``bounded`` and ``small`` None when the run failed: no physical verdict)."""
+    (``bounded`` and ``small`` None when the run failed: no physical verdict); "multipliers":
+    the Exudyn model's dominant Floquet multipliers (:mod:`exudyn_models.multipliers`) as
+    [re, im] pairs, largest modulus first (empty when the run failed), with their Ritz
+    residuals, the leading one's type and modulus, 1 - max|mu|, the growth per revolution the
+    run resolves and the verdict beyond it."""
 
     case: str = ""
     model: str = ""
@@ -47,6 +56,12 @@ class SpeedRecord:
     small: bool | None = None
     revolutions: int | None = None
     steps_per_revolution: int | None = None
+    multipliers: list | None = None
+    multiplier_residuals: list | None = None
+    leading_kind: str | None = None
+    numerical_damping: float | None = None
+    resolution: float | None = None
+    modes: int | None = None
     elements_per_link: int | None = None
     damping: float | None = None
     mechanism_sha256: str | None = None
@@ -63,10 +78,14 @@ class SpeedRecord:
     def linear_stability(self) -> bool:
         return self.model == "linear-stability"
 
+    def complex_multipliers(self) -> list[complex]:
+        """``multipliers`` as complex numbers (empty when there are none)."""
+        return [complex(re, im) for re, im in self.multipliers or []]
+
     def to_json(self) -> dict:
         """The fields of this record's model (and of its key, where set), JSON-ready."""
         data = asdict(self)
-        names = COMMON + (LINEAR if self.linear_stability else FULL)
+        names = COMMON + MODEL_FIELDS.get(self.model, FULL)
         out = {k: data[k] for k in KEY if data[k] not in (None, "") and not _nan(data[k])}
         out.update({k: data[k] for k in names})
         return out

@@ -11,6 +11,7 @@ from dataclasses import asdict, dataclass, field
 from fem_core.mechanism import Mechanism
 
 from .growth import RunSettings, growth_rate
+from .multipliers import MultiplierSettings, exudyn_multipliers, pairs
 from .records import SpeedRecord
 from .validity import validity_point
 
@@ -47,26 +48,49 @@ class SpeedTask:
         speed, elements per link, damping) and the fingerprints of everything that determines
         the result, the whole mechanism and every run setting, with the record format. A
         record is reused only if all of them match."""
-        return {
-            "case": self.mechanism.name,
-            "model": self.model,
-            "speed_rad_s": float(self.speed),
-            "elements_per_link": int(self.settings.elements_per_link),
-            "damping": float(self.settings.damping),
-            "mechanism_sha256": self.mechanism.fingerprint(),
-            "settings_sha256": settings_fingerprint(self.settings, {"check_convergence": self.check_convergence}),
-            "record_format": RECORD_FORMAT,
-        }
+        return _key(self, settings_fingerprint(self.settings, {"check_convergence": self.check_convergence}))
 
 
-def task_key(task: SpeedTask) -> dict:
+@dataclass(frozen=True)
+class MultiplierTask:
+    """A mechanism, a crank speed (rad/s) and how to estimate the Exudyn model's Floquet
+    multipliers there (:func:`~exudyn_models.multipliers.exudyn_multipliers`)."""
+
+    mechanism: Mechanism
+    speed: float
+    settings: MultiplierSettings = field(default_factory=MultiplierSettings)
+
+    model = "multipliers"
+
+    def key(self) -> dict:
+        """As :meth:`SpeedTask.key`: readable fields and the fingerprints of the whole mechanism
+        and every setting, with the record format."""
+        return _key(self, settings_fingerprint(self.settings))
+
+
+def _key(task: SpeedTask | MultiplierTask, settings_sha256: str) -> dict:
+    return {
+        "case": task.mechanism.name,
+        "model": task.model,
+        "speed_rad_s": float(task.speed),
+        "elements_per_link": int(task.settings.elements_per_link),
+        "damping": float(task.settings.damping),
+        "mechanism_sha256": task.mechanism.fingerprint(),
+        "settings_sha256": settings_sha256,
+        "record_format": RECORD_FORMAT,
+    }
+
+
+def task_key(task: SpeedTask | MultiplierTask) -> dict:
     return task.key()
 
 
-def run_task(task: SpeedTask) -> dict:
+def run_task(task: SpeedTask | MultiplierTask) -> dict:
     """The record of one speed (:class:`~exudyn_models.records.SpeedRecord` as JSON). Solver
     failures are results, reported in ``status``."""
     base = {"case": task.mechanism.name, "model": task.model, "speed_rad_s": float(task.speed)}
+    if isinstance(task, MultiplierTask):
+        return _multiplier_record(task, base)
     if not task.settings.linear_stability:
         point = validity_point(task.mechanism, task.speed, task.settings)
         record = SpeedRecord(
@@ -113,6 +137,30 @@ def run_task(task: SpeedTask) -> dict:
             }
             for name, run in result.runs.items()
         },
+        status=result.status,
+        wall_time_s=result.wall_time,
+    )
+    return record.to_json()
+
+
+def _multiplier_record(task: MultiplierTask, base: dict) -> dict:
+    result = exudyn_multipliers(task.mechanism, task.speed, task.settings)
+    record = SpeedRecord(
+        **base,
+        multipliers=pairs(result.multipliers),
+        multiplier_residuals=[float(r) for r in result.residuals],
+        leading_kind=result.leading_kind,
+        multiplier_per_revolution=result.max_multiplier,
+        growth_per_revolution=result.growth_per_revolution,
+        numerical_damping=result.numerical_damping,
+        resolution=result.resolution,
+        verdict=result.verdict,
+        spread=result.spread,
+        modes=result.modes,
+        revolutions=result.revolutions,
+        steps_per_revolution=result.steps_per_revolution,
+        peak_deflection_ratio=result.peak_drift_ratio,
+        runs=result.runs,
         status=result.status,
         wall_time_s=result.wall_time,
     )
