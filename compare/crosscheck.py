@@ -26,6 +26,8 @@ from fem_core.mechanism import Mechanism
 from fem_core.modal import modal_model
 from fem_core.stability import Floquet, PeriodicSystem
 from fem_core.stability.analysis import StabilityAnalysis
+from fem_core.stability.results import STABILITY_TOLERANCE
+from fem_core.stability.scan import multiplier_kind
 
 from .sweep import Executor, run_sweep
 
@@ -254,3 +256,91 @@ def compare_growth(sel: SelectedSpeed, record: SpeedRecord, reference: float, pa
 
 def _float(value) -> float:
     return float("nan") if value is None else float(value)
+
+
+# ---------------------------------------------------------------------------- multipliers
+#: Leading multipliers shown and compared per speed.
+LEADING_MULTIPLIERS = 4
+#: Agreement goal of the leading multiplier's modulus where fem_core's max|mu| exceeds 1.1.
+MODULUS_TOLERANCE = 0.02
+
+
+def reference_multipliers(mech: Mechanism, speeds, damping: float = 0.0) -> np.ndarray:
+    """The converged reference's Floquet multipliers at ``speeds`` (S, 2 x REFERENCE_MODES),
+    each row largest modulus first; NaN rows below the reference's lowest resolved speed."""
+    speeds = np.asarray(speeds, dtype=float)
+    out = np.full((speeds.size, 2 * REFERENCE_MODES), np.nan, dtype=complex)
+    ok = speeds >= reference_min_speed(mech)
+    if np.any(ok):
+        mult = reference_growth(mech, speeds[ok], damping).multipliers
+        out[ok] = np.take_along_axis(mult, np.argsort(-np.abs(mult), axis=-1), axis=-1)
+    return out
+
+
+@dataclass
+class MultiplierComparison:
+    """One speed: the Exudyn model's leading multipliers (:mod:`exudyn_models.multipliers`)
+    against the converged reference's. A state is 'stable' or the leading multiplier's type
+    ('2pi', '4pi', 'combination'): Exudyn's is unstable where ln max|mu| exceeds the growth its
+    run resolves at this speed (``resolution``), fem_core's where max|mu| > 1 + its tolerance.
+    ``type_check``: 'agree'; 'marginal' where the states differ but one growth lies within the
+    resolution of the other; 'disagree'; 'failed' (no Exudyn result) or 'unresolved' (below the
+    reference's lowest speed)."""
+
+    speed: float
+    exudyn: list  # complex, leading first
+    reference: list
+    exudyn_state: str
+    reference_state: str
+    type_check: str
+    modulus_deviation: float | None  # |mu_exudyn| / |mu_ref| - 1 of the leading one, where max|mu_ref| > 1.1
+    numerical_damping: float | None  # 1 - max|mu_exudyn| where the reference is stable
+    resolution: float
+    status: str
+    wall_time: float
+
+    @property
+    def within_goal(self) -> bool | None:
+        return None if self.modulus_deviation is None else abs(self.modulus_deviation) <= MODULUS_TOLERANCE
+
+
+def compare_multipliers(record: SpeedRecord, reference: np.ndarray) -> MultiplierComparison:
+    """An Exudyn multiplier record against the reference's multipliers at its speed (a row of
+    :func:`reference_multipliers`, largest modulus first; NaN: not resolved)."""
+    exu = record.complex_multipliers()
+    ref = [] if np.isnan(reference[0]) else [complex(m) for m in reference]
+    resolution = _float(record.resolution)
+    g_exu = _float(record.growth_per_revolution)
+    exudyn_state = "failed" if not record.ok or not exu else _state(record.verdict == "unstable", exu[0])
+    if not ref:
+        reference_state, check = "unresolved", "unresolved"
+    else:
+        g_ref = math.log(abs(ref[0]))
+        reference_state = _state(abs(ref[0]) > 1.0 + STABILITY_TOLERANCE, ref[0])
+        if exudyn_state == "failed":
+            check = "failed"
+        elif exudyn_state == reference_state:
+            check = "agree"
+        else:
+            near = "stable" in (exudyn_state, reference_state) and (
+                min(g_ref, g_exu) <= resolution or abs(g_exu - g_ref) <= resolution
+            )
+            check = "marginal" if near else "disagree"
+    resolved = bool(ref) and abs(ref[0]) > 1.1 and bool(exu)
+    return MultiplierComparison(
+        speed=record.speed_rad_s,
+        exudyn=exu[:LEADING_MULTIPLIERS],
+        reference=ref[:LEADING_MULTIPLIERS],
+        exudyn_state=exudyn_state,
+        reference_state=reference_state,
+        type_check=check,
+        modulus_deviation=abs(exu[0]) / abs(ref[0]) - 1.0 if resolved else None,
+        numerical_damping=_float(record.numerical_damping) if reference_state == "stable" and exu else None,
+        resolution=resolution,
+        status=str(record.status),
+        wall_time=_float(record.wall_time_s),
+    )
+
+
+def _state(unstable: bool, leading: complex) -> str:
+    return multiplier_kind(leading) if unstable else "stable"

@@ -37,22 +37,30 @@ def exact_configuration(model: FourBarModel, t: float) -> np.ndarray:
     ref = mbs.systemData.GetODE2Coordinates(configuration=exudyn.ConfigurationType.Reference)
     q = np.zeros(ref.size)
     turn = {"crank": motion.angle(t)}  # the crank's rotation grows without bound: keep it continuous
+    nodal = {}  # per flexible link: (positions, slopes) of its nodes, the same in every copy
+    for name, h in model.links[0].items():
+        if not h.rigid:
+            x = h.node_x()
+            u = w2 * np.array([float(elongation(mech, state, name, xi)) for xi in x])
+            strain = w2 * np.array([float(axial_force(mech, state, name, xi)) for xi in x])
+            e = unit(angle[name])
+            nodal[name] = (
+                start[name] + np.outer(x + u, e),
+                np.outer(1.0 + strain / getattr(mech, name).axial_stiffness, e),
+            )
     for copy, links in enumerate(model.links):
         for name in LINK_NAMES:
             h = links[name]
-            e = unit(angle[name])
             if h.rigid:
                 idx = mbs.GetNodeODE2Index(h.nodes[0])
                 q[idx : idx + 2] = start[name] - ref[idx : idx + 2]
                 q[idx + 2] = turn.get(name, _wrap(angle[name] - h.angle))
                 continue
-            lk = getattr(mech, name)
-            for x, node in zip(h.node_x(), h.nodes, strict=True):
+            positions, slopes = nodal[name]
+            for i, node in enumerate(h.nodes):
                 idx = mbs.GetNodeODE2Index(node)
-                u = w2 * float(elongation(mech, state, name, x))
-                strain = w2 * float(axial_force(mech, state, name, x)) / lk.axial_stiffness
-                q[idx : idx + 2] = start[name] + (x + u) * e - ref[idx : idx + 2]
-                q[idx + 2 : idx + 4] = (1.0 + strain) * e - ref[idx + 2 : idx + 4]
+                q[idx : idx + 2] = positions[i] - ref[idx : idx + 2]
+                q[idx + 2 : idx + 4] = slopes[i] - ref[idx + 2 : idx + 4]
         for joint, particle in model.pin_particles[copy].items():
             idx = mbs.GetNodeODE2Index(particle)
             q[idx : idx + 2] = (o23 if joint == "O23" else o34) - ref[idx : idx + 2]

@@ -60,9 +60,9 @@ from .settings import RunSettings
 from .solver import message, set_state, solve
 
 #: Constrained modes whose displacement and velocity start the copies (2 k perturbed copies).
-MODES = 6
+MODES = 4
 #: Revolutions integrated (Krylov blocks): 1 is the plain 2k x 2k modal projection.
-REVOLUTIONS = 3
+REVOLUTIONS = 2
 #: Directions of the Krylov basis whose singular value is below this fraction of the largest
 #: are dropped (the images of a revolution repeat directions already in the basis at stable
 #: speeds, where the monodromy nearly maps the low modes onto themselves).
@@ -380,11 +380,11 @@ class ExudynMultipliers:
     @property
     def resolution(self) -> float:
         """The growth per revolution this estimate resolves, measured at this speed: what
-        halving the step moved ln max|mu| by, at least RESOLUTION_FLOOR (NaN without the
-        study). A multiplier of period 2 pi or 4 pi or a combination pair that the finer step
-        brings out of the unit circle (a high mode that generalized-alpha damps at the coarser
-        one) moves it by its own growth, so its verdict stays within the resolution."""
-        return max(self.spread, RESOLUTION_FLOOR) if math.isfinite(self.spread) else float("nan")
+        halving the step moved ln max|mu| by, plus RESOLUTION_FLOOR (NaN without the study). A
+        multiplier that only the finer step brings out of the unit circle (a high mode that
+        generalized-alpha damps at the coarser one) moves it by its own growth, so its verdict
+        stays within the resolution."""
+        return self.spread + RESOLUTION_FLOOR if math.isfinite(self.spread) else float("nan")
 
     @property
     def verdict(self) -> str:

@@ -67,6 +67,7 @@ def test_growth_with_exudyn_writes_and_resumes_a_results_file(tmp_path, capsys):
         (["growth", "case4", "--method", "exudyn", "--speeds", "100", "--damping", "-1"], "damping = -1.0"),
         (["validity", "case4", "--speed-range", "100:50:3"], "the range is empty"),
         (["validity", "case9", "--speed-range", "50:100:3"], "case9"),
+        (["growth", "case4", "--method", "exudyn-multipliers", "--speeds", "120", "--modes", "4"], "--modes: not used"),
     ],
 )
 def test_bad_exudyn_input_exits_2_with_one_line(argv, expected, capsys):
@@ -76,3 +77,32 @@ def test_bad_exudyn_input_exits_2_with_one_line(argv, expected, capsys):
     _, err = capsys.readouterr()
     assert exc.value.code == 2 and expected in err and "Traceback" not in err
     assert len(err.strip().splitlines()) == 1
+
+
+def test_growth_with_exudyn_multipliers_next_to_floquet_modal(tmp_path, capsys):
+    """``--method exudyn-multipliers --json`` and ``--method floquet-modal --json`` carry the
+    same ``multipliers`` key ([re, im] pairs, largest modulus first), so a script can compare
+    them; here case 4 at 120 rad/s (period 4 pi), fem_core with its converged reference setting
+    (10 modes, N1 = 64). Tolerance 0.5 % on the leading multiplier, as in
+    tests/test_exudyn_multipliers.py (measured 0.04 %)."""
+    path = tmp_path / "multipliers.jsonl"
+    argv = ["growth", "case4", "--method", "exudyn-multipliers", "--speeds", "120", "--workers", "1"]
+    argv += ["--results", str(path), "--json"]
+    rc, out, _ = run(argv, capsys)
+    exudyn = json.loads(out)
+    rc_fem, out_fem, _ = run(
+        ["growth", "case4", "--speeds", "120", "--modes", "10", "--coef-harmonics", "64", "--json"], capsys
+    )
+    fem = json.loads(out_fem)
+    assert rc == 0 and rc_fem == 0 and exudyn["method"] == "exudyn-multipliers"
+    assert exudyn["leading_kind"] == ["4pi"] and exudyn["verdict"] == ["unstable"] and exudyn["type_check"] == ["agree"]
+    for data in (exudyn, fem):
+        moduli = [abs(complex(*m)) for m in data["multipliers"][0]]
+        assert moduli == sorted(moduli, reverse=True)
+    lead, lead_fem = complex(*exudyn["multipliers"][0][0]), complex(*fem["multipliers"][0][0])
+    assert abs(lead / lead_fem - 1.0) < 5e-3
+    # the reference printed next to Exudyn's is the one floquet-modal computes with that setting
+    assert exudyn["fem_core"]["multipliers"][0][0] == pytest.approx(fem["multipliers"][0][0], rel=1e-9)
+    rc, again, _ = run(argv, capsys)  # resumed from the results file: nothing is recomputed
+    assert rc == 0 and json.loads(again)["multipliers"] == exudyn["multipliers"]
+    assert len(path.read_text().splitlines()) == 1

@@ -142,8 +142,8 @@ def test_fourbar_multipliers_match_floquet_and_the_record_carries_them():
     """Case 4 at 120 rad/s, inside an unstable range of period 4 pi: fem_core's converged
     reference (10 modes, N1 = 64) has mu = -8.077; the Exudyn model's leading multiplier is
     -8.082 at the default step (tolerance 0.5 %: Exudyn's growth there agrees with the
-    reference's to 0.03 %); the others it resolves (at least 8 of 2 k - 1 = 11) lie within
-    1e-3 of the unit circle, as they must in an undamped model (measured: 5e-5)."""
+    reference's to 0.03 %); the others it resolves (at least 5 of 2 k - 1 = 7) lie within
+    1e-3 of the unit circle, as they must in an undamped model (measured: 2.6e-4 at most)."""
     case4 = load_mechanism("case4")
     record = SpeedRecord.from_json(
         run_task(MultiplierTask(case4, 120.0, multipliers.MultiplierSettings(check_convergence=False)))
@@ -151,7 +151,7 @@ def test_fourbar_multipliers_match_floquet_and_the_record_carries_them():
     mu = record.complex_multipliers()
     assert record.ok and record.leading_kind == "4pi" and record.verdict == "unstable"
     assert abs(mu[0].real / -8.077 - 1.0) < 5e-3
-    assert len(mu) >= 8 and all(abs(abs(m) - 1.0) < 1e-3 for m in mu[1:])  # of at most 2 k = 12
+    assert len(mu) >= 6 and all(abs(abs(m) - 1.0) < 1e-3 for m in mu[1:])  # of at most 2 k = 8
     assert [abs(m) for m in mu] == sorted((abs(m) for m in mu), reverse=True)
 
 

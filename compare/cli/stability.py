@@ -28,7 +28,7 @@ from .args import (
 from .caveats import analysed_top, warn_where_doubtful
 from .output import Progress, fmt, note, print_json, print_table, write_csv
 
-GROWTH_METHODS = ("floquet-modal", "floquet-nodal", "exudyn")
+GROWTH_METHODS = ("floquet-modal", "floquet-nodal", "exudyn", "exudyn-multipliers")
 #: Options of the Exudyn growth runs, refused by fem_core's methods.
 EXUDYN_ONLY = ["--results", "--revolutions", "--workers", "--scheduler", "--elements-per-link"]
 #: Options of the modal reduction, refused by the nodal route.
@@ -117,7 +117,8 @@ def register(sub) -> None:
         choices=GROWTH_METHODS,
         default="floquet-modal",
         help="floquet-modal: the paper's reduced equations; floquet-nodal: every nodal DOF (slow); "
-        "exudyn: ANCF time integration",
+        "exudyn: ANCF time integration; exudyn-multipliers: the ANCF model's leading Floquet multipliers, next "
+        "to fem_core's",
     )
     add_stability_model(p)
     p.add_argument(
@@ -385,6 +386,10 @@ def cmd_growth(args) -> int:
         from .exudyn import growth_exudyn
 
         return growth_exudyn(args)
+    if args.method == "exudyn-multipliers":
+        from .exudyn import multipliers_exudyn
+
+        return multipliers_exudyn(args)
     from fem_core.modal import modal_model
     from fem_core.stability import Floquet, PeriodicSystem
     from fem_core.stability.nodal import NodalFloquet
@@ -440,6 +445,11 @@ def cmd_growth(args) -> int:
                 "growth_per_revolution": result.growth_per_revolution.tolist(),
                 "max_multiplier": result.max_multiplier.tolist(),
                 "stable": result.stable.tolist(),
+                # every multiplier as [re, im], largest modulus first (as --method exudyn-multipliers)
+                "multipliers": [
+                    [[float(m.real), float(m.imag)] for m in sorted(row, key=abs, reverse=True)]
+                    for row in result.multipliers
+                ],
             }
         )
         warn_where_doubtful(mech, speeds, args.units)

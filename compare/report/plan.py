@@ -1,6 +1,7 @@
-"""Stage 3's work list: the Exudyn growth speeds chosen from fem_core's own ranges and gaps, the
-full model's validity speeds, the Floquet curve chunks and the damping runs, all run through one
-executor by :func:`compare.sweep.run_sweep` (records in ``sweep.jsonl``, resumable)."""
+"""Stage 3's work list: the Exudyn growth speeds chosen from fem_core's own ranges and gaps (a
+growth run and a multiplier run at each), the full model's validity speeds, the Floquet curve
+chunks and the damping runs, all run through one executor by :func:`compare.sweep.run_sweep`
+(records in ``sweep.jsonl``, resumable)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from exudyn_models.tasks import RECORD_FORMAT, SpeedTask, run_task, settings_fingerprint
+from exudyn_models.tasks import RECORD_FORMAT, MultiplierTask, SpeedTask, run_task, settings_fingerprint
 from fem_core.assembly import ReducedSystem
 from fem_core.mechanism import Mechanism
 
@@ -143,6 +144,7 @@ def growth_sweep(report, progress: bool) -> tuple[dict, dict]:
         mech = report.mechs[name]
         p = plan[name] = case_plan(report, name)
         items += [SpeedTask(mech, s.speed, prof.growth_settings()) for s in p.chosen]
+        items += [MultiplierTask(mech, s.speed, prof.multiplier_settings()) for s in p.chosen]
         items += [SpeedTask(mech, float(w), prof.validity_settings()) for w in p.validity]
         items += curve_tasks(prof, mech, p.floquet_speeds())
     if "case4" in report.cases:

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from exudyn_models.growth import RunSettings
+from exudyn_models.multipliers import MultiplierSettings
 
 
 @dataclass(frozen=True)
@@ -34,6 +35,11 @@ class Profile:
     def growth_settings(self) -> RunSettings:
         """Exudyn's linear-stability growth runs at the chosen speeds."""
         return RunSettings()
+
+    def multiplier_settings(self) -> MultiplierSettings:
+        """The Exudyn multiplier runs at the growth speeds (2 x 4 copies, 2 revolutions, with the
+        step halving that measures each speed's resolution)."""
+        return MultiplierSettings()
 
     def validity_settings(self) -> RunSettings:
         """The full model's run settings, one place for the sweep and the record lookup."""

@@ -144,6 +144,31 @@ class GrowthRow(Row):
 
 
 @dataclass(frozen=True)
+class MultiplierRow(Row):
+    """The Exudyn model's leading Floquet multipliers at one chosen speed against fem_core's
+    reference: states ('stable' or the leading multiplier's type), leading moduli (';'-joined,
+    largest first), the leading modulus' deviation, and what the run resolves and costs."""
+
+    case: str
+    speed_rad_s: float
+    chosen_from: str
+    fem_core_state: str
+    exudyn_state: str
+    type_check: str
+    fem_core_max_multiplier: float | None
+    exudyn_max_multiplier: float | None
+    modulus_deviation_pct: float | None
+    fem_core_leading_moduli: str
+    exudyn_leading_moduli: str
+    numerical_damping: float | None
+    resolution_per_rev: float | None
+    wall_time_s: float | None
+    growth_wall_time_s: float | None
+    cost_ratio: float | None
+    status: str
+
+
+@dataclass(frozen=True)
 class ValidityRow(Row):
     """The full model at one speed: deflection, compression, bounded or not."""
 
