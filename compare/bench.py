@@ -92,8 +92,10 @@ def exudyn_benchmarks(revolutions: int = 4) -> dict[str, float]:
     """Exudyn figures: seconds per revolution (linear-stability mode, two copies, case 1, 8 ANCF
     elements per link; the difference of a 2R- and an R-revolution run over R, so that building
     the model is left out) and the wall time of converged growth rates (with the convergence
-    study: step halvings and the 100 x perturbation)."""
+    study: step halvings and the 100 x perturbation), and of the Exudyn model's Floquet
+    multipliers at the same speeds (with their step halving), with the ratio of the two."""
     from exudyn_models.growth import default_steps, growth_rate, run_growth
+    from exudyn_models.multipliers import exudyn_multipliers
 
     case1 = load_mechanism("case1")
     fixed = dict(revolutions=revolutions, max_revolutions=revolutions, transient=0)
@@ -107,12 +109,13 @@ def exudyn_benchmarks(revolutions: int = 4) -> dict[str, float]:
         "exudyn_steps_per_revolution": float(steps),
         "exudyn_ms_per_step": 1e3 * per_rev / steps,
     }
-    for key, (case, speed) in (
-        ("exudyn_growth_rate_s", EXUDYN_UNSTABLE),
-        ("exudyn_growth_rate_stable_s", EXUDYN_STABLE),
-    ):
+    for label, (case, speed) in (("", EXUDYN_UNSTABLE), ("_stable", EXUDYN_STABLE)):
         mech = load_mechanism(case)
-        out[key] = _median_time(lambda mech=mech, speed=speed: growth_rate(mech, speed), 1)
+        growth = _median_time(lambda mech=mech, speed=speed: growth_rate(mech, speed), 1)
+        multipliers = _median_time(lambda mech=mech, speed=speed: exudyn_multipliers(mech, speed), 1)
+        out[f"exudyn_growth_rate{label}_s"] = growth
+        out[f"exudyn_multipliers{label}_s"] = multipliers
+        out[f"exudyn_multipliers{label}_over_growth_rate"] = multipliers / growth
     return out
 
 

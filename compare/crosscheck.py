@@ -272,9 +272,13 @@ def reference_multipliers(mech: Mechanism, speeds, damping: float = 0.0) -> np.n
     out = np.full((speeds.size, 2 * REFERENCE_MODES), np.nan, dtype=complex)
     ok = speeds >= reference_min_speed(mech)
     if np.any(ok):
-        mult = reference_growth(mech, speeds[ok], damping).multipliers
-        out[ok] = np.take_along_axis(mult, np.argsort(-np.abs(mult), axis=-1), axis=-1)
+        out[ok] = largest_first(reference_growth(mech, speeds[ok], damping).multipliers)
     return out
+
+
+def largest_first(multipliers: np.ndarray) -> np.ndarray:
+    """Each row of multipliers (S, 2n) sorted by modulus, largest first."""
+    return np.take_along_axis(multipliers, np.argsort(-np.abs(multipliers), axis=-1), axis=-1)
 
 
 @dataclass

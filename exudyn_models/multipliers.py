@@ -1,5 +1,5 @@
-"""Floquet multipliers of the Exudyn model itself at a constant crank speed (docs/formulation.md,
-"Floquet multipliers of the Exudyn model").
+"""Floquet multipliers of the Exudyn model itself at a constant crank speed (docs/formulation.md
+section 20).
 
 The Benettin growth rate (:mod:`exudyn_models.benettin`) measures one number, ln max|mu|. This
 module estimates the dominant multipliers themselves, so that the referee checks their moduli
@@ -23,8 +23,8 @@ same again. It is estimated on a Krylov subspace:
 * each further revolution starts the copies along an orthonormal basis of the previous
   revolution's images (one block of a block Krylov sequence), and the Rayleigh-Ritz
   eigenvalues of the monodromy on the span of all start vectors are the estimates: the dominant
-  multipliers converge like a subspace iteration's, and the modes that a fixed modal basis
-  cuts off (the revolution carries every disturbance a little into higher modes) are taken in.
+  multipliers converge like a subspace iteration's, and what a fixed modal basis cuts off
+  (the revolution carries every disturbance a little into higher modes) is taken in.
 
 Each estimate comes with its relative Ritz residual |M y - mu y| / |mu| (y its unit vector);
 those beyond RESIDUAL_LIMIT are artefacts of the subspace and are not reported. As in the
@@ -72,14 +72,15 @@ BASIS_CUTOFF = 1e-5
 #: load, tests/test_exudyn_multipliers.py: the Mathieu multipliers come out with residuals of
 #: 1e-5, the one or two left over with 0.8; the four-bar's between 1e-6 and 4e-2).
 RESIDUAL_LIMIT = 0.05
-#: The smallest growth per revolution a verdict resolves: at the stable cross-check speeds of
-#: the default report the multipliers of the undamped model come out within 1e-4 of the unit
-#: circle (1 - max|mu| from -6e-5 to 3e-5 where the step halving agrees), and the Benettin
-#: loop's own threshold (STABLE_GROWTH) is ten times this.
+#: The smallest growth per revolution a verdict resolves (added to what the step halving moves
+#: ln max|mu| by): at the stable cross-check speeds of the default report the multipliers of the
+#: undamped model come out within 2e-5 of the unit circle (1 - max|mu| from -7.8e-6 to +1.6e-5
+#: where the step halving agrees), and the Benettin loop's own threshold (STABLE_GROWTH) is ten
+#: times this.
 RESOLUTION_FLOOR = 1e-3
 #: Largest coordinate of a copy's separation between two renormalisations, in units of the
-#: initial perturbation: the Benettin runs' convergence study moves their growth by less than
-#: 1e-3 per revolution when the perturbation grows a hundredfold, so the motion is linear there.
+#: initial perturbation: a hundredfold perturbation moves the Benettin runs' growth by 2e-3 per
+#: revolution at most (case 1 at 331.7 rad/s; 5e-4 at 181.2), so the motion is linear there.
 SEPARATION_LIMIT = 100.0
 #: Shortest piece between renormalisations, in steps.
 MIN_PIECE_STEPS = 8
@@ -95,7 +96,7 @@ class MultiplierSettings:
         2k perturbed copies
     revolutions : Krylov blocks, one revolution each (1: the 2k x 2k modal projection)
     check_convergence : also run with the step halved; the estimate is the finer run, its
-        ``spread`` the relative change of the largest modulus
+        ``spread`` what the halving moved ln max|mu| by
     elements_per_link, damping, perturbation, steps_per_revolution, spectral_radius, phi2,
     renormalisations, samples : as in :class:`~exudyn_models.settings.RunSettings`
     """

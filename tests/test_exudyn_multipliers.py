@@ -119,8 +119,8 @@ def test_beam_multipliers_reproduce_the_mathieu_equation(speed_ratio, amplitude,
     # The ANCF beam's frequencies against the continuum (8 elements: +1.6e-5 and +2.6e-4 for
     # modes 1 and 2) move the multipliers' arguments by that times w_n T, 6.7e-3 rad at most
     # here, and leave the moduli within the integrator's damping and the quasi-static axial
-    # force's 3e-4 (measured: 1.2e-4 at most). Tolerance: 1e-3 on |mu|, twice the frequency
-    # error on arg mu.
+    # force's 3e-4 (measured: 8.3e-5 and 2.8e-3 rad at most). Tolerance: 1e-3 on |mu|, twice
+    # the frequency error on arg mu.
     ancf_error = np.abs(omega[:2] / (OMEGA_1 * np.array([1.0, 4.0])) - 1.0)
     assert np.all(ancf_error < 1e-3)
     assert estimate.multipliers.size == 4  # every Mathieu multiplier of modes 1 and 2 resolved

@@ -21,7 +21,8 @@ from ..sweep import key_text, run_sweep
 
 @dataclass
 class FloquetCurveTask:
-    """fem_core's converged-reference and paper-setting growth at a chunk of speeds."""
+    """fem_core's converged-reference and paper-setting growth at a chunk of speeds, and the
+    reference's Floquet multipliers there (largest modulus first)."""
 
     mechanism: Mechanism
     speeds: tuple
@@ -32,6 +33,7 @@ class FloquetCurveTask:
         settings = {
             "reference": [crosscheck.REFERENCE_MODES, crosscheck.REFERENCE_COEF_HARMONICS],
             "paper_method": [2, 16],
+            "reference_multipliers": True,
         }
         return {
             "case": self.mechanism.name,
@@ -53,8 +55,10 @@ def run_item(item) -> dict:
         ref = crosscheck.reference_growth(item.mechanism, item.speeds)
         paper_setting = PeriodicSystem.from_modal(modal_model(ReducedSystem(item.mechanism), 2), 16)
         pm = Floquet().stability(paper_setting, np.asarray(item.speeds)).growth_per_revolution
+        leading = crosscheck.largest_first(ref.multipliers)
         return {
             "reference": ref.growth_per_revolution.tolist(),
+            "reference_multipliers": [[[m.real, m.imag] for m in row] for row in leading.tolist()],
             "paper_method": pm.tolist(),
             "status": "ok",
             "wall_time_s": time.perf_counter() - t0,

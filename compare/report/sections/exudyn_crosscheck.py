@@ -9,7 +9,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from exudyn_models.growth import STABLE_GROWTH
+from exudyn_models.multipliers import RESOLUTION_FLOOR
 from exudyn_models.records import SpeedRecord
 from exudyn_models.tasks import MultiplierTask, SpeedTask
 
@@ -134,15 +137,18 @@ class GrowthTally:
             self.axial_dev = max(self.axial_dev, float(rec.axial_force_deviation or 0.0))
 
 
-def _floquet_curves(report, name, p, by_task) -> tuple[dict, dict]:
-    """fem_core's reference and paper-setting growth by speed, from the curve chunks' records."""
-    reference, paper_method = {}, {}
+def _floquet_curves(report, name, p, by_task) -> tuple[dict, dict, dict]:
+    """fem_core's reference and paper-setting growth by speed, and the reference's multipliers
+    (complex, largest modulus first; NaN where the chunk failed), from the curve chunks' records."""
+    reference, paper_method, multipliers = {}, {}, {}
     for t in curve_tasks(report.profile, report.mechs[name], p.floquet_speeds()):
         rec = by_task[task_key(t)]
         nan = [float("nan")] * len(t.speeds)
         reference.update(zip(t.speeds, rec.get("reference") or nan, strict=True))
         paper_method.update(zip(t.speeds, rec.get("paper_method") or nan, strict=True))
-    return reference, paper_method
+        rows = rec.get("reference_multipliers") or [[[math.nan, 0.0]]] * len(t.speeds)
+        multipliers.update((w, np.array([complex(*m) for m in row])) for w, row in zip(t.speeds, rows, strict=True))
+    return reference, paper_method, multipliers
 
 
 def _growth_row(name, c) -> GrowthRow:
@@ -170,7 +176,7 @@ def _growth_row(name, c) -> GrowthRow:
 def _case_growth(report, name, p, by_task, tally) -> tuple[list[GrowthRow], list, dict]:
     """One case's rows, its Exudyn figure points and its Floquet curves."""
     mech = report.mechs[name]
-    reference, paper_method = _floquet_curves(report, name, p, by_task)
+    reference, paper_method, _ = _floquet_curves(report, name, p, by_task)
     curves = {
         "speeds": list(p.curve),
         "reference": [reference[float(w)] for w in p.curve],
@@ -334,9 +340,10 @@ def _multiplier_rows(report, name, p, by_task) -> list[MultiplierRow]:
     """One case's multiplier rows: each chosen speed's Exudyn multiplier record against the
     reference's multipliers there, with the cost against the growth run at the same speed."""
     mech, prof = report.mechs[name], report.profile
-    reference = crosscheck.reference_multipliers(mech, [s.speed for s in p.chosen])
+    reference = _floquet_curves(report, name, p, by_task)[2]
     rows = []
-    for sel, ref in zip(p.chosen, reference, strict=True):
+    for sel in p.chosen:
+        ref = reference[sel.speed]
         rec = SpeedRecord.from_json(by_task[task_key(MultiplierTask(mech, sel.speed, prof.multiplier_settings()))])
         growth = SpeedRecord.from_json(by_task[task_key(SpeedTask(mech, sel.speed, prof.growth_settings()))])
         c = crosscheck.compare_multipliers(rec, ref)
@@ -390,12 +397,21 @@ def _multiplier_checks(report, rows: list[MultiplierRow]) -> None:
         )
     stable = [r for r in rows if r.numerical_damping is not None]
     if stable:
-        damping = [r.numerical_damping for r in stable]
+        # where the step halving moved ln max|mu| by more than the floor, a multiplier appeared or
+        # vanished with the step: listed apart, with the resolution it leaves
+        settled = [r for r in stable if r.resolution_per_rev <= 2.0 * RESOLUTION_FLOOR]
+        moved = [r for r in stable if r not in settled]
+        damping = [r.numerical_damping for r in settled]
+        text = f"{min(damping):+.1e} to {max(damping):+.1e} at {len(settled)} of {len(stable)}" if settled else "-"
+        if moved:
+            text += "; where the halved step moved it: " + ", ".join(
+                f"{r.case} at {r.speed_rad_s:.1f} ({r.numerical_damping:+.1e}, resolution {r.resolution_per_rev:.1e})"
+                for r in moved
+            )
         report.info(
-            "Exudyn multipliers at stable speeds: 1 - largest modulus (generalized-alpha, rho = 0.95), and resolution",
+            "Exudyn multipliers at stable speeds: 1 - largest modulus (generalized-alpha, rho = 0.95)",
             "measured per speed",
-            f"{min(damping):+.1e} to {max(damping):+.1e}; resolution {min(r.resolution_per_rev for r in stable):.1e} "
-            f"to {max(r.resolution_per_rev for r in stable):.1e} per rev",
+            text,
             NUMBER,
         )
     costs = sorted(r.cost_ratio for r in rows if r.cost_ratio is not None)
