@@ -288,8 +288,8 @@ class MultiplierComparison:
     ('2pi', '4pi', 'combination'): Exudyn's is unstable where ln max|mu| exceeds the growth its
     run resolves at this speed (``resolution``), fem_core's where max|mu| > 1 + its tolerance.
     ``type_check``: 'agree'; 'marginal' where the states differ but one growth lies within the
-    resolution of the other; 'disagree'; 'failed' (no Exudyn result) or 'unresolved' (below the
-    reference's lowest speed)."""
+    resolution of the other; 'disagree'; 'failed' (the Exudyn run failed); 'no estimate' (it
+    ran, but no Ritz value converged); 'unresolved' (below the reference's lowest speed)."""
 
     speed: float
     exudyn: list  # complex, leading first
@@ -315,14 +315,17 @@ def compare_multipliers(record: SpeedRecord, reference: np.ndarray) -> Multiplie
     ref = [] if np.isnan(reference[0]) else [complex(m) for m in reference]
     resolution = _float(record.resolution)
     g_exu = _float(record.growth_per_revolution)
-    exudyn_state = "failed" if not record.ok or not exu else _state(record.verdict == "unstable", exu[0])
+    if not record.ok:
+        exudyn_state = "failed"
+    else:
+        exudyn_state = _state(record.verdict == "unstable", exu[0]) if exu else "no estimate"
     if not ref:
         reference_state, check = "unresolved", "unresolved"
     else:
         g_ref = math.log(abs(ref[0]))
         reference_state = _state(abs(ref[0]) > 1.0 + STABILITY_TOLERANCE, ref[0])
-        if exudyn_state == "failed":
-            check = "failed"
+        if exudyn_state in ("failed", "no estimate"):
+            check = exudyn_state
         elif exudyn_state == reference_state:
             check = "agree"
         else:

@@ -61,8 +61,12 @@ from .solver import message, set_state, solve
 
 #: Constrained modes whose displacement and velocity start the copies (2 k perturbed copies).
 MODES = 4
-#: Revolutions integrated (Krylov blocks): 1 is the plain 2k x 2k modal projection.
+#: Revolutions integrated (Krylov blocks) at least and at most: 1 is the plain 2k x 2k modal
+#: projection; beyond the minimum the run goes on while the leading estimate is not converged
+#: (a weakly unstable mode dominates the others slowly: tests/data/steel.toml at 333.9 rad/s,
+#: max|mu| = 1.90, still has a residual of 0.06 after two revolutions).
 REVOLUTIONS = 2
+MAX_REVOLUTIONS = 5
 #: Directions of the Krylov basis whose singular value is below this fraction of the largest
 #: are dropped (the images of a revolution repeat directions already in the basis at stable
 #: speeds, where the monodromy nearly maps the low modes onto themselves).
@@ -94,7 +98,10 @@ class MultiplierSettings:
     ----------
     modes : k, constrained modes at the start angle whose displacement and velocity start the
         2k perturbed copies
-    revolutions : Krylov blocks, one revolution each (1: the 2k x 2k modal projection)
+    revolutions, max_revolutions : Krylov blocks, one revolution each, at least and at most
+        (1: the 2k x 2k modal projection); between the two the run goes on while the leading
+        candidate (the largest Ritz value whose residual is within 10 RESIDUAL_LIMIT) has a
+        residual above RESIDUAL_LIMIT
     check_convergence : also run with the step halved; the estimate is the finer run, its
         ``spread`` what the halving moved ln max|mu| by
     elements_per_link, damping, perturbation, steps_per_revolution, spectral_radius, phi2,
@@ -103,6 +110,7 @@ class MultiplierSettings:
 
     modes: int = MODES
     revolutions: int = REVOLUTIONS
+    max_revolutions: int = MAX_REVOLUTIONS
     check_convergence: bool = True
     elements_per_link: int = 8
     damping: float = 0.0
@@ -116,8 +124,11 @@ class MultiplierSettings:
     def __post_init__(self):
         if self.modes < 1:
             raise ValueError(f"modes = {self.modes}: must be at least 1")
-        if self.revolutions < 1:
-            raise ValueError(f"revolutions = {self.revolutions}: must be at least 1")
+        if not 1 <= self.revolutions <= self.max_revolutions:
+            raise ValueError(
+                f"revolutions = {self.revolutions}, max_revolutions = {self.max_revolutions}: "
+                "need 1 <= revolutions <= max_revolutions"
+            )
         self.run_settings()  # its own checks (elements, damping)
 
     def run_settings(self) -> RunSettings:
@@ -212,12 +223,13 @@ class CopySystem:
 class MonodromyEstimate:
     """The multipliers (complex, largest modulus first; at most 2 k, those whose relative Ritz
     residual is within RESIDUAL_LIMIT) with their residuals, the renormalisations per revolution
-    used and the nominal copy's largest drift."""
+    used, the nominal copy's largest drift and the revolutions integrated."""
 
     multipliers: np.ndarray
     residuals: np.ndarray
     pieces: int
     peak_drift: float
+    revolutions: int
 
 
 def estimate_multipliers(
@@ -227,10 +239,13 @@ def estimate_multipliers(
     revolutions: int = REVOLUTIONS,
     perturbation: float = 1e-7,
     pieces: int = 4,
+    max_revolutions: int | None = None,
 ) -> MonodromyEstimate:
     """The dominant Floquet multipliers per period from 2 ``modes`` perturbed copies (see the
-    module docstring). ``perturbation``: the largest coordinate (m) of a copy's initial
-    displacement along the first mode; every start vector has that energy. Raises
+    module docstring) over ``revolutions`` periods, and on up to ``max_revolutions`` (default:
+    the same) while the leading candidate is not converged. ``perturbation``: the largest
+    coordinate (m) of a copy's initial displacement along the first mode; every start vector
+    has that energy. Raises
     :class:`~exudyn_models.solver.SolverFailure` if an integration fails."""
     count = 2 * modes
     if len(system.copies) != count + 1:
@@ -244,7 +259,7 @@ def estimate_multipliers(
     norm = basis.omega[0] * perturbation / float(np.max(np.abs(basis.shapes[:, 0])))
     blocks, images = [], []
     peak_drift, piece_steps, pieces = 0.0, max(MIN_PIECE_STEPS, system.steps // pieces), 0
-    for revolution in range(revolutions):
+    for revolution in range(max(revolutions, max_revolutions or revolutions)):
         image, piece_steps, drift, pieces = _revolution(
             system, basis, start, revolution, piece_steps, norm, SEPARATION_LIMIT * perturbation
         )
@@ -252,10 +267,15 @@ def estimate_multipliers(
         blocks.append(start)
         images.append(image)
         start = np.linalg.qr(image)[0]
-    mu, residuals = _ritz(np.hstack(blocks), np.hstack(images))
-    order = np.argsort(-np.abs(mu))
+        if revolution + 1 < revolutions:
+            continue
+        mu, residuals = _ritz(np.hstack(blocks), np.hstack(images))
+        order = np.argsort(-np.abs(mu))
+        candidates = order[residuals[order] <= 10.0 * RESIDUAL_LIMIT]
+        if candidates.size and residuals[candidates[0]] <= RESIDUAL_LIMIT:
+            break
     keep = order[residuals[order] <= RESIDUAL_LIMIT][:count]
-    return MonodromyEstimate(mu[keep], residuals[keep], pieces, peak_drift)
+    return MonodromyEstimate(mu[keep], residuals[keep], pieces, peak_drift, len(blocks))
 
 
 def _revolution(
@@ -390,9 +410,12 @@ class ExudynMultipliers:
     @property
     def verdict(self) -> str:
         """'unstable' where ln max|mu| exceeds the resolution (without the study: the floor),
-        'stable' otherwise, 'failed' for a failed run: no verdict."""
-        if self.failed or not self.multipliers.size:
+        'stable' otherwise; no verdict: 'failed' for a failed run, 'no estimate' where no Ritz
+        value converged."""
+        if self.failed:
             return "failed"
+        if not self.multipliers.size:
+            return "no estimate"
         limit = self.resolution if math.isfinite(self.resolution) else RESOLUTION_FLOOR
         return "unstable" if self.growth_per_revolution > limit else "stable"
 
@@ -452,6 +475,7 @@ def exudyn_multipliers(
 def _run_summary(run: ExudynMultipliers) -> dict:
     return {
         "steps_per_revolution": run.steps_per_revolution,
+        "revolutions": run.revolutions,
         "max_multiplier": run.max_multiplier,
         "leading_kind": run.leading_kind,
         "renormalisations": run.renormalisations,
@@ -488,12 +512,13 @@ def _fourbar_run(mech, speed, cfg: MultiplierSettings, basis: ModalBasis, steps:
     )
     try:
         estimate = estimate_multipliers(
-            system, basis, cfg.modes, cfg.revolutions, cfg.perturbation, cfg.renormalisations
+            system, basis, cfg.modes, cfg.revolutions, cfg.perturbation, cfg.renormalisations, cfg.max_revolutions
         )
     except Exception as exc:  # noqa: BLE001 - a solver failure is a result, not a crash
         run.status = f"solver failure: {message(exc)}"
     else:
         run.multipliers, run.residuals = estimate.multipliers, estimate.residuals
         run.renormalisations, run.peak_drift_ratio = estimate.pieces, estimate.peak_drift
+        run.revolutions = estimate.revolutions
     run.wall_time = time.perf_counter() - t0
     return run

@@ -186,10 +186,12 @@ def multipliers_exudyn(args) -> int:
     results_file(args.results)
     writable_file(args.csv, "csv")
     speeds = sampled_speeds(args, default_count=11)
+    revolutions = given(args, "revolutions", MultiplierSettings().revolutions)
     settings = MultiplierSettings(
         elements_per_link=given(args, "elements_per_link", 8),
         damping=args.damping,
-        revolutions=given(args, "revolutions", MultiplierSettings().revolutions),
+        revolutions=revolutions,
+        max_revolutions=max(MultiplierSettings().max_revolutions, revolutions),
     )
     check_speeds(mech, speeds, settings.elements_per_link)
     try:  # before the Exudyn runs: its failure must not cost them
@@ -227,7 +229,7 @@ def multipliers_exudyn(args) -> int:
                 "model": "linear-stability",
                 "elements_per_link": settings.elements_per_link,
                 "modes": settings.modes,
-                "revolutions": settings.revolutions,
+                "revolutions": [r.revolutions for r in records],  # per speed, of the finer run
                 "damping": args.damping,
                 "speeds_rad_s": [float(w) for w in speeds],
                 # per speed the multipliers as [re, im], largest modulus first (as --method floquet-modal)
@@ -254,7 +256,8 @@ def multipliers_exudyn(args) -> int:
         return 1 if failed else 0
     print(
         f"{mech.name}: Exudyn linear-stability mode, {settings.elements_per_link} ANCF elements per flexible link, "
-        f"2 x {settings.modes} perturbed copies, {settings.revolutions} revolutions; fem_core: modal Floquet, "
+        f"2 x {settings.modes} perturbed copies, {settings.revolutions} to {settings.max_revolutions} revolutions; "
+        "fem_core: modal Floquet, "
         f"{REFERENCE_MODES} modes, N1 = {REFERENCE_COEF_HARMONICS}"
     )
     print(

@@ -106,6 +106,7 @@ def register(sub) -> None:
             "fourbar growth case4 --speeds 95 120",
             "fourbar growth my.toml --speed-range 100:300:9 --modes 10 --coef-harmonics 64",
             "fourbar growth my.toml --speeds 160 250 --method exudyn --results my.jsonl",
+            "fourbar growth case4 --speeds 98.4 120 221.7 --method exudyn-multipliers --json",
         ],
         exit_status="0 done, 1 some Exudyn run failed (reported per speed), 2 bad input, 130 interrupted",
     )
@@ -133,7 +134,7 @@ def register(sub) -> None:
         type=checked("max-seconds", float, 0.0, strict=True),
         help="floquet-nodal only: refuse a speed whose estimated integration time exceeds this (s; default 600)",
     )
-    add_exudyn_options(p, revolutions=12)
+    add_exudyn_options(p, revolutions=12, multipliers=True)
     add_json_csv(p)
     p.set_defaults(func=cmd_growth)
 
@@ -159,7 +160,7 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_chart)
 
 
-def add_exudyn_options(p, revolutions: int) -> None:
+def add_exudyn_options(p, revolutions: int, multipliers: bool = False) -> None:
     from .args import add_executor
 
     p.add_argument(
@@ -171,7 +172,8 @@ def add_exudyn_options(p, revolutions: int) -> None:
         "--revolutions",
         type=checked("revolutions", int, 1),
         help=f"measured crank revolutions per Exudyn run (Exudyn only; default {revolutions}, stable speeds "
-        "extend to 40)",
+        "extend to 40"
+        + ("; exudyn-multipliers: its Krylov revolutions, default 2, extending to 5)" if multipliers else ")"),
     )
     add_executor(p)
     p.add_argument(

@@ -374,7 +374,7 @@ def _multiplier_rows(report, name, p, by_task) -> list[MultiplierRow]:
 
 def _multiplier_checks(report, rows: list[MultiplierRow]) -> None:
     marginal = [r for r in rows if r.type_check == "marginal"]
-    compared = [r for r in rows if r.type_check in ("agree", "disagree", "failed")]
+    compared = [r for r in rows if r.type_check in ("agree", "disagree", "failed", "no estimate")]
     agree = sum(r.type_check == "agree" for r in compared)
     note = (" (+ " + ", ".join(f"{r.case} at {r.speed_rad_s:.1f} marginal" for r in marginal) + ")") if marginal else ""
     report.check(
