@@ -26,7 +26,7 @@ from fem_core.mechanism import Mechanism
 from fem_core.modal import modal_model
 from fem_core.stability import Floquet, PeriodicSystem
 from fem_core.stability.analysis import StabilityAnalysis
-from fem_core.stability.results import STABILITY_TOLERANCE
+from fem_core.stability.results import GENERAL_STABILITY_TOLERANCE
 from fem_core.stability.scan import multiplier_kind
 
 from .sweep import Executor, run_sweep
@@ -286,9 +286,10 @@ class MultiplierComparison:
     """One speed: the Exudyn model's leading multipliers (:mod:`exudyn_models.multipliers`)
     against the converged reference's. A state is 'stable' or the leading multiplier's type
     ('2pi', '4pi', 'combination'): Exudyn's is unstable where ln max|mu| exceeds the growth its
-    run resolves at this speed (``resolution``), fem_core's where max|mu| > 1 + its tolerance.
-    ``type_check``: 'agree'; 'marginal' where the states differ but one growth lies within the
-    resolution of the other; 'disagree'; 'failed' (the Exudyn run failed); 'no estimate' (it
+    run resolves at this speed (``resolution``), fem_core's where max|mu| > 1 + 1e-6 (its
+    tolerance for any system; a thousand times below the finest resolution of an Exudyn run).
+    ``type_check``: 'agree'; 'marginal' where Exudyn finds stable what the reference finds
+    growing by less than the resolution; 'disagree'; 'failed' (the Exudyn run failed); 'no estimate' (it
     ran, but no Ritz value converged); 'unresolved' (below the reference's lowest speed)."""
 
     speed: float
@@ -303,10 +304,6 @@ class MultiplierComparison:
     status: str
     wall_time: float
 
-    @property
-    def within_goal(self) -> bool | None:
-        return None if self.modulus_deviation is None else abs(self.modulus_deviation) <= MODULUS_TOLERANCE
-
 
 def compare_multipliers(record: SpeedRecord, reference: np.ndarray) -> MultiplierComparison:
     """An Exudyn multiplier record against the reference's multipliers at its speed (a row of
@@ -314,7 +311,6 @@ def compare_multipliers(record: SpeedRecord, reference: np.ndarray) -> Multiplie
     exu = record.complex_multipliers()
     ref = [] if np.isnan(reference[0]) else [complex(m) for m in reference]
     resolution = _float(record.resolution)
-    g_exu = _float(record.growth_per_revolution)
     if not record.ok:
         exudyn_state = "failed"
     else:
@@ -323,16 +319,13 @@ def compare_multipliers(record: SpeedRecord, reference: np.ndarray) -> Multiplie
         reference_state, check = "unresolved", "unresolved"
     else:
         g_ref = math.log(abs(ref[0]))
-        reference_state = _state(abs(ref[0]) > 1.0 + STABILITY_TOLERANCE, ref[0])
+        reference_state = _state(abs(ref[0]) > 1.0 + GENERAL_STABILITY_TOLERANCE, ref[0])
         if exudyn_state in ("failed", "no estimate"):
             check = exudyn_state
         elif exudyn_state == reference_state:
             check = "agree"
         else:
-            near = "stable" in (exudyn_state, reference_state) and (
-                min(g_ref, g_exu) <= resolution or abs(g_exu - g_ref) <= resolution
-            )
-            check = "marginal" if near else "disagree"
+            check = "marginal" if exudyn_state == "stable" and g_ref <= resolution else "disagree"
     resolved = bool(ref) and abs(ref[0]) > 1.1 and bool(exu)
     return MultiplierComparison(
         speed=record.speed_rad_s,

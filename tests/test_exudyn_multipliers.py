@@ -164,3 +164,33 @@ def test_a_solver_failure_is_a_failed_run_with_its_reason(monkeypatch):
     assert result.failed and "Newton diverged" in result.status
     assert result.verdict == "failed" and result.leading_kind is None and result.multipliers.size == 0
     assert list(result.runs) == ["base"]  # no step halving after a failure
+
+
+def test_the_type_check_counts_a_difference_within_the_measured_resolution_as_marginal():
+    """compare_multipliers on records of the kind the sweep writes: Exudyn's -8.0805 (period
+    4 pi) against fem_core's -8.077 agrees, deviation +0.04 %; a speed Exudyn finds stable
+    where fem_core grows by 0.005 per revolution, below the 0.017 the run resolved there (case
+    1 at 72.4 rad/s), is marginal; growth 0.05 beyond it disagrees."""
+    from compare.crosscheck import compare_multipliers
+
+    def record(mu, verdict, resolution):
+        return SpeedRecord(
+            case="case4",
+            model="multipliers",
+            speed_rad_s=120.0,
+            multipliers=[[m.real, m.imag] for m in mu],
+            verdict=verdict,
+            resolution=resolution,
+            numerical_damping=1.0 - abs(mu[0]),
+        )
+
+    unstable = compare_multipliers(record([-8.0805 + 0j, 1.0 + 0j], "unstable", 1.2e-3), np.array([-8.077 + 0j, 1.0]))
+    assert unstable.type_check == "agree" and unstable.exudyn_state == "4pi"
+    assert unstable.modulus_deviation == pytest.approx(8.0805 / 8.077 - 1.0) and unstable.numerical_damping is None
+    on_circle = [np.exp(0.3j), np.exp(-0.3j)]
+    weak = compare_multipliers(record(on_circle, "stable", 0.017), np.array([math.exp(0.005) * np.exp(1.1j), 1.0]))
+    assert weak.type_check == "marginal" and weak.reference_state == "combination" and weak.modulus_deviation is None
+    strong = compare_multipliers(record(on_circle, "stable", 0.017), np.array([-math.exp(0.05), 1.0 + 0j]))
+    assert strong.type_check == "disagree" and strong.reference_state == "4pi"
+    stable = compare_multipliers(record(on_circle, "stable", 1e-3), np.array([np.exp(1.1j), np.exp(-1.1j)]))
+    assert stable.type_check == "agree" and stable.numerical_damping == pytest.approx(0.0, abs=1e-12)
