@@ -434,7 +434,8 @@ def _multiplier_markdown(rows: list[MultiplierRow]) -> list[str]:
         "",
         "At the same speeds, the Exudyn model's leading Floquet multipliers per revolution "
         "(`exudyn_models/multipliers.py`): 2 x 4 perturbed copies along the first constrained modes, "
-        "2 revolutions, the Rayleigh-Ritz eigenvalues of the monodromy on the block Krylov space they span; "
+        "2 revolutions (up to 5 while the leading estimate has not converged), the Rayleigh-Ritz eigenvalues "
+        "of the monodromy on the block Krylov space they span; "
         "repeated with the step halved, and what that moves ln max|mu| by (+ 0.001) is the growth the run "
         "resolves at that speed, its per-speed verdict margin (in place of the Benettin runs' fixed threshold "
         f"{STABLE_GROWTH:g} and margin {crosscheck.VERDICT_MARGIN:g}). A state is 'stable' or the leading "
