@@ -353,10 +353,11 @@ def _ritz(starts: np.ndarray, images: np.ndarray):
 class ExudynMultipliers:
     """The Floquet multipliers of the Exudyn model at one crank speed (rad/s).
 
-    ``multipliers``: complex, largest modulus first (2 ``modes`` of them), per revolution;
-    ``residuals``: each one's relative Ritz residual; ``spread``: how much halving the step
-    moved ln max|mu| (per revolution; NaN without the study); ``runs``: each run of the study
-    by name. A failed run (``status`` not "ok") has no verdict."""
+    ``multipliers``: complex, largest modulus first (at most 2 ``modes``, those whose Ritz
+    residual is within RESIDUAL_LIMIT), per revolution; ``residuals``: each one's relative Ritz
+    residual; ``revolutions``: the Krylov revolutions integrated; ``spread``: how much halving
+    the step moved ln max|mu| (per revolution; NaN without the study); ``runs``: each run of
+    the study by name. A failed run (``status`` not "ok") has no verdict."""
 
     speed: float
     modes: int
