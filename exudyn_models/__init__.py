@@ -8,24 +8,31 @@ description and the rigid-body position analysis (the loop-closure angles).
 * :func:`exudyn_frequencies`: constrained natural frequencies at any crank angle;
 * :func:`growth_rate`: the growth rate of small disturbances at a constant crank speed from
   time integration (Benettin's method), in linear-stability mode or for the full model;
+* :func:`exudyn_multipliers`: the model's leading Floquet multipliers at a constant crank speed
+  (linear-stability mode; their moduli and the type of the instability);
 * :func:`validity_point`: the full model's forced deflection, axial force and boundedness.
 """
 
 from .builder import FourBarModel, Motion, build_fourbar
 from .frequencies import exudyn_frequencies, mesh_convergence
 from .growth import GrowthResult, GrowthRun, growth_rate, run_growth
-from .tasks import SpeedTask, run_task
+from .multipliers import ExudynMultipliers, MultiplierSettings, exudyn_multipliers
+from .tasks import MultiplierTask, SpeedTask, run_task
 from .validity import ValidityPoint, validity_point
 
 __all__ = [
+    "ExudynMultipliers",
     "FourBarModel",
     "GrowthResult",
     "GrowthRun",
     "Motion",
+    "MultiplierSettings",
+    "MultiplierTask",
     "SpeedTask",
     "ValidityPoint",
     "build_fourbar",
     "exudyn_frequencies",
+    "exudyn_multipliers",
     "growth_rate",
     "mesh_convergence",
     "run_growth",
