@@ -37,7 +37,7 @@ from .damping import (
 )
 from .output import Progress, fmt, note, print_json, print_table, write_csv
 
-GROWTH_METHODS = ("floquet-modal", "floquet-nodal", "exudyn")
+GROWTH_METHODS = ("floquet-modal", "floquet-nodal", "exudyn", "exudyn-multipliers")
 #: Options of the Exudyn growth runs, refused by fem_core's methods.
 EXUDYN_ONLY = ["--results", "--revolutions", "--workers", "--scheduler", "--elements-per-link"]
 #: Options of the modal reduction, refused by the nodal route.
@@ -137,6 +137,7 @@ def register(sub) -> None:
             "fourbar growth case4 --speeds 95 120",
             "fourbar growth my.toml --speed-range 100:300:9 --modes 10 --coef-harmonics 64",
             "fourbar growth my.toml --speeds 160 250 --method exudyn --results my.jsonl",
+            "fourbar growth case4 --speeds 98.4 120 221.7 --method exudyn-multipliers --json",
         ],
         exit_status="0 done, 1 some Exudyn run failed (reported per speed), 2 bad input, 130 interrupted",
     )
@@ -148,7 +149,8 @@ def register(sub) -> None:
         choices=GROWTH_METHODS,
         default="floquet-modal",
         help="floquet-modal: the paper's reduced equations; floquet-nodal: every nodal DOF (slow); "
-        "exudyn: ANCF time integration",
+        "exudyn: ANCF time integration; exudyn-multipliers: the ANCF model's leading Floquet multipliers, next "
+        "to fem_core's",
     )
     add_stability_model(p)
     p.add_argument(
@@ -168,7 +170,7 @@ def register(sub) -> None:
         type=checked("max-seconds", float, 0.0, strict=True),
         help="floquet-nodal only: refuse a speed whose estimated integration time exceeds this (s; default 600)",
     )
-    add_exudyn_options(p, revolutions=12)
+    add_exudyn_options(p, revolutions=12, multipliers=True)
     add_json_csv(p)
     p.set_defaults(func=cmd_growth)
 
@@ -194,7 +196,7 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_chart)
 
 
-def add_exudyn_options(p, revolutions: int) -> None:
+def add_exudyn_options(p, revolutions: int, multipliers: bool = False) -> None:
     from .args import add_executor
 
     p.add_argument(
@@ -206,7 +208,8 @@ def add_exudyn_options(p, revolutions: int) -> None:
         "--revolutions",
         type=checked("revolutions", int, 1),
         help=f"measured crank revolutions per Exudyn run (Exudyn only; default {revolutions}, stable speeds "
-        "extend to 40)",
+        "extend to 40"
+        + ("; exudyn-multipliers: its Krylov revolutions, default 2, extending to 5)" if multipliers else ")"),
     )
     add_executor(p)
     p.add_argument(
@@ -508,6 +511,10 @@ def cmd_growth(args) -> int:
         from .exudyn import growth_exudyn
 
         return growth_exudyn(args)
+    if args.method == "exudyn-multipliers":
+        from .exudyn import multipliers_exudyn
+
+        return multipliers_exudyn(args)
     from fem_core.modal import modal_model
     from fem_core.stability import Floquet, PeriodicSystem
     from fem_core.stability.nodal import NodalFloquet
@@ -583,6 +590,11 @@ def cmd_growth(args) -> int:
                 "growth_per_revolution": result.growth_per_revolution.tolist(),
                 "max_multiplier": result.max_multiplier.tolist(),
                 "stable": result.stable.tolist(),
+                # every multiplier as [re, im], largest modulus first (as --method exudyn-multipliers)
+                "multipliers": [
+                    [[float(m.real), float(m.imag)] for m in sorted(row, key=abs, reverse=True)]
+                    for row in result.multipliers
+                ],
             }
         )
         warn_where_doubtful(mech, speeds, args.units)

@@ -1,6 +1,7 @@
-"""Stage 3's work list: the Exudyn growth speeds chosen from fem_core's own ranges and gaps, the
-full model's validity speeds, the Floquet curve chunks and the damping runs, all run through one
-executor by :func:`compare.sweep.run_sweep` (records in ``sweep.jsonl``, resumable)."""
+"""Stage 3's work list: the Exudyn growth speeds chosen from fem_core's own ranges and gaps (a
+growth run and a multiplier run at each), the full model's validity speeds, the Floquet curve
+chunks and the damping runs, all run through one executor by :func:`compare.sweep.run_sweep`
+(records in ``sweep.jsonl``, resumable)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from exudyn_models.tasks import RECORD_FORMAT, SpeedTask, run_task, settings_fingerprint
+from exudyn_models.tasks import RECORD_FORMAT, MultiplierTask, SpeedTask, run_task, settings_fingerprint
 from fem_core.assembly import ReducedSystem
 from fem_core.mechanism import Mechanism
 
@@ -20,7 +21,8 @@ from ..sweep import key_text, run_sweep
 
 @dataclass
 class FloquetCurveTask:
-    """fem_core's converged-reference and paper-setting growth at a chunk of speeds."""
+    """fem_core's converged-reference and paper-setting growth at a chunk of speeds, and the
+    reference's Floquet multipliers there (largest modulus first)."""
 
     mechanism: Mechanism
     speeds: tuple
@@ -31,6 +33,7 @@ class FloquetCurveTask:
         settings = {
             "reference": [crosscheck.REFERENCE_MODES, crosscheck.REFERENCE_COEF_HARMONICS],
             "paper_method": [2, 16],
+            "reference_multipliers": True,
         }
         return {
             "case": self.mechanism.name,
@@ -52,8 +55,10 @@ def run_item(item) -> dict:
         ref = crosscheck.reference_growth(item.mechanism, item.speeds)
         paper_setting = PeriodicSystem.from_modal(modal_model(ReducedSystem(item.mechanism), 2), 16)
         pm = Floquet().stability(paper_setting, np.asarray(item.speeds)).growth_per_revolution
+        leading = crosscheck.largest_first(ref.multipliers)
         return {
             "reference": ref.growth_per_revolution.tolist(),
+            "reference_multipliers": [[[m.real, m.imag] for m in row] for row in leading.tolist()],
             "paper_method": pm.tolist(),
             "status": "ok",
             "wall_time_s": time.perf_counter() - t0,
@@ -143,6 +148,7 @@ def growth_sweep(report, progress: bool) -> tuple[dict, dict]:
         mech = report.mechs[name]
         p = plan[name] = case_plan(report, name)
         items += [SpeedTask(mech, s.speed, prof.growth_settings()) for s in p.chosen]
+        items += [MultiplierTask(mech, s.speed, prof.multiplier_settings()) for s in p.chosen]
         items += [SpeedTask(mech, float(w), prof.validity_settings()) for w in p.validity]
         items += curve_tasks(prof, mech, p.floquet_speeds())
     if "case4" in report.cases:
