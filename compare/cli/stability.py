@@ -505,6 +505,23 @@ def _print_table7(t7) -> None:
         )
 
 
+def modal_from_args(args, system):
+    """The modal model of the command line's settings (modes, N_FFT, derivative, research knobs),
+    with the warning where its coefficients are not resolved (docs/formulation.md section 7.1)."""
+    from fem_core.modal import modal_model
+
+    modal = modal_model(
+        system,
+        args.modes,
+        args.nfft,
+        args.derivative,
+        args.axial_force_scale,
+        force_analysis_scale=args.force_analysis_scale,
+    )
+    resolution_warning(modal, args.coef_harmonics)
+    return modal
+
+
 # ------------------------------------------------------------------------------ growth
 def cmd_growth(args) -> int:
     if args.method == "exudyn":
@@ -515,7 +532,6 @@ def cmd_growth(args) -> int:
         from .exudyn import multipliers_exudyn
 
         return multipliers_exudyn(args)
-    from fem_core.modal import modal_model
     from fem_core.stability import Floquet, PeriodicSystem
     from fem_core.stability.nodal import NodalFloquet
 
@@ -530,15 +546,7 @@ def cmd_growth(args) -> int:
     zeta = damping_ratio(args)
     equivalent = None
     if args.method == "floquet-modal":
-        modal = modal_model(
-            system,
-            args.modes,
-            args.nfft,
-            args.derivative,
-            args.axial_force_scale,
-            force_analysis_scale=args.force_analysis_scale,
-        )
-        resolution_warning(modal, args.coef_harmonics)
+        modal = modal_from_args(args, system)
         result = Floquet().stability(
             PeriodicSystem.from_modal(modal, args.coef_harmonics), speeds, damping=args.damping, damping_ratio=zeta
         )
@@ -633,21 +641,12 @@ def _nodal_stability(nodal, speeds):
 # ------------------------------------------------------------------------------ chart
 def cmd_chart(args) -> int:
     from compare import plots
-    from fem_core.modal import modal_model
     from fem_core.stability import Floquet, PeriodicSystem
     from fem_core.stability.chart import default_window, stability_chart
 
     mech, system = model_inputs(args)
     out_dir = case_output_dir(args, mech)
-    modal = modal_model(
-        system,
-        args.modes,
-        args.nfft,
-        args.derivative,
-        args.axial_force_scale,
-        force_analysis_scale=args.force_analysis_scale,
-    )
-    resolution_warning(modal, args.coef_harmonics)
+    modal = modal_from_args(args, system)
     periodic = PeriodicSystem.from_modal(modal, args.coef_harmonics)
     asked = speed_window(args)
     window = asked or default_window(modal.lam)
