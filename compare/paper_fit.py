@@ -38,7 +38,7 @@ import scipy.stats
 from fem_core.assembly import ReducedSystem
 from fem_core.eigen import eigen_sweep
 from fem_core.mechanism import Mechanism
-from fem_core.modal import ModalModel, modal_model
+from fem_core.modal import modal_model
 from fem_core.stability import HarmonicBalance, PeriodicSystem
 from fem_core.stability.analysis import classify_intervals
 from fem_core.stability.results import CriticalSpeeds
@@ -220,9 +220,6 @@ class ScaleStudy:
     def __init__(self, mech: Mechanism, knob: str = "force-analysis", n_modes: int = PAPER_SETTINGS["modes"]):
         if knob not in ("force-analysis", "axial"):
             raise ValueError(f"knob = {knob!r}")
-        self.mechanism = mech
-        self.knob = knob
-        self.n_modes = n_modes
         self.system = ReducedSystem(mech)
         nfft = PAPER_SETTINGS["nfft"]
         sweep = eigen_sweep(self.system, nfft, n_modes)
@@ -241,10 +238,6 @@ class ScaleStudy:
         self._hb = HarmonicBalance(PAPER_SETTINGS["harmonics"], PAPER_SETTINGS["coef_harmonics"])
         self._cache: dict = {}
 
-    @property
-    def modal(self) -> ModalModel:
-        return self._base
-
     def _scales(self, scale) -> tuple[float, ...]:
         values = np.broadcast_to(np.asarray(scale, dtype=float), (len(self._parts),))
         return tuple(float(v) for v in values)
@@ -255,23 +248,29 @@ class ScaleStudy:
         return PeriodicSystem(self._base.lam, self._base.c, p, PAPER_SETTINGS["coef_harmonics"])
 
     @single_threaded_blas
-    def evaluate(self, scale) -> dict:
-        """{"critical", "intervals", "paper", "ours"} at ``scale`` (cached)."""
+    def ranges(self, scale, rule: str) -> list[UnstableRange]:
+        """The unstable ranges by ``rule`` at ``scale`` (cached per scale and rule). Only the
+        rule ``ours`` needs the Floquet classification of every interval; the paper's needs the
+        critical speeds alone."""
         key = self._scales(scale)
-        if key not in self._cache:
-            system = self.periodic(key)
-            critical = self._hb.critical_speeds(system)
-            intervals = classify_intervals(system, critical, self._base.link_energy_share, window=TABLE7_WINDOW)
-            self._cache[key] = {
-                "critical": critical,
-                "intervals": intervals,
-                "paper": paper_rule_ranges(critical),
-                "ours": our_rule_ranges(intervals),
-            }
-        return self._cache[key]
+        entry = self._cache.setdefault(key, {})
+        if "critical" not in entry:
+            entry["system"] = self.periodic(key)
+            entry["critical"] = self._hb.critical_speeds(entry["system"])
+        if rule not in entry:
+            if rule == "paper":
+                entry[rule] = paper_rule_ranges(entry["critical"])
+            elif rule == "ours":
+                intervals = classify_intervals(
+                    entry["system"], entry["critical"], self._base.link_energy_share, window=TABLE7_WINDOW
+                )
+                entry[rule] = our_rule_ranges(intervals)
+            else:
+                raise ValueError(f"rule = {rule!r}: one of {RULES}")
+        return entry[rule]
 
     def match(self, scale, rule: str) -> Table7Match:
-        return match_table7(self.evaluate(scale)[rule])
+        return match_table7(self.ranges(scale, rule))
 
 
 @dataclass
@@ -285,7 +284,6 @@ class ScaleFit:
     match: Table7Match
     grid_scales: np.ndarray
     grid_rss: np.ndarray
-    threshold: float
 
     @property
     def contains_one_over_g(self) -> bool:
@@ -327,9 +325,9 @@ def fit_scale(study: ScaleStudy, rule: str, grid=DEFAULT_GRID) -> ScaleFit:
         options={"xatol": 1e-4},
     )
     best = float(np.exp(opt.x)) if opt.fun < rss[k] else float(grid[k])
-    best_rss = study.match(best, rule).rss
-    n = 11
-    threshold = best_rss * (1.0 + scipy.stats.f.ppf(CONFIDENCE, 1, n - 1) / (n - 1))
+    match = study.match(best, rule)
+    n = match.residuals.size  # Table 7's eleven bounds
+    threshold = match.rss * (1.0 + scipy.stats.f.ppf(CONFIDENCE, 1, n - 1) / (n - 1))
 
     def inside(s):
         return study.match(s, rule).rss <= threshold
@@ -348,7 +346,7 @@ def fit_scale(study: ScaleStudy, rule: str, grid=DEFAULT_GRID) -> ScaleFit:
         float(grid[0]) if lo_out is None else edge(best, lo_out),
         float(grid[-1]) if hi_out is None else edge(best, hi_out),
     )
-    return ScaleFit(rule, best, interval, best_rss, study.match(best, rule), grid, rss, float(threshold))
+    return ScaleFit(rule, best, interval, match.rss, match, grid, rss)
 
 
 @dataclass
@@ -395,7 +393,7 @@ def fit_two_scales(study: ScaleStudy, one: ScaleFit, max_evaluations: int = 80) 
     )
     u = opt.x if opt.fun < one.rss else start
     best = min(float(opt.fun), one.rss)
-    n = 11
+    n = one.match.residuals.size
     f_stat = (one.rss - best) / (best / (n - 2)) if best > 0.0 else float("inf")
     return TwoScaleFit(
         rule,
@@ -458,9 +456,6 @@ class PaperFit:
     case3: dict = field(default_factory=dict)
     euler: dict = field(default_factory=dict)
     physical: dict = field(default_factory=dict)  # rule -> Table7Match at S = 1
-
-    def best(self, rule: str = "paper") -> ScaleFit:
-        return self.fits[rule]
 
     def as_dict(self) -> dict:
         best = self.fits["paper"]
@@ -579,8 +574,8 @@ def smith_maunder_comparison(mech: Mechanism) -> list[dict]:
     and our two-mode model (Floquet) at the physical scale: for each of their ranges, our
     range nearest to it in log speed."""
     t7 = paper_tables()["table7"]
-    one = ScaleStudy(mech, n_modes=1).evaluate(1.0)["paper"]
-    two = ScaleStudy(mech).evaluate(1.0)["ours"]
+    one = ScaleStudy(mech, n_modes=1).ranges(1.0, "paper")
+    two = ScaleStudy(mech).ranges(1.0, "ours")
     rows = []
     for k, order in enumerate(t7["order"]):
         sm_lo, sm_hi = t7["smith_maunder_lower"][k], t7["smith_maunder_upper"][k]

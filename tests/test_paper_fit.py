@@ -79,7 +79,7 @@ def test_study_reproduces_the_direct_model(study):
 def test_table7_at_one_over_g_against_the_issues_patch(study):
     # The issue measured these with a throwaway patch of the 2-mode model at S = 1/9.81 (3
     # decimals printed): an independent implementation of the same knob. Tolerance: the rounding.
-    ranges = study.evaluate(1.0 / 9.81)["paper"]
+    ranges = study.ranges(1.0 / 9.81, "paper")
     expected = [(36.686, 36.702), (45.718, 45.784), (60.474, 60.859), (89.057, 89.985), (465.429, None)]
     for lo, hi in expected:
         best = min(ranges, key=lambda r: abs(r.lower - lo))
