@@ -64,14 +64,14 @@ def _modal(mech: Mechanism, settings: SensitivitySettings) -> ModalModel:
     return modal_model(system, settings.n_modes, settings.n_fft, settings.derivative)
 
 
-def _aligned(modal: ModalModel, reference: ModalModel) -> PeriodicSystem:
+def _aligned(modal: ModalModel, reference: ModalModel, n_harmonics: int) -> PeriodicSystem:
     """``modal``'s coefficients with each mode's sign chosen to match ``reference`` (the overlap
-    of the mode vectors at phi2 = 0), as a PeriodicSystem of all harmonics."""
+    of the mode vectors at phi2 = 0), as a PeriodicSystem truncated after ``n_harmonics``."""
     a, b = modal.sweep.modes[0][:, : modal.n_modes], reference.sweep.modes[0][:, : reference.n_modes]
     s = np.sign(np.sum(a * b, axis=0))
     s[s == 0] = 1.0
     flip = np.outer(s, s)[None]
-    return PeriodicSystem(modal.lam, modal.c * flip, modal.p * flip)
+    return PeriodicSystem(modal.lam, modal.c * flip, modal.p * flip, n_harmonics)
 
 
 def _matched(base: np.ndarray, moved: np.ndarray, targets: np.ndarray) -> np.ndarray:
@@ -105,12 +105,15 @@ def critical_speed_sensitivities(
     base = _modal(mech, settings)
     plus = _modal(parameter.apply(mech, p0 + h), settings)
     try:
-        minus, span = _modal(parameter.apply(mech, p0 - h), settings), 2.0 * h
+        lowered = parameter.apply(mech, p0 - h)
     except FourbarInputError:  # p0 at the edge of what is allowed (a pin mass of 0): one-sided
         minus, span = base, h
-    systems = {k: _aligned(m, base) for k, m in (("0", base), ("+", plus), ("-", minus))}
-    systems = {k: PeriodicSystem(s.lam, s.c, s.p, settings.n_coef_harmonics) for k, s in systems.items()}
+    else:
+        minus, span = _modal(lowered, settings), 2.0 * h
+    systems = {k: _aligned(m, base, settings.n_coef_harmonics) for k, m in (("0", base), ("+", plus), ("-", minus))}
     crit = hb.critical_speeds(systems["0"])
+    # the pipeline's differences: every critical speed of each system, both periods, before any filter
+    every = {k: hb.critical_speeds_only(systems[k]) for k in systems} if method == "pipeline" else {}
     out = []
     for period, speeds, orders in (
         ("2pi", crit.period_2pi, crit.orders_2pi),
@@ -122,9 +125,8 @@ def critical_speed_sensitivities(
             continue
         if method == "pipeline":
             index = 0 if period == "2pi" else 1
-            every = {k: hb.critical_speeds_only(systems[k])[index] for k in ("0", "+", "-")}
-            up = _matched(every["0"], every["+"], speeds)
-            down = _matched(every["0"], every["-"], speeds)
+            up = _matched(every["0"][index], every["+"][index], speeds)
+            down = _matched(every["0"][index], every["-"][index], speeds)
             deriv = (up - down) / span
         else:
             deriv = _eigen_derivatives(hb, systems, period, speeds, span)
