@@ -82,16 +82,3 @@ def adequate_coef_harmonics(modal, tolerance: float = RESOLUTION_TOLERANCE, mini
             return n1
         n1 *= 2
     return None
-
-
-def check_resolution(modal, n_coef_harmonics: int | None) -> SeriesResolution:
-    """Refuse coefficients that N_FFT does not resolve (UnresolvedCoefficientsError naming the
-    fix); return the resolution otherwise (its ``truncation_ok`` tells whether N1 is enough)."""
-    res = series_resolution(modal, n_coef_harmonics)
-    if not res.sampled:
-        raise UnresolvedCoefficientsError(
-            f"nfft = {res.n_fft}: the coefficients of eq. (32) are not resolved by {res.n_fft} crank angles "
-            f"({100 * res.sampling_tail:.3g} % of their content lies above harmonic {res.n_fft // 4}; two retained "
-            "modes veer sharply somewhere in the cycle), so no verdict is possible: raise --nfft (4 x)"
-        )
-    return res
