@@ -1,27 +1,9 @@
-"""Regression baselines for element formulations: ``fourbar baseline save`` and ``fourbar regress``.
-
-A baseline holds the numbers the report checks that an element formulation determines,
-computed on a fine regression mesh (:data:`REGRESSION_MESH`, where discretisations agree closely):
-
-* ``frequencies``: the first four natural frequencies (Hz) of every paper case at phi2 = 0, 90 deg;
-* ``harmonics``: cosine and sine harmonics (orders 0-8, Hz) of case 1's first two frequencies;
-* ``critical_speeds``: case 2's critical speeds of period 2 pi and 4 pi in Table 5's window
-  (rad/s; harmonic balance with the paper's settings);
-* ``growth_rates``: Floquet growth per revolution (paper's settings) at fixed speeds of cases 1, 3, 4.
-
-``regress`` recomputes them with an element from the registry and compares them with the baseline
-of that element if there is one, else with the reference baseline (the paper's element). The
-tolerances are per quantity (:data:`TOLERANCES`): ``same`` when the element is the baseline's own
-(round-off only: any change to the formulation shows), ``other`` when a different formulation is
-compared with the reference (its discretisation difference on the regression mesh; the two-node
-Hermite element measures 2.6e-4, 5.1e-5 Hz, 1.0e-6 and 3.2e-5 against 3e-4, 1e-4 Hz, 1e-5 and
-1e-4). A new element registered in :mod:`fem_core.elements` needs nothing else.
-"""
-
 from __future__ import annotations
 
+import contextlib
 import json
-from dataclasses import dataclass
+import platform
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -30,10 +12,12 @@ from fem_core.assembly import ReducedSystem
 from fem_core.eigen import eigen_sweep, natural_frequencies
 from fem_core.elements import DEFAULT_ELEMENT, get_element
 from fem_core.errors import FourbarInputError
+from fem_core.fourier import sample_angles
 from fem_core.mechanism import BUILTIN_CASES, load_mechanism
 from fem_core.modal import modal_model
 from fem_core.stability import Floquet, PeriodicSystem
 from fem_core.stability.analysis import stability_analysis
+from fem_core.threads import blas_threads
 
 REGRESSION_MESH = (8, 16, 16)
 #: Where ``fourbar baseline save`` writes, relative to the working folder; ``regress`` looks
@@ -42,14 +26,19 @@ DEFAULT_BASELINE_DIR = Path("results") / "baseline"
 TABLE5_WINDOW = (28.0, 48.0)  # rad/s
 GROWTH_SPEEDS = {"case1": (119.5, 181.2, 241.6), "case3": (102.6, 177.6), "case4": (110.0, 120.0, 132.4)}
 N_FFT = 512
+QUANTITIES = ("frequencies", "harmonics", "critical_speeds", "growth_rates")
 
-#: (relative, absolute) tolerance per quantity; a value passes if |now - baseline| <= abs + rel |baseline|.
+#: (relative, absolute) declared tolerance per quantity; a value passes if |now - baseline| <=
+#: max(abs + rel |baseline|, SPREAD_FACTOR x its stored spread). 'same' is at least 100 times the
+#: largest change measured on the unchanged tree under three OpenBLAS kernels (Haswell,
+#: Sandybridge, Prescott) and 1-2 threads: frequencies 2.9e-13 relative, harmonics 1.4e-11 Hz,
+#: critical speeds 6.6e-13 relative, growth rates 2.3e-9 relative (docs/formulation.md 6.2).
 TOLERANCES = {
     "same": {
         "frequencies": (1e-9, 0.0),
         "harmonics": (0.0, 1e-8),
         "critical_speeds": (1e-8, 0.0),
-        "growth_rates": (1e-7, 1e-9),
+        "growth_rates": (1e-6, 1e-9),
     },
     "other": {
         "frequencies": (3e-4, 0.0),
@@ -58,43 +47,126 @@ TOLERANCES = {
         "growth_rates": (0.0, 1e-4),
     },
 }
+#: A value may move by this many times the round-off spread stored with it.
+SPREAD_FACTOR = 10.0
 
 
-def compute_quantities(element: str = DEFAULT_ELEMENT) -> dict:
+@dataclass(frozen=True)
+class Perturbation:
+    """A recomputation that changes round-off and nothing else."""
+
+    name: str
+    sweep_method: str = "substructure"  # the eigensolver of every sweep and frequency
+    blas_threads: int | None = None  # None: as configured (FOURBAR_BLAS_THREADS, default 1)
+
+
+NOMINAL = Perturbation("nominal")
+PERTURBATIONS = (
+    Perturbation("the dense eigensolver instead of the substructure solver", sweep_method="dense"),
+    Perturbation("two BLAS threads (another reduction order)", blas_threads=2),
+)
+
+
+def compute_quantities(element: str = DEFAULT_ELEMENT, perturbation: Perturbation = NOMINAL, cases=BUILTIN_CASES):
     """Every baseline quantity with ``element``, as {quantity: {label: [values]}}."""
     get_element(element)
-    out = {"frequencies": {}, "harmonics": {}, "critical_speeds": {}, "growth_rates": {}}
-    for name in BUILTIN_CASES:
-        system = ReducedSystem(load_mechanism(name).with_mesh(REGRESSION_MESH), element)
-        omega, _ = natural_frequencies(system, np.radians([0.0, 90.0]), 4)
-        for angle, row in zip((0, 90), omega / (2.0 * np.pi), strict=True):
-            out["frequencies"][f"{name} phi2 = {angle} deg"] = row.tolist()
-        if name == "case1":
-            cos, sin = eigen_sweep(system, N_FFT, 2).harmonics_hz(9)
-            for j in range(2):
-                out["harmonics"][f"case1 f{j + 1} cos"] = cos[:, j].tolist()
-                out["harmonics"][f"case1 f{j + 1} sin"] = sin[:, j].tolist()
-        if name == "case2":
-            critical = stability_analysis(system, n_fft=N_FFT, scan=False).critical
-            lo, hi = TABLE5_WINDOW
-            for label, values in (("2pi", critical.period_2pi), ("4pi", critical.period_4pi)):
-                out["critical_speeds"][f"case2 {label}"] = values[(values >= lo) & (values <= hi)].tolist()
-        if name in GROWTH_SPEEDS:
-            periodic = PeriodicSystem.from_modal(modal_model(system, 2, N_FFT), 16)
-            speeds = GROWTH_SPEEDS[name]
-            growth = Floquet().stability(periodic, speeds).growth_per_revolution
-            for w, g in zip(speeds, growth, strict=True):
-                out["growth_rates"][f"{name} at {w:g} rad/s"] = [float(g)]
+    threads = blas_threads(perturbation.blas_threads) if perturbation.blas_threads else contextlib.nullcontext()
+    with threads:
+        out = {q: {} for q in QUANTITIES}
+        for name in cases:
+            system = ReducedSystem(load_mechanism(name).with_mesh(REGRESSION_MESH), element)
+            _case_quantities(name, system, perturbation.sweep_method, out)
     return out
 
 
-def save_baseline(element: str = DEFAULT_ELEMENT, out: Path = DEFAULT_BASELINE_DIR) -> Path:
-    """Compute and write ``out/ELEMENT.json``."""
+def _case_quantities(name: str, system: ReducedSystem, method: str, out: dict) -> None:
+    if method == "dense":
+        omega, _ = natural_frequencies(system, np.radians([0.0, 90.0]), 4, method="dense")
+    else:  # the substructure solver goes dense below 33 angles: ask for 64 (0 and 90 deg among them)
+        omega = natural_frequencies(system, sample_angles(64), 4, method="substructure")[0][[0, 16]]
+    for angle, row in zip((0, 90), omega / (2.0 * np.pi), strict=True):
+        out["frequencies"][f"{name} phi2 = {angle} deg"] = row.tolist()
+    if name not in ("case1", "case2") and name not in GROWTH_SPEEDS:
+        return
+    sweep = eigen_sweep(system, N_FFT, 2, method=method)
+    if name == "case1":
+        cos, sin = sweep.harmonics_hz(9)
+        for j in range(2):
+            out["harmonics"][f"case1 f{j + 1} cos"] = cos[:, j].tolist()
+            out["harmonics"][f"case1 f{j + 1} sin"] = sin[:, j].tolist()
+    modal = modal_model(system, 2, N_FFT, sweep=sweep)
+    if name == "case2":
+        critical = stability_analysis(system, n_fft=N_FFT, scan=False, modal=modal).critical
+        lo, hi = TABLE5_WINDOW
+        for label, values in (("2pi", critical.period_2pi), ("4pi", critical.period_4pi)):
+            out["critical_speeds"][f"case2 {label}"] = values[(values >= lo) & (values <= hi)].tolist()
+    if name in GROWTH_SPEEDS:
+        speeds = GROWTH_SPEEDS[name]
+        growth = Floquet().stability(PeriodicSystem.from_modal(modal, 16), speeds).growth_per_revolution
+        for w, g in zip(speeds, growth, strict=True):
+            out["growth_rates"][f"{name} at {w:g} rad/s"] = [float(g)]
+
+
+def measure_spread(nominal: dict, element: str = DEFAULT_ELEMENT, cases=BUILTIN_CASES) -> dict:
+    """The largest difference of every value from ``nominal`` under :data:`PERTURBATIONS`, in the
+    same layout; None where a perturbation changes the number of values (a critical speed that
+    appears or vanishes: its round-off cannot be measured)."""
+    spread = {q: {label: [0.0] * len(v) for label, v in labels.items()} for q, labels in nominal.items()}
+    for perturbation in PERTURBATIONS:
+        other = compute_quantities(element, perturbation, cases)
+        for quantity, labels in nominal.items():
+            for label, values in labels.items():
+                moved = other[quantity].get(label, [])
+                if len(moved) != len(values):
+                    spread[quantity][label] = [None] * len(values)
+                    continue
+                row = spread[quantity][label]
+                for i, (a, b) in enumerate(zip(values, moved, strict=True)):
+                    if row[i] is not None:
+                        row[i] = max(row[i], abs(a - b))
+    return spread
+
+
+def provenance() -> dict:
+    """What determines round-off on this machine: numpy, scipy, the BLAS and its kernel, CPU, Python."""
+    import scipy
+    from threadpoolctl import threadpool_info
+
+    blas = [
+        f"{i.get('internal_api')} {i.get('version')} ({i.get('architecture')})"
+        for i in threadpool_info()
+        if i.get("user_api") == "blas"
+    ]
+    return {
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "blas": "; ".join(sorted(set(blas))) or "unknown",
+        "cpu": _cpu_model(),
+        "python": platform.python_version(),
+    }
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.lower().startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine() or "unknown"
+
+
+def save_baseline(element: str = DEFAULT_ELEMENT, out: Path = DEFAULT_BASELINE_DIR, cases=BUILTIN_CASES) -> Path:
+    """Compute the quantities, measure their round-off spread, and write ``out/ELEMENT.json``."""
+    quantities = compute_quantities(element, NOMINAL, cases)
     data = {
         "element": element,
         "mesh": list(REGRESSION_MESH),
         "n_fft": N_FFT,
-        "quantities": compute_quantities(element),
+        "provenance": provenance(),
+        "perturbations": [p.name for p in PERTURBATIONS],
+        "quantities": quantities,
+        "spread": measure_spread(quantities, element, cases),
     }
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -134,45 +206,110 @@ def load_baseline(element: str, directory: Path | None = None) -> dict:
     )
 
 
-@dataclass
+@dataclass(frozen=True)
 class Difference:
+    """One value against its baseline: ``allowed`` is max(declared, SPREAD_FACTOR x spread)."""
+
     quantity: str
     label: str
     index: int
     baseline: float | None
     now: float | None
     difference: float
-    allowed: float
+    declared: float
+    spread: float | None = None
+
+    @property
+    def allowed(self) -> float:
+        return max(self.declared, SPREAD_FACTOR * (self.spread or 0.0))
 
     @property
     def passed(self) -> bool:
         return self.baseline is not None and self.now is not None and self.difference <= self.allowed
 
+    def as_json(self) -> dict:
+        return {
+            "quantity": self.quantity,
+            "label": self.label,
+            "index": self.index,
+            "baseline": self.baseline,
+            "now": self.now,
+            "difference": None if self.difference == float("inf") else self.difference,
+            "declared": self.declared,
+            "spread": self.spread,
+            "allowed": self.allowed,
+            "passed": self.passed,
+        }
 
-def regress(element: str = DEFAULT_ELEMENT, directory: Path | None = None) -> dict:
-    """Recompute with ``element`` and compare with the baseline: {"baseline", "tolerance_set",
-    "differences": [Difference], "regressions": count}."""
+
+@dataclass(frozen=True)
+class Regression:
+    """What ``regress`` found: every value's difference, and how this machine differs."""
+
+    element: str
+    baseline: str
+    baseline_element: str
+    tolerance_set: str
+    tolerances: dict
+    differences: list = field(default_factory=list)
+    provenance: dict = field(default_factory=dict)  # this machine's
+    baseline_provenance: dict = field(default_factory=dict)  # empty for a baseline that has none
+
+    @property
+    def regressions(self) -> int:
+        return sum(not d.passed for d in self.differences)
+
+    def machine_differences(self) -> list[str]:
+        """'key: now (baseline: then)' for each provenance entry that differs."""
+        return [
+            f"{key}: {value} (baseline: {self.baseline_provenance.get(key, 'not recorded')})"
+            for key, value in self.provenance.items()
+            if self.baseline_provenance.get(key) != value
+        ]
+
+    def as_json(self) -> dict:
+        return {
+            "element": self.element,
+            "baseline": self.baseline,
+            "baseline_element": self.baseline_element,
+            "tolerance_set": self.tolerance_set,
+            "tolerances": self.tolerances,
+            "spread_factor": SPREAD_FACTOR,
+            "provenance": self.provenance,
+            "baseline_provenance": self.baseline_provenance,
+            "machine_differences": self.machine_differences(),
+            "differences": [d.as_json() for d in self.differences],
+            "regressions": self.regressions,
+        }
+
+
+def regress(element: str = DEFAULT_ELEMENT, directory: Path | None = None) -> Regression:
+    """Recompute with ``element`` and compare with the baseline (its own, else the reference's)."""
     base = load_baseline(element, directory)
     kind = "same" if base["element"] == element else "other"
     now = compute_quantities(element)
+    spreads = base.get("spread", {})
     diffs = []
     for quantity, (rel, abs_tol) in TOLERANCES[kind].items():
         for label, ref_values in base["quantities"].get(quantity, {}).items():
             values = now[quantity].get(label, [])
-            count = max(len(ref_values), len(values))
-            for i in range(count):
+            # a spread measured with the same element only: another formulation is not round-off
+            spread = spreads.get(quantity, {}).get(label, []) if kind == "same" else []
+            for i in range(max(len(ref_values), len(values))):
                 b = ref_values[i] if i < len(ref_values) else None
                 v = values[i] if i < len(values) else None
+                sp = spread[i] if i < len(spread) else None
                 if b is None or v is None:  # a critical speed appeared or vanished
-                    diffs.append(Difference(quantity, label, i, b, v, float("inf"), 0.0))
+                    diffs.append(Difference(quantity, label, i, b, v, float("inf"), 0.0, sp))
                     continue
-                diffs.append(Difference(quantity, label, i, b, v, abs(v - b), abs_tol + rel * abs(b)))
-    return {
-        "element": element,
-        "baseline": base["path"],
-        "baseline_element": base["element"],
-        "tolerance_set": kind,
-        "tolerances": TOLERANCES[kind],
-        "differences": diffs,
-        "regressions": sum(not d.passed for d in diffs),
-    }
+                diffs.append(Difference(quantity, label, i, b, v, abs(v - b), abs_tol + rel * abs(b), sp))
+    return Regression(
+        element=element,
+        baseline=base["path"],
+        baseline_element=base["element"],
+        tolerance_set=kind,
+        tolerances=TOLERANCES[kind],
+        differences=diffs,
+        provenance=provenance(),
+        baseline_provenance=base.get("provenance", {}),
+    )

@@ -13,7 +13,9 @@ import numpy as np
 import scipy.linalg
 
 from .assembly import LinkModel
+from .dense import inverted_pencil_modes
 from .elements import get_element
+from .energy import energy_factors
 from .mechanism import Link
 
 SUPPORTS = ("clamped-free", "pinned-pinned", "clamped-clamped")
@@ -69,7 +71,7 @@ class SingleBeam:
         tension = axial_load + 0.5 * rho_a * spin**2 * length**2
         k_eff = stiff + tension * kd0 - spin**2 * kd2 - spin**2 * mass
         if spin == 0.0:
-            w2 = scipy.linalg.eigh(k_eff, mass, eigvals_only=True, subset_by_index=[0, n_modes - 1])
+            w2 = self._lowest_eigenvalues(k_eff, mass, n_modes, tension * kd0)
             return np.sqrt(np.abs(w2)) * np.sign(w2)
         n = mass.shape[0]
         # First-order form of M q'' + 2 W G q' + K_eff q = 0.
@@ -79,6 +81,20 @@ class SingleBeam:
         lam = np.linalg.eigvals(a)
         w = np.sort(np.abs(lam.imag[lam.imag > 0.0]))
         return w[:n_modes]
+
+    def _lowest_eigenvalues(self, k_eff, mass, n_modes, geometric):
+        """Lowest eigenvalues of (k_eff, M) to the precision of the modes (docs/formulation.md
+        6.2): modes of the inverted pencil, each eigenvalue the Rayleigh quotient with the strain
+        and kinetic energy as sums of squares, x^T K x = |R x|^2 (the axial stiffness makes
+        ||K|| / lambda_1 about 1e9 here). Where k_eff is not positive definite (at or past the
+        Euler load) the plain generalized solver answers, with its eps ||K|| / lambda error."""
+        try:
+            x = inverted_pencil_modes(k_eff, mass, n_modes)
+        except np.linalg.LinAlgError:
+            return scipy.linalg.eigh(k_eff, mass, eigvals_only=True, subset_by_index=[0, n_modes - 1])
+        strain, motion = energy_factors(self.model)
+        r, q = strain[:, self.free] @ x, motion[:, self.free] @ x
+        return (np.sum(r * r, axis=0) + np.einsum("im,ij,jm->m", x, geometric, x)) / np.sum(q * q, axis=0)
 
 
 def cantilever_frequencies(link: Link, n_modes: int = 4) -> np.ndarray:

@@ -145,6 +145,22 @@ class BeamElement(ABC):
         )
 
 
+    def energy_rows(self, length: float, section: Section, x_offset: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """Square roots of the element's stiffness and mass as Gauss-point rows (R, Q), with
+        R^T R = K_e and Q^T Q = M_e: sqrt(w EA) N_u,x and sqrt(w EI) N_v,xx; sqrt(w rhoA) N_u and
+        sqrt(w rhoA) N_v. The eigenvalues are evaluated from them (:mod:`fem_core.energy`,
+        docs/formulation.md 6.2); an element that overrides :meth:`matrices` should override this
+        too, or its eigenvalues fall back to factors of its matrices (about 1e-10 relative)."""
+        gauss_s, gauss_w = np.polynomial.legendre.leggauss(self.quadrature_points)
+        s = 0.5 * (gauss_s + 1.0)
+        w = 0.5 * gauss_w * length
+        sf = self.shape_functions(s, length)
+        ea, ei, rho_a = section.axial_stiffness, section.bending_stiffness, section.mass_per_length
+        strain = np.vstack([np.sqrt(w * ea)[:, None] * sf.u_x, np.sqrt(w * ei)[:, None] * sf.v_xx])
+        motion = np.vstack([np.sqrt(w * rho_a)[:, None] * sf.u, np.sqrt(w * rho_a)[:, None] * sf.v])
+        return strain, motion
+
+
 class NodalPolynomialElement(BeamElement):
     """A nodal element with polynomial shape functions (the paper's Appendix A construction).
 

@@ -18,7 +18,10 @@ which is Sylvester's law of inertia applied to the block LDL^T factorisation of 
 Roots are found for all configurations and modes at once (vectorised) by Newton's method on
 det D, safeguarded by count-based brackets; starting values come from dense solves at a few
 anchor configurations. Mode shapes follow from the null vector of D and the interior modal
-amplitudes eta_k = lam m_k^T x_b / (theta_k - lam).
+amplitudes eta_k = lam m_k^T x_b / (theta_k - lam). Each eigenvalue reported is the Rayleigh
+quotient of its mode in square-root form (:mod:`fem_core.energy`): det D, built from the stiff
+pin directions, resolves the root only to eps times the stiffness ratio; the quotient of the mode
+found there gives it to about 1e-14, the same as the dense solver (docs/formulation.md 6.2).
 
 Weak spots, handled by falling back to the dense solver for the configuration concerned: a
 natural frequency that coincides with a fixed-interface link frequency whose mode does not move
@@ -35,6 +38,7 @@ import scipy.linalg
 
 from .assembly import ReducedSystem
 from .dense import dense_solve
+from .energy import modal_energies
 
 _SERIES_TERMS = 16
 
@@ -316,11 +320,19 @@ class SubstructureSolver:
             lam[mid] = np.where(good[:, None], roots, lam0)
             fallback[mid[~good]] = True
             known[mid] = True
-        lam_m = lam[:, :n_modes]
+        lam_m = lam[:, :n_modes].copy()
         solve_vec = ~fallback
         solve_vec[anchor_pos] = False
         rows = np.nonzero(solve_vec)[0]
         vecs, vec_ok, q_full = self._mode_shapes(lam_m[rows], cfg.take(rows))
+        # Each root to the precision of its mode: the Rayleigh quotient in square-root form
+        # (docs/formulation.md section 6.2); Newton on det D leaves eps x the stiffness ratio.
+        strain, kinetic = modal_energies(self.system, np.swapaxes(q_full, 1, 2))
+        usable = vec_ok & (kinetic > 0.0)
+        kinetic = np.where(usable, kinetic, 1.0)
+        lam_m[rows] = np.where(usable, strain / kinetic, lam_m[rows])
+        q_full /= np.sqrt(kinetic)[..., None]
+        vecs /= np.sqrt(kinetic)[:, None, :]
         modes[rows] = vecs
         # psi (N, n_full, m) as a view of mode-major rows (N, m, n_full): the layout the solver
         # builds, and the one in which psi^T M is one matrix product for the caller
@@ -386,15 +398,15 @@ class SubstructureSolver:
             certified = (clo_s == jj) & (chi_s == jj + 1)
             target = lam_s + step
             newton_ok = reliable & np.isfinite(target) & (target > lo_s) & (target < hi_s)
-            # Accept the Newton target of a step below 1e-7: the error left is of order
-            # step^2 / (distance to the next root), 1e-14 lambda^2 / gap, far below the ~1e-9
-            # relative round-off that the links' axial stiffness puts on lambda anyway (the
-            # dense solver has the same floor), which also makes smaller steps jitter. (1e-8
-            # cost one more evaluation per root, 10 % of a sweep; 1e-6 made a few null
-            # vectors miss their residual check.)
+            # Accept the Newton target of a step below 1e-6: the error left is of order
+            # step^2 / (distance to the next root), 1e-12 lambda^2 / gap, and round-off in
+            # det D leaves eps x the stiffness ratio (1e-9 and more) anyway; the root is only
+            # the shift of the null vector, whose Rayleigh quotient (solve) then gives lambda
+            # to about 1e-14. (1e-7 cost an evaluation per root, about 5 % of a sweep; 1e-6
+            # sends 1-3 of 1024 configurations to the dense solver, which agrees to 3e-15.)
             # (the step is tested before the bracket: when it is below one ulp of lambda,
             # lam + step == lam is not strictly inside a bracket that ends at lam)
-            small_step = reliable & np.isfinite(step) & (np.abs(step) <= 1e-7 * lam_s)
+            small_step = reliable & np.isfinite(step) & (np.abs(step) <= 1e-6 * lam_s)
             done = certified & (small_step | (hi_s - lo_s <= 3e-9 * hi_s))
             bisect = np.where(np.isfinite(hi_s), 0.5 * (lo_s + hi_s), 2.0 * np.maximum(lam_s, lo_s))
             new = np.where(newton_ok, target, np.where(reliable, bisect, lam_s * (1.0 + 1e-9)))

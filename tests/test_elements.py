@@ -41,19 +41,32 @@ def test_element_matrices_structure(name):
     "name, n_el, rtol",
     [
         ("yu-cleghorn-3node", 8, 1e-6),
-        ("yu-cleghorn-3node", 16, 2e-8),
+        ("yu-cleghorn-3node", 16, 5e-9),
         ("hermite-2node", 16, 5e-4),
         ("hermite-2node", 32, 3e-5),
     ],
 )
 @pytest.mark.parametrize("supports", ["clamped-free", "pinned-pinned"])
 def test_converges_to_euler_bernoulli(name, n_el, rtol, supports):
-    # Four bending modes. Measured worst errors: quintic 6.9e-7 (8 el.), 8.6e-9 (16 el.);
+    # Four bending modes. Measured worst errors: quintic 6.9e-7 (8 el.), 2.8e-9 (16 el.);
     # cubic Hermite 2.6e-4 (16), 1.6e-5 (32). Tolerances are those with a 1.5-3x margin.
     exact = (cantilever_frequencies if supports == "clamped-free" else pinned_pinned_frequencies)(LINK, 4)
     fe = SingleBeam(LINK, name, n_el, supports).frequencies(4)
     np.testing.assert_allclose(fe, exact, rtol=rtol)
-    assert np.all(fe >= exact * (1 - 1e-9))  # consistent mass, conforming: an upper bound
+    # Consistent mass, conforming: an upper bound. The eigenvalues carry about 1e-12 relative
+    # round-off (measured at 32 quintic elements, where the discretisation error is below it),
+    # so the bound is tested with 100 times that.
+    assert np.all(fe >= exact * (1 - 1e-10))
+
+
+@pytest.mark.parametrize("supports", ["clamped-free", "pinned-pinned"])
+def test_quintic_converges_at_eighth_order(supports):
+    # Frequency error of a conforming element of lateral degree 5: h^(2 (5 - 1)) = h^8, a ratio
+    # of 256 per halving. Modes 3-4 from 8 to 16 elements measured 238-250; their errors at 16
+    # elements (6.5e-11 and more) are 65 times and more the 1e-12 round-off.
+    exact = (cantilever_frequencies if supports == "clamped-free" else pinned_pinned_frequencies)(LINK, 4)
+    err = [SingleBeam(LINK, "yu-cleghorn-3node", n, supports).frequencies(4)[2:] / exact[2:] - 1 for n in (8, 16)]
+    assert np.all(err[0] / err[1] > 200.0)
 
 
 @pytest.mark.parametrize("supports", ["clamped-free", "pinned-pinned"])

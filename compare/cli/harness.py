@@ -113,46 +113,46 @@ def cmd_baseline_save(args) -> int:
 
 
 def cmd_regress(args) -> int:
-    from compare.baseline import regress
+    from compare.baseline import SPREAD_FACTOR, regress
 
     get_element(args.element)
     result = regress(args.element, args.baseline)
-    diffs = result["differences"]
     if args.json:
-        out = {k: v for k, v in result.items() if k != "differences"}
-        out["differences"] = [
-            {
-                "quantity": d.quantity,
-                "label": d.label,
-                "index": d.index,
-                "baseline": d.baseline,
-                "now": d.now,
-                "difference": None if d.difference == float("inf") else d.difference,
-                "allowed": d.allowed,
-                "passed": d.passed,
-            }
-            for d in diffs
-        ]
-        print_json(out)
-        return 1 if result["regressions"] else 0
+        print_json(result.as_json())
+        return 1 if result.regressions else 0
     print(
-        f"element {result['element']} against {result['baseline']} (computed with {result['baseline_element']}; "
-        f"tolerances '{result['tolerance_set']}')"
+        f"element {result.element} against {result.baseline} (computed with {result.baseline_element}; "
+        f"tolerances '{result.tolerance_set}'; each value may also move by {SPREAD_FACTOR:g} x its stored "
+        "round-off spread)"
     )
-    print(f"{'quantity':>16} {'largest difference':>19} {'at':<34} {'allowed there':>13} values  regressions")
-    for quantity in result["tolerances"]:
-        group = [d for d in diffs if d.quantity == quantity]
+    moved = result.machine_differences()
+    if not result.baseline_provenance:
+        print("this machine: the baseline records no provenance")
+    elif moved:
+        print("this machine differs from the baseline's: " + "; ".join(moved))
+    else:
+        print("this machine matches the baseline's provenance (numpy, scipy, BLAS and kernel, CPU, Python)")
+    print(
+        f"{'quantity':>16} {'largest difference':>19} {'at':<34} {'declared':>9} {'spread':>9} "
+        f"{'allowed':>9} values  regressions"
+    )
+    for quantity in result.tolerances:
+        group = [d for d in result.differences if d.quantity == quantity]
         if not group:
             continue
         worst = max(group, key=lambda d: d.difference / d.allowed if d.allowed else float("inf"))
         bad = sum(not d.passed for d in group)
         where = f"{worst.label} [{worst.index}]"
-        print(f"{quantity:>16} {worst.difference:19.3g} {where:<34} {worst.allowed:13.3g} {len(group):6d}  {bad}")
-    for d in diffs:
+        spread = "n/a" if worst.spread is None else f"{worst.spread:.3g}"
+        print(
+            f"{quantity:>16} {worst.difference:19.3g} {where:<34} {worst.declared:9.3g} {spread:>9} "
+            f"{worst.allowed:9.3g} {len(group):6d}  {bad}"
+        )
+    for d in result.differences:
         if not d.passed:
             print(f"  MOVED {d.quantity} {d.label} [{d.index}]: {d.baseline} -> {d.now} (allowed {d.allowed:.3g})")
-    print("no regressions" if not result["regressions"] else f"{result['regressions']} regressions")
-    return 1 if result["regressions"] else 0
+    print("no regressions" if not result.regressions else f"{result.regressions} regressions")
+    return 1 if result.regressions else 0
 
 
 def cmd_bench(args) -> int:
