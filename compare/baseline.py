@@ -17,6 +17,7 @@ from fem_core.mechanism import BUILTIN_CASES, load_mechanism
 from fem_core.modal import modal_model
 from fem_core.stability import Floquet, PeriodicSystem
 from fem_core.stability.analysis import stability_analysis
+from fem_core.stability.kernel import kernel_name, numba_available, use_kernel
 from fem_core.threads import blas_threads
 
 REGRESSION_MESH = (8, 16, 16)
@@ -58,12 +59,14 @@ class Perturbation:
     name: str
     sweep_method: str = "substructure"  # the eigensolver of every sweep and frequency
     blas_threads: int | None = None  # None: as configured (FOURBAR_BLAS_THREADS, default 1)
+    floquet_kernel: str | None = None  # None: as configured (FOURBAR_KERNEL, default numba)
 
 
 NOMINAL = Perturbation("nominal")
 PERTURBATIONS = (
     Perturbation("the dense eigensolver instead of the substructure solver", sweep_method="dense"),
     Perturbation("two BLAS threads (another reduction order)", blas_threads=2),
+    Perturbation("the other Floquet kernel (numpy's batched products against numba's loops)", floquet_kernel="other"),
 )
 
 
@@ -71,7 +74,10 @@ def compute_quantities(element: str = DEFAULT_ELEMENT, perturbation: Perturbatio
     """Every baseline quantity with ``element``, as {quantity: {label: [values]}}."""
     get_element(element)
     threads = blas_threads(perturbation.blas_threads) if perturbation.blas_threads else contextlib.nullcontext()
-    with threads:
+    kernel = perturbation.floquet_kernel
+    if kernel == "other":
+        kernel = "numpy" if kernel_name() == "numba" else "numba" if numba_available() else None
+    with threads, use_kernel(kernel):
         out = {q: {} for q in QUANTITIES}
         for name in cases:
             system = ReducedSystem(load_mechanism(name).with_mesh(REGRESSION_MESH), element)
@@ -128,7 +134,8 @@ def measure_spread(nominal: dict, element: str = DEFAULT_ELEMENT, cases=BUILTIN_
 
 
 def provenance() -> dict:
-    """What determines round-off on this machine: numpy, scipy, the BLAS and its kernel, CPU, Python."""
+    """What determines round-off on this machine: numpy, scipy, the BLAS and its kernel, the
+    Floquet kernel, CPU, Python."""
     import scipy
     from threadpoolctl import threadpool_info
 
@@ -141,9 +148,20 @@ def provenance() -> dict:
         "numpy": np.__version__,
         "scipy": scipy.__version__,
         "blas": "; ".join(sorted(set(blas))) or "unknown",
+        "floquet_kernel": kernel_name(),
+        "numba": _version("numba"),
         "cpu": _cpu_model(),
         "python": platform.python_version(),
     }
+
+
+def _version(package: str) -> str:
+    from importlib import metadata
+
+    try:
+        return metadata.version(package)
+    except metadata.PackageNotFoundError:
+        return "not installed"
 
 
 def _cpu_model() -> str:

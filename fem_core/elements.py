@@ -144,7 +144,6 @@ class BeamElement(ABC):
             geometric_centrifugal=integral(*vx_vx, 0.5 * rho_a * x**2),
         )
 
-
     def energy_rows(self, length: float, section: Section, x_offset: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """Square roots of the element's stiffness and mass as Gauss-point rows (R, Q), with
         R^T R = K_e and Q^T Q = M_e: sqrt(w EA) N_u,x and sqrt(w EI) N_v,xx; sqrt(w rhoA) N_u and

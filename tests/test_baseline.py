@@ -106,8 +106,8 @@ def test_baseline_save_measures_each_values_round_off_and_the_machine(tmp_path):
     # on det D once differed by 7e-8 relative in its first frequency. Now the two solvers and two
     # BLAS threads agree to 5e-15 (measured); 1e-11 is the bound, 2000 times that.
     data = json.loads(save_baseline(out=tmp_path, cases=("case4",)).read_text())
-    assert set(data["provenance"]) == {"numpy", "scipy", "blas", "cpu", "python"}
-    assert len(data["perturbations"]) == 2
+    assert set(data["provenance"]) == {"numpy", "scipy", "blas", "floquet_kernel", "numba", "cpu", "python"}
+    assert len(data["perturbations"]) == 3
     for label, values in data["quantities"]["frequencies"].items():
         spread = data["spread"]["frequencies"][label]
         assert all(s <= 1e-11 * v for s, v in zip(spread, values, strict=True)), (label, spread)
@@ -122,5 +122,6 @@ def test_regress_says_how_this_machine_differs_from_the_baseline(tmp_path, capsy
     (tmp_path / "yu-cleghorn-3node.json").write_text(json.dumps(data))
     assert main(["regress", "--baseline", str(tmp_path)]) == 0
     out = capsys.readouterr().out
-    assert "this machine differs from the baseline's: cpu:" in out and "(baseline: a CPU nobody has)" in out
+    line = next(x for x in out.splitlines() if x.startswith("this machine differs from the baseline's: "))
+    assert "cpu: " in line and "(baseline: a CPU nobody has)" in line
     assert "declared" in out and "spread" in out and "no regressions" in out

@@ -131,7 +131,7 @@ def cmd_regress(args) -> int:
     elif moved:
         print("this machine differs from the baseline's: " + "; ".join(moved))
     else:
-        print("this machine matches the baseline's provenance (numpy, scipy, BLAS and kernel, CPU, Python)")
+        print("this machine matches the baseline's provenance (" + ", ".join(result.provenance) + ")")
     print(
         f"{'quantity':>16} {'largest difference':>19} {'at':<34} {'declared':>9} {'spread':>9} "
         f"{'allowed':>9} values  regressions"

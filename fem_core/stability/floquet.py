@@ -52,7 +52,8 @@ import numpy as np
 
 from ..errors import FourbarInputError
 from ..threads import single_threaded_blas
-from .magnus import GAUSS3, magnus_alphas, magnus_steps
+from .kernel import block_products
+from .magnus import GAUSS3, magnus_alphas
 from .periodic import PeriodicSystem
 from .results import GENERAL_STABILITY_TOLERANCE, CriticalSpeeds, StabilityResult, stability_tolerance
 
@@ -425,15 +426,7 @@ class Floquet:
         columns = [np.ones(s), e, e**2, 1.0 / speeds**2] + [np.asarray(w) / speeds for w in damping_weights]
         coef = np.column_stack(columns)  # (S, n_parts)
         alphas = (coef @ combos.reshape(n_parts, -1)).reshape(s, 3, n_steps, n2, n2)
-        a1, a2, a3 = alphas[:, 0], alphas[:, 1], alphas[:, 2]
-        steps = magnus_steps(a1, a2, a3)
-        # Product as a balanced tree of batched products.
-        eye = np.eye(n2)
-        while steps.shape[1] > 1:
-            if steps.shape[1] % 2:
-                steps = np.concatenate([steps, np.broadcast_to(eye, (s, 1, n2, n2))], axis=1)
-            steps = steps[:, 1::2] @ steps[:, 0::2]
-        return steps[:, 0]
+        return block_products(alphas)
 
     def multipliers(
         self,

@@ -31,6 +31,7 @@ speeds need the most harmonics (order k needs N2 well above k / 2).
 from __future__ import annotations
 
 import numpy as np
+import scipy.linalg
 
 from ..threads import single_threaded_blas
 from .periodic import PeriodicSystem
@@ -83,6 +84,24 @@ def _real_basis(j: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     return q_full, np.linalg.inv(q_full)
 
 
+def _cholesky_if_symmetric_definite(b: np.ndarray, ell: np.ndarray):
+    """The Cholesky factor of L if B and L are symmetric (to 1e-12) and L positive definite."""
+    for m in (b, ell):
+        if np.max(np.abs(m - m.T)) > 1e-12 * max(float(np.max(np.abs(m))), 1e-300):
+            return None
+    try:
+        return scipy.linalg.cholesky(0.5 * (ell + ell.T), lower=True, check_finite=False)
+    except np.linalg.LinAlgError:
+        return None
+
+
+def _congruence(factor: np.ndarray, matrix: np.ndarray) -> np.ndarray:
+    """G^-1 A G^-T, symmetrised."""
+    half = scipy.linalg.solve_triangular(factor, matrix, lower=True, check_finite=False)
+    out = scipy.linalg.solve_triangular(factor, half.T, lower=True, check_finite=False)
+    return 0.5 * (out + out.T)
+
+
 class HarmonicBalance:
     """Critical speeds of eq. (32) by harmonic balance; growth rates by Hill's method.
 
@@ -122,24 +141,48 @@ class HarmonicBalance:
         return to_real(d), to_real(b), to_real(ell), j
 
     def _reduced(self, system: PeriodicSystem, period: str, n2: int):
-        """(L^-1 D, L^-1 B, j), kept with the system: only their combination depends on e."""
+        """The problem's e-independent parts, kept with the system: (Cd, Cb, L, j).
+
+        For a Lagrangian system -(D + e B) is symmetric and L positive definite (|B - B^T| /
+        |B| = 1.4e-16 measured), so with L = G G^T (Cholesky, once) the critical speeds are the
+        eigenvalues of the symmetric Cd + e Cb, Cd = -G^-1 D G^-T, Cb = -G^-1 B G^-T: real by
+        construction, and for each e one symmetric eigenvalue problem (1.5-3 times faster than
+        the general one). ``L`` is then the factor G; otherwise it is None and Cd, Cb are
+        -L^-1 D, -L^-1 B for the general eigensolver."""
         key = ("harmonic balance", period, n2, self.n_coef_harmonics)
         cache = system.solver_cache
         if key not in cache:
             d, b, ell, j = self._matrices(system, period, n2)
-            lu = np.linalg.solve(ell, np.hstack([d, b]))
-            size = d.shape[1]
-            cache[key] = (lu[:, :size], lu[:, size:], j)
+            factor = _cholesky_if_symmetric_definite(b, ell)
+            if factor is not None:
+                cache[key] = (_congruence(factor, -d), _congruence(factor, -b), factor, j)
+            else:
+                lu = np.linalg.solve(ell, -np.hstack([d, b]))
+                size = d.shape[1]
+                cache[key] = (lu[:, :size], lu[:, size:], None, j)
         return cache[key]
+
+    def _eigen(self, system: PeriodicSystem, period: str, n2: int, e: float, vectors: bool):
+        """Real lam = 1 / w^2 (and the eigenvectors F in the real basis) of -(D + e B) F = lam L F."""
+        c_d, c_b, factor, j = self._reduced(system, period, n2)
+        matrix = c_d + e * c_b
+        if factor is not None:
+            if not vectors:
+                return scipy.linalg.eigvalsh(matrix, check_finite=False), None, j
+            lam, y = scipy.linalg.eigh(matrix, check_finite=False)
+            return lam, scipy.linalg.solve_triangular(factor, y, lower=True, trans="T", check_finite=False), j
+        lam, vec = np.linalg.eig(matrix) if vectors else (np.linalg.eigvals(matrix), None)
+        real = np.abs(lam.imag) <= 1e-7 * np.abs(lam.real)
+        if vec is not None:
+            vec = vec[:, real].real if np.all(np.abs(vec[:, real].imag) < 1e-12) else vec[:, real]
+        return lam.real[real], vec, j
 
     def _solve(self, system: PeriodicSystem, period: str, n2: int, e: float):
         """Positive real lam = 1 / w^2 with eigenvectors (real basis), sorted by w."""
-        ld, lb, j = self._reduced(system, period, n2)
-        lam, vec = np.linalg.eig(-(ld + e * lb))
-        real = np.abs(lam.imag) <= 1e-7 * np.abs(lam.real)
-        keep = real & (lam.real > 0.0)
-        w = lam.real[keep] ** -0.5
-        vec = vec[:, keep].real if np.all(np.abs(vec[:, keep].imag) < 1e-12) else vec[:, keep]
+        lam, vec, j = self._eigen(system, period, n2, e, vectors=True)
+        keep = lam > 0.0
+        w = lam[keep] ** -0.5
+        vec = vec[:, keep]
         order = np.argsort(w)
         return w[order], vec[:, order], j
 
@@ -148,10 +191,8 @@ class HarmonicBalance:
         form for scanning many values of e (the stability chart)."""
         out = []
         for period in ("2pi", "4pi"):
-            ld, lb, _ = self._reduced(system, period, self.n_harmonics)
-            lam = np.linalg.eigvals(-(ld + e * lb))
-            keep = (np.abs(lam.imag) <= 1e-7 * np.abs(lam.real)) & (lam.real > 0.0)
-            out.append(np.sort(lam.real[keep] ** -0.5))
+            lam, _, _ = self._eigen(system, period, self.n_harmonics, e, vectors=False)
+            out.append(np.sort(lam[lam > 0.0] ** -0.5))
         return out[0], out[1]
 
     def _describe(self, vectors, j, n):

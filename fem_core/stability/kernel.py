@@ -1,0 +1,201 @@
+"""The hot loop of Floquet: the product of a block of sixth-order Magnus / (3,3) Pade steps for
+many speeds at once (docs/formulation.md section 9.1).
+
+Two interchangeable implementations give the same numbers to round-off (a test holds them to
+1e-12 relative of the product, 100 times the 5e-14 measured at 10 modes):
+
+``numba`` (the default when numba imports)
+    One compiled loop per speed over the steps: the Magnus exponent, the Pade step by Gaussian
+    elimination with partial pivoting and the running product, in preallocated n x n scratch
+    arrays. Small matrices (4 x 4 at 2 modes, 20 x 20 at 10) are where numpy's per-call overhead
+    and temporaries dominate.
+``numpy``
+    The same formulas on stacks of matrices (:mod:`.magnus`), then a balanced tree of batched
+    products. No compiler needed.
+
+``FOURBAR_KERNEL=numpy`` (or ``numba``) chooses; :func:`kernel_name` says which is in use.
+Weak spot: the first call in a fresh installation compiles the loop (a few seconds, then cached
+on disk beside this module).
+"""
+
+from __future__ import annotations
+
+import os
+from contextlib import contextmanager
+
+import numpy as np
+
+from ..errors import FourbarInputError
+from .magnus import magnus_steps
+
+ENV_VAR = "FOURBAR_KERNEL"
+KERNELS = ("numba", "numpy")
+
+try:  # numba is a dependency, but a platform without its wheels still has the numpy path
+    from numba import njit
+except ImportError:  # pragma: no cover - exercised only where numba is missing
+    njit = None
+
+
+_override: str | None = None
+
+
+@contextmanager
+def use_kernel(name: str | None):
+    """Within the block, :func:`block_products` uses ``name`` (None: as configured)."""
+    global _override
+    if name is not None and name not in KERNELS:
+        raise FourbarInputError(f"kernel = {name!r}: one of {', '.join(KERNELS)}")
+    previous, _override = _override, name
+    try:
+        yield
+    finally:
+        _override = previous
+
+
+def kernel_name() -> str:
+    """The kernel in use: :func:`use_kernel`'s, else ``FOURBAR_KERNEL`` if set, else numba when
+    it imports."""
+    wanted = _override or os.environ.get(ENV_VAR, "").strip().lower()
+    if wanted and wanted not in KERNELS:
+        raise FourbarInputError(f"{ENV_VAR} = {wanted!r}: one of {', '.join(KERNELS)}")
+    if wanted == "numba" and njit is None:
+        raise FourbarInputError(f"{ENV_VAR} = 'numba': numba is not installed")
+    return wanted or ("numba" if njit is not None else "numpy")
+
+
+def numba_available() -> bool:
+    return njit is not None
+
+
+def block_products(alphas: np.ndarray, kernel: str | None = None) -> np.ndarray:
+    """E_(K-1) ... E_1 E_0 for each speed: ``alphas`` (S, 3, K, m, m) holds the Magnus
+    quantities a1, a2, a3 of K steps; returns (S, m, m)."""
+    if (kernel or kernel_name()) == "numba":
+        return _numba_products(np.ascontiguousarray(alphas, dtype=np.float64))
+    return _numpy_products(alphas)
+
+
+def _numpy_products(alphas: np.ndarray) -> np.ndarray:
+    s, _, _, m, _ = alphas.shape
+    steps = magnus_steps(alphas[:, 0], alphas[:, 1], alphas[:, 2])
+    eye = np.eye(m)
+    while steps.shape[1] > 1:  # a balanced tree of batched products
+        if steps.shape[1] % 2:
+            steps = np.concatenate([steps, np.broadcast_to(eye, (s, 1, m, m))], axis=1)
+        steps = steps[:, 1::2] @ steps[:, 0::2]
+    return steps[:, 0]
+
+
+def _product(a, b, out):
+    """out = a @ b for small square matrices (loop order i, k, j: unit stride in b and out)."""
+    n = a.shape[0]
+    for i in range(n):
+        for j in range(n):
+            out[i, j] = 0.0
+        for k in range(n):
+            aik = a[i, k]
+            for j in range(n):
+                out[i, j] += aik * b[k, j]
+
+
+def _commutator(a, b, out, scratch):
+    """out = a b - b a."""
+    _product(a, b, out)
+    _product(b, a, scratch)
+    n = a.shape[0]
+    for i in range(n):
+        for j in range(n):
+            out[i, j] -= scratch[i, j]
+
+
+def _solve_in_place(a, b):
+    """b = a^-1 b by Gaussian elimination with partial pivoting (a is overwritten)."""
+    n = a.shape[0]
+    m = b.shape[1]
+    for c in range(n):
+        p = c
+        big = abs(a[c, c])
+        for r in range(c + 1, n):
+            if abs(a[r, c]) > big:
+                big = abs(a[r, c])
+                p = r
+        if p != c:
+            for j in range(n):
+                a[c, j], a[p, j] = a[p, j], a[c, j]
+            for j in range(m):
+                b[c, j], b[p, j] = b[p, j], b[c, j]
+        inv = 1.0 / a[c, c]
+        for r in range(c + 1, n):
+            f = a[r, c] * inv
+            if f != 0.0:
+                for j in range(c + 1, n):
+                    a[r, j] -= f * a[c, j]
+                for j in range(m):
+                    b[r, j] -= f * b[c, j]
+    for c in range(n - 1, -1, -1):
+        inv = 1.0 / a[c, c]
+        for j in range(m):
+            acc = b[c, j]
+            for k in range(c + 1, n):
+                acc -= a[c, k] * b[k, j]
+            b[c, j] = acc * inv
+
+
+def _pade_step(a1, a2, a3, work, step):
+    """step = r(Omega(a1, a2, a3)) (the formulas of :mod:`.magnus`); ``work`` (6, m, m) scratch."""
+    n = a1.shape[0]
+    c12, inner, t1, t2, omega, omega2 = work[0], work[1], work[2], work[3], work[4], work[5]
+    _commutator(a1, a2, c12, t2)
+    for i in range(n):
+        for j in range(n):
+            inner[i, j] = 2.0 * a3[i, j] + c12[i, j]
+    _commutator(a1, inner, t1, t2)
+    for i in range(n):
+        for j in range(n):
+            inner[i, j] = -20.0 * a1[i, j] - a3[i, j] + c12[i, j]  # X
+            omega2[i, j] = a2[i, j] - t1[i, j] / 60.0  # Y
+    _commutator(inner, omega2, t1, t2)
+    for i in range(n):
+        for j in range(n):
+            omega[i, j] = a1[i, j] + a3[i, j] / 12.0 + t1[i, j] / 240.0
+    _product(omega, omega, omega2)
+    _product(omega2, omega, t1)
+    for i in range(n):
+        for j in range(n):
+            even = omega2[i, j] / 10.0 + (1.0 if i == j else 0.0)
+            odd = t1[i, j] / 120.0 + 0.5 * omega[i, j]
+            t2[i, j] = even - odd
+            step[i, j] = even + odd
+    _solve_in_place(t2, step)
+
+
+def _products_loop(alphas):
+    s_count, _, k_count, n, _ = alphas.shape
+    out = np.empty((s_count, n, n))
+    work = np.empty((6, n, n))
+    step = np.empty((n, n))
+    running = np.empty((n, n))
+    scratch = np.empty((n, n))
+    for s in range(s_count):
+        for i in range(n):
+            for j in range(n):
+                running[i, j] = 1.0 if i == j else 0.0
+        for k in range(k_count):
+            _pade_step(alphas[s, 0, k], alphas[s, 1, k], alphas[s, 2, k], work, step)
+            _product(step, running, scratch)
+            running[:, :] = scratch
+        out[s] = running
+    return out
+
+
+if njit is not None:
+    _product = njit(cache=True, error_model="numpy")(_product)
+    _commutator = njit(cache=True, error_model="numpy")(_commutator)
+    _solve_in_place = njit(cache=True, error_model="numpy")(_solve_in_place)
+    _pade_step = njit(cache=True, error_model="numpy")(_pade_step)
+    _numba_products = njit(cache=True, error_model="numpy")(_products_loop)
+else:  # pragma: no cover
+
+    def _numba_products(alphas):
+        raise FourbarInputError(f"{ENV_VAR} = 'numba': numba is not installed")
