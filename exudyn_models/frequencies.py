@@ -13,6 +13,7 @@ import numpy as np
 
 from fem_core.errors import FourbarInputError
 from fem_core.mechanism import Mechanism
+from fem_core.threads import single_threaded_blas
 
 from .builder import build_fourbar
 
@@ -40,6 +41,7 @@ def cycle_mean_frequency(mech: Mechanism, mode: int = 1, n_angles: int = 8, elem
     return float(2.0 * np.pi * np.mean(exudyn_frequencies(mech, angles, mode, elements_per_link)[:, mode - 1]))
 
 
+@single_threaded_blas
 def constrained_modes(mbs, where: str = "") -> tuple[np.ndarray, np.ndarray]:
     """All constrained natural frequencies (rad/s, ascending) of an assembled Exudyn system at
     its initial state, and the mode shapes as columns in its ODE2 coordinates, mass-orthonormal

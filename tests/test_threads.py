@@ -65,6 +65,16 @@ def test_each_entry_point_runs_its_hot_loop_single_threaded(monkeypatch, two_thr
             "critical_speeds_only",
             lambda: stability_chart(periodic2, (100.0, 300.0), [0.0, 1.0], n_harmonics=8, floquet_steps=64),
         ),
+        "HarmonicBalance.critical_speeds_only": (
+            HarmonicBalance,
+            "_eigen",
+            lambda: HarmonicBalance(8, 8).critical_speeds_only(periodic2),
+        ),
+        "HarmonicBalance.stability (Hill)": (
+            HarmonicBalance,
+            "_hill_exponents",
+            lambda: HarmonicBalance(8, 8).stability(periodic2, [150.0]),
+        ),
         "NodalFloquet.monodromy": (
             NodalFloquet,
             "_generator_parts",

@@ -186,6 +186,7 @@ class HarmonicBalance:
         order = np.argsort(w)
         return w[order], vec[:, order], j
 
+    @single_threaded_blas
     def critical_speeds_only(self, system: PeriodicSystem, e: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
         """(2 pi, 4 pi) critical speeds without the convergence filter or eigenvectors: the cheap
         form for scanning many values of e (the stability chart)."""
@@ -248,7 +249,35 @@ class HarmonicBalance:
             rejected_4pi=out["4pi"][3],
         )
 
+    def _hill_exponents(self, q0, q1, jj, n):
+        """The 2n Floquet multipliers exp(2 pi s) at one speed from the companion form of
+        (s^2 + q1 s + q0) F = 0 (see :meth:`stability`); NaN where unresolved."""
+        size = jj.size
+        companion = np.block([[np.zeros((size, size)), np.eye(size)], [-q0, -q1]])
+        s, vec = np.linalg.eig(companion)
+        weight = np.abs(vec[:size]) ** 2
+        weight /= weight.sum(axis=0)
+        edge = (np.abs(jj) > 0.75 * self.n_harmonics)[:, None]
+        resolved = np.nonzero((weight * edge).sum(axis=0) < 1e-6)[0]
+        centre = np.abs((jj[:, None] * weight[:, resolved]).sum(axis=0))
+        folded = s[resolved] - 1j * np.round(s[resolved].imag)
+        chosen = []
+
+        def same(a, b):  # equal exponents modulo i (the strip's two edges are one exponent)
+            d = a - b
+            return abs(d.real) <= 1e-7 * (1.0 + abs(a)) and abs(d.imag - np.round(d.imag)) <= 1e-7
+
+        for k in np.argsort(centre, kind="stable"):
+            if not any(same(folded[k], folded[c]) for c in chosen):
+                chosen.append(k)
+            if len(chosen) == 2 * n:
+                break
+        row = np.full(2 * n, np.nan, dtype=complex)
+        row[: len(chosen)] = np.exp(2.0 * np.pi * folded[chosen])
+        return row
+
     # ------------------------------------------------------------------ Hill's method
+    @single_threaded_blas
     def stability(self, system: PeriodicSystem, speeds, e: float = 1.0) -> StabilityResult:
         """Floquet multipliers by Hill's method: f = exp(s phi) sum_j F_j exp(i j phi),
         j = -N2..N2, a quadratic eigenvalue problem in the characteristic exponent s.
@@ -270,34 +299,11 @@ class HarmonicBalance:
         cc = _toeplitz(c_c, j)
         pp = _toeplitz(p_c, j)
         jj = np.kron(j, np.ones(n))
-        size = jj.size
         q1 = np.diag(2j * jj) + e * cc
         base = np.diag(-(jj**2)) + e * pp + e * cc * (1j * jj)[None, :]
         mult = np.empty((speeds.size, 2 * n), dtype=complex)
         for i, w in enumerate(speeds):
-            q0 = base + ell / w**2
-            companion = np.block([[np.zeros((size, size)), np.eye(size)], [-q0, -q1]])
-            s, vec = np.linalg.eig(companion)
-            weight = np.abs(vec[:size]) ** 2
-            weight /= weight.sum(axis=0)
-            edge = (np.abs(jj) > 0.75 * self.n_harmonics)[:, None]
-            resolved = np.nonzero((weight * edge).sum(axis=0) < 1e-6)[0]
-            centre = np.abs((jj[:, None] * weight[:, resolved]).sum(axis=0))
-            folded = s[resolved] - 1j * np.round(s[resolved].imag)
-            chosen = []
-
-            def same(a, b):  # equal exponents modulo i (the strip's two edges are one exponent)
-                d = a - b
-                return abs(d.real) <= 1e-7 * (1.0 + abs(a)) and abs(d.imag - np.round(d.imag)) <= 1e-7
-
-            for k in np.argsort(centre, kind="stable"):
-                if not any(same(folded[k], folded[c]) for c in chosen):
-                    chosen.append(k)
-                if len(chosen) == 2 * n:
-                    break
-            row = np.full(2 * n, np.nan, dtype=complex)
-            row[: len(chosen)] = np.exp(2.0 * np.pi * folded[chosen])
-            mult[i] = row
+            mult[i] = self._hill_exponents(base + ell / w**2, q1, jj, n)
         return StabilityResult(
             speeds=speeds, multipliers=mult, e=e, method="hill", tolerance=stability_tolerance(system)
         )
