@@ -158,7 +158,8 @@ def select_speeds(
     whose midpoint the reference also finds stable come first, so that a stable sample tests a
     stable verdict (a gap of the 2-mode setting can hold a weak tongue of a higher mode, growth
     0.08 per revolution in case 1 at 107.2 rad/s, which an Exudyn run of the cross-check's
-    length does not resolve); the others follow in order of width.
+    length does not resolve); the others follow in order of width. The reference is asked only
+    until ``n_stable`` gaps are verified (:func:`_verified_first`).
     """
     if lowest is None:
         lowest = float(np.mean(np.sqrt(analysis.modal.lam[:, 0, 0]))) / 6.0
@@ -168,15 +169,28 @@ def select_speeds(
     stable = [iv for iv in analysis.stable_gaps if iv.upper is not None and iv.lower >= lowest]
     stable.sort(key=lambda iv: -iv.width)
     if reference is not None and stable:
-        growth = np.asarray(reference([iv.midpoint for iv in stable]), dtype=float)
-        # NaN: below the reference's lowest resolved speed, so not verified stable
-        both = [iv for iv, g in zip(stable, growth, strict=True) if np.isfinite(g) and reference_verdict(g) == "stable"]
-        stable = both + [iv for iv in stable if not any(iv is b for b in both)]
+        stable = _verified_first(stable, reference, n_stable)
     for kind, pool, count in (("unstable range", unstable, n_unstable), ("stable gap", stable, n_stable)):
         for iv in pool[:count]:
             speed = iv.midpoint if iv.upper is not None else 1.1 * iv.lower
             chosen.append(SelectedSpeed(float(speed), kind, iv.lower, iv.upper, iv.order, iv.midpoint_multiplier))
     return sorted(chosen, key=lambda s: s.speed)
+
+
+def _verified_first(stable: list, reference, count: int) -> list:
+    """The gaps (widest first) with the first ``count`` that the reference verifies stable moved
+    to the front, keeping their order: the reference is asked one gap at a time, widest first,
+    and no further once ``count`` are verified (each question is a 10-mode adaptive Floquet
+    integration, about a second), which gives the order that asking about every gap gave."""
+    verified = []
+    for iv in stable:
+        if len(verified) == count:
+            break
+        growth = float(np.asarray(reference([iv.midpoint]), dtype=float)[0])
+        # NaN: below the reference's lowest resolved speed, so not verified stable
+        if np.isfinite(growth) and reference_verdict(growth) == "stable":
+            verified.append(iv)
+    return verified + [iv for iv in stable if not any(iv is v for v in verified)]
 
 
 @dataclass

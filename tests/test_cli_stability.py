@@ -40,16 +40,19 @@ def test_critical_speeds_json_schema_and_units(capsys):
 
 
 def test_critical_speeds_case4_reports_table7_side_by_side(capsys):
-    rc, out, _ = run(["critical-speeds", "case4", "--json"], capsys)
+    # the paper's setting, as the paper computed it: no modal check (tests/test_modal_check.py has it)
+    rc, out, _ = run(["critical-speeds", "case4", "--json", "--check-modes", "0"], capsys)
     data = json.loads(out)
+    assert "modal_check" not in data
     t7 = data["paper_table7"]
     assert [r["order"] for r in t7["ranges"]] == [1, 2, 3, 4, 5, 6]
     # our physics: the paper's widest "stable gap" 202.7-465.4 rad/s is unstable throughout
     gap = t7["stable_gaps"][-1]
     assert gap["paper_stable_gap_rad_s"] == [202.679, 465.448] and gap["fraction_unstable_ours"] == 1.0
     assert data["diagnostics"]["coupler_euler_speed_rad_s"] == pytest.approx(64.0, abs=0.5)
-    rc, text, _ = run(["critical-speeds", "case4"], capsys)
+    rc, text, _ = run(["critical-speeds", "case4", "--check-modes", "0"], capsys)
     assert rc == 0 and "Table 7" in text and "Euler load" in text
+    assert "modal check: none (--check-modes 0): whether more modes change these verdicts is not known" in text
 
 
 def test_growth_json(capsys):

@@ -35,13 +35,14 @@ from .damping import (
     print_damped,
     threshold_text,
 )
+from .modal_check import add_check_modes, critical_speeds_check, growth_check, print_growth_check
 from .output import Progress, fmt, note, print_json, print_table, write_csv
 
 GROWTH_METHODS = ("floquet-modal", "floquet-nodal", "exudyn", "exudyn-multipliers")
 #: Options of the Exudyn growth runs, refused by fem_core's methods.
 EXUDYN_ONLY = ["--results", "--revolutions", "--workers", "--scheduler", "--elements-per-link"]
 #: Options of the modal reduction, refused by the nodal route.
-MODAL_ONLY = ["--modes", "--nfft", "--coef-harmonics", "--derivative"]
+MODAL_ONLY = ["--modes", "--nfft", "--coef-harmonics", "--derivative", "--check-modes"]
 #: ... and fem_core's, refused by --method exudyn (its model is the ANCF mesh).
 FEM_CORE_ONLY = [
     "--mesh",
@@ -53,6 +54,7 @@ FEM_CORE_ONLY = [
     "--axial-force-scale",
     "--force-analysis-scale",
     "--max-seconds",
+    "--check-modes",
 ]
 
 
@@ -126,6 +128,7 @@ def register(sub) -> None:
     )
     add_suppression(p)
     add_damping_ratio(p, "scan every range again with it and print the parts that survive")
+    add_check_modes(p)
     add_json_csv(p)
     p.set_defaults(func=cmd_critical_speeds)
 
@@ -171,6 +174,7 @@ def register(sub) -> None:
         help="floquet-nodal only: refuse a speed whose estimated integration time exceeds this (s; default 600)",
     )
     add_exudyn_options(p, revolutions=12, multipliers=True)
+    add_check_modes(p)
     add_json_csv(p)
     p.set_defaults(func=cmd_growth)
 
@@ -231,6 +235,9 @@ def cmd_critical_speeds(args) -> int:
     mech, system = model_inputs(args)
     writable_file(args.csv, "csv")
     analysis, out = critical_speeds_result(args, mech, system)
+    check = critical_speeds_check(args, analysis, mech.name)
+    if check is not None:
+        out["modal_check"] = check.as_dict()
     extra = critical_speeds_damping(args, mech, analysis, out)
     if parameters:
         out["sensitivities"] = _sensitivities(args, mech, analysis, parameters)
@@ -240,10 +247,15 @@ def cmd_critical_speeds(args) -> int:
     if args.json:
         print_json(out)
     else:
-        _print_critical_speeds(args, system, analysis, out, extra["thresholds"])
+        _print_critical_speeds(args, system, analysis, out, extra["thresholds"], check)
         print_damped(args, extra)
         for name, rows in out.get("sensitivities", {}).items():
             _print_sensitivities(args, name, rows)
+    if check is not None and not check.holds:
+        note(
+            f"warning: {args.modes} modes are not enough here: with {check.check_modes} the verdicts change in "
+            f"{len(check.bands)} band(s) (see 'modal check')"
+        )
     warn_where_doubtful(mech, [analysed_top(analysis)], args.units)
     return 0
 
@@ -366,7 +378,7 @@ def _knobs_text(args) -> str:
     return f"; research knobs (not the physics): {', '.join(knobs)}" if knobs else ""
 
 
-def _print_critical_speeds(args, system, analysis, out, thresholds=None) -> None:
+def _print_critical_speeds(args, system, analysis, out, thresholds=None, check=None) -> None:
     u = UNITS[args.units]
     ranges = analysis.unstable_ranges
     print(
@@ -379,6 +391,12 @@ def _print_critical_speeds(args, system, analysis, out, thresholds=None) -> None
         f"({len(analysis.combination_ranges)} found by the Floquet scan only), {len(analysis.stable_gaps)} stable gaps"
     )
     print(f"checked: {analysis.describe_check()}")
+    if check is not None:
+        print(check.describe(args.units, u))
+    elif args.check_modes:
+        print(f"modal check: none ({args.modes} modes, at least the --check-modes {args.check_modes} it would use)")
+    else:
+        print("modal check: none (--check-modes 0): whether more modes change these verdicts is not known")
     print(f"\nUnstable ranges ({args.units}):")
     if analysis.combination_ranges:
         print(
@@ -545,11 +563,13 @@ def cmd_growth(args) -> int:
     speeds = sampled_speeds(args, default_count=11)
     zeta = damping_ratio(args)
     equivalent = None
+    check = None
     if args.method == "floquet-modal":
         modal = modal_from_args(args, system)
         result = Floquet().stability(
             PeriodicSystem.from_modal(modal, args.coef_harmonics), speeds, damping=args.damping, damping_ratio=zeta
         )
+        check = growth_check(args, modal, speeds, result, zeta)
     else:
         nodal = NodalFloquet(
             system,
@@ -603,6 +623,7 @@ def cmd_growth(args) -> int:
                     [[float(m.real), float(m.imag)] for m in sorted(row, key=abs, reverse=True)]
                     for row in result.multipliers
                 ],
+                **({"modal_check": check} if check is not None else {}),
             }
         )
         warn_where_doubtful(mech, speeds, args.units)
@@ -623,6 +644,7 @@ def cmd_growth(args) -> int:
         ],
         rows,
     )
+    print_growth_check(args, check, speeds, u)
     warn_where_doubtful(mech, speeds, args.units)
     return 0
 

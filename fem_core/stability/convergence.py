@@ -1,0 +1,278 @@
+"""Does a verdict hold with more modes? The modal check of a stability analysis
+(docs/formulation.md section 12.1).
+
+The paper's modal truncation (2 modes, N1 = 16) calls speeds stable where a higher mode takes
+part: case 1 at 114.7 and 195.7 rad/s is stable with 2 modes and grows by 0.854 and 2.79 per
+revolution with 10 modes (Exudyn: 0.8545 and 2.798). So every analysis with fewer modes than
+:data:`CHECK_MODES` is checked against the converged reference model (10 modes, N1 = 64): its
+Floquet multipliers on a geometric grid over the analysed window, with the grid's fixed step count
+(the symplectic integrator keeps stable multipliers on the unit circle whatever the step, as in
+the scan, section 12), compared speed by speed with the analysis' verdict. Runs of grid speeds
+where the two disagree are reported as bands that *appear* (unstable with more modes inside a
+stable gap) or *vanish* (an unstable range the reference calls stable).
+
+Weak spots, stated in every result: the grid is coarser than the scan (``resolution``, default
+0.2 % of speed, coarsened to keep the check within ``budget_s``), so a band narrower than a grid
+cell is not seen; speeds below the reference's lowest resolved speed are not checked; where the
+reference model's modes cannot be tracked around the cycle (a 4 pi-periodic mode at 8-10 modes on
+some linkages), the largest number that tracks is used, and said.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ModeTrackingError
+from ..modal import modal_model
+from .floquet import Floquet
+from .periodic import PeriodicSystem
+from .results import stability_tolerance
+from .scan import fixed_step_multipliers, grid
+
+#: The converged reference model the check compares with (the report's reference setting).
+CHECK_MODES = 10
+CHECK_COEF_HARMONICS = 64
+#: Relative spacing of the check's grid, and the coarsest it may be made to keep within budget.
+CHECK_RESOLUTION = 2e-3
+COARSEST_RESOLUTION = 2e-2
+#: Measured cost of one Magnus step per speed at 10 modes (numba kernel, 2-core machine), for
+#: the budget; scaled by (modes / 10)^3 for other sizes.
+STEP_SECONDS_10_MODES = 3e-5
+
+
+@dataclass(frozen=True)
+class CheckBand:
+    """A run of grid speeds where the check model and the analysis disagree."""
+
+    lower: float  # rad/s, the first grid speed of the run
+    upper: float  # rad/s, the last
+    change: str  # "appears" (unstable with more modes) or "vanishes" (stable with more modes)
+    peak_speed: float  # rad/s, where the unstable side grows fastest
+    peak_growth: float  # per revolution, of the unstable side there
+
+    def as_dict(self) -> dict:
+        return {
+            "lower_rad_s": self.lower,
+            "upper_rad_s": self.upper,
+            "change": self.change,
+            "peak_speed_rad_s": self.peak_speed,
+            "peak_growth_per_revolution": self.peak_growth,
+        }
+
+
+@dataclass(frozen=True)
+class ModalCheck:
+    """The analysis' verdicts against the reference model's on a grid over the window."""
+
+    modes: int
+    coef_harmonics: int
+    check_modes: int
+    check_coef_harmonics: int
+    resolution: float
+    speeds: np.ndarray  # the grid (rad/s)
+    check_growth: np.ndarray  # the reference model's growth per revolution there
+    check_unstable: np.ndarray
+    analysis_unstable: np.ndarray
+    bands: tuple = ()
+    notes: tuple = field(default_factory=tuple)
+
+    @property
+    def holds(self) -> bool:
+        """True if the reference model agrees with the analysis at every grid speed."""
+        return not self.bands
+
+    @property
+    def appearing(self) -> list:
+        return [b for b in self.bands if b.change == "appears"]
+
+    @property
+    def vanishing(self) -> list:
+        return [b for b in self.bands if b.change == "vanishes"]
+
+    def describe(self, units: str = "rad/s", scale: float = 1.0) -> str:
+        """One paragraph for the text output: what was checked and what changed."""
+        if self.speeds.size == 0:
+            return f"modal check: nothing checked ({'; '.join(self.notes) or 'no speeds in the window'})"
+        head = (
+            f"modal check: {self.check_modes} modes (N1 = {self.check_coef_harmonics}) against this "
+            f"{self.modes}-mode model on {self.speeds.size} speeds {self.speeds[0] * scale:.4g}-"
+            f"{self.speeds[-1] * scale:.4g} {units} ({100 * self.resolution:.2g} % apart); unstable there: "
+            f"{100 * np.mean(self.analysis_unstable):.1f} % with {self.modes} modes, "
+            f"{100 * np.mean(self.check_unstable):.1f} % with {self.check_modes}"
+        )
+        notes = "".join(f"; {n}" for n in self.notes)
+        if self.holds:
+            return head + notes + ": the verdicts hold with more modes at every checked speed"
+        parts = []
+        for label, bands in (("unstable with more modes", self.appearing), ("stable with more modes", self.vanishing)):
+            if bands:
+                worst = sorted(bands, key=lambda b: -b.peak_growth)
+                listed = ", ".join(
+                    f"{b.lower * scale:.4g}-{b.upper * scale:.4g} (growth {b.peak_growth:.3g}/rev at "
+                    f"{b.peak_speed * scale:.4g})"
+                    for b in worst[:5]
+                )
+                more = f" and {len(bands) - 5} more" if len(bands) > 5 else ""
+                parts.append(f"{len(bands)} band(s) {label}: {listed}{more}")
+        return (
+            head
+            + notes
+            + ". The verdicts change: "
+            + "; ".join(parts)
+            + f" ({units}). This model needs more modes there: use --modes {self.check_modes} --coef-harmonics "
+            f"{self.check_coef_harmonics}"
+        )
+
+    def as_dict(self) -> dict:
+        return {
+            "modes": self.modes,
+            "coef_harmonics": self.coef_harmonics,
+            "check_modes": self.check_modes,
+            "check_coef_harmonics": self.check_coef_harmonics,
+            "resolution": self.resolution,
+            "speeds_checked": int(self.speeds.size),
+            "lowest_checked_rad_s": float(self.speeds[0]) if self.speeds.size else None,
+            "highest_checked_rad_s": float(self.speeds[-1]) if self.speeds.size else None,
+            "unstable_fraction": float(np.mean(self.analysis_unstable)) if self.speeds.size else None,
+            "check_unstable_fraction": float(np.mean(self.check_unstable)) if self.speeds.size else None,
+            "holds": self.holds,
+            "bands": [b.as_dict() for b in self.bands],
+            "notes": list(self.notes),
+        }
+
+
+def reference_model(modal, check_modes: int = CHECK_MODES, coef_harmonics: int = CHECK_COEF_HARMONICS):
+    """The check's periodic system built like ``modal`` (same mechanism, mesh, element, N_FFT,
+    derivative and research knobs) with ``check_modes`` modes, or fewer where the modes do not
+    track around the cycle: (PeriodicSystem, modes used, note or '')."""
+    system = modal.sweep.system
+    note = ""
+    for modes in range(min(check_modes, system.n), modal.n_modes, -1):
+        try:
+            model = modal_model(
+                system,
+                modes,
+                modal.sweep.n_fft,
+                modal.derivative,
+                modal.axial_force_scale,
+                force_analysis_scale=modal.force_analysis_scale,
+            )
+        except ModeTrackingError as exc:
+            note = f"{check_modes} modes do not track around the cycle ({exc}); the check uses fewer"
+            continue
+        if modes < check_modes and not note:
+            note = f"the model has only {system.n} DOF"
+        return PeriodicSystem.from_modal(model, coef_harmonics), modes, note
+    return None, modal.n_modes, note or "no model with more modes tracks around the cycle"
+
+
+def modal_check(
+    analysis,
+    check_modes: int = CHECK_MODES,
+    coef_harmonics: int = CHECK_COEF_HARMONICS,
+    resolution: float = CHECK_RESOLUTION,
+    budget_s: float = 30.0,
+    progress=None,
+) -> ModalCheck:
+    """Check a :class:`~fem_core.stability.analysis.StabilityAnalysis` against the reference model
+    (module docstring). ``budget_s`` bounds the estimated integration time: the grid is coarsened
+    (up to :data:`COARSEST_RESOLUTION`) to stay within it, and the result says so. ``progress``:
+    called with the number of grid speeds, returns an update callable (as the scan's)."""
+    modes = analysis.modal.n_modes
+    n1 = int(analysis.settings.get("coef_harmonics", 16))
+    empty = np.zeros(0)
+    periodic, used, note = reference_model(analysis.modal, check_modes, coef_harmonics)
+    notes = [note] if note else []
+    if periodic is None:
+        return ModalCheck(modes, n1, modes, coef_harmonics, resolution, empty, empty, empty, empty, (), tuple(notes))
+    floquet = Floquet()
+    lo, hi = _analysed_window(analysis)
+    floor = floquet.min_speed(periodic)
+    if lo < floor:
+        notes.append(f"below {floor:.4g} rad/s the {used}-mode reference is not resolved and nothing is checked")
+        lo = floor
+    speeds = grid(lo, hi, resolution) if hi > lo else empty
+    scale = STEP_SECONDS_10_MODES * (used / 10.0) ** 3
+    estimate = scale * float(np.sum(floquet.steps(periodic, speeds))) if speeds.size else 0.0
+    if estimate > budget_s and resolution < COARSEST_RESOLUTION:
+        coarser = min(COARSEST_RESOLUTION, resolution * estimate / budget_s)
+        notes.append(
+            f"grid coarsened from {100 * resolution:.2g} % to {100 * coarser:.2g} % to stay within {budget_s:g} s"
+        )
+        resolution, speeds = coarser, grid(lo, hi, coarser)
+    update = progress(speeds.size) if progress is not None and speeds.size else None
+    mult = fixed_step_multipliers(floquet, periodic, speeds, 1.0, 1, progress=update)
+    modulus = np.max(np.abs(mult), axis=1) if speeds.size else empty
+    check_unstable = modulus > 1.0 + stability_tolerance(periodic)
+    analysis_unstable, analysis_modulus = _verdicts(analysis, speeds)
+    growth = np.log(np.maximum(modulus, 1e-300))
+    bands = _disagreements(speeds, check_unstable, analysis_unstable, growth, np.log(analysis_modulus))
+    return ModalCheck(
+        modes,
+        n1,
+        used,
+        coef_harmonics,
+        resolution,
+        speeds,
+        growth,
+        check_unstable,
+        analysis_unstable,
+        tuple(bands),
+        tuple(notes),
+    )
+
+
+def _analysed_window(analysis) -> tuple[float, float]:
+    """The speeds the analysis judged: its window, else its intervals' span (an unbounded top
+    interval up to where it was scanned, or twice its lower bound)."""
+    window = analysis.settings.get("speed_range_rad_s")
+    if window is not None:
+        return float(window[0]), float(window[1])
+    if not analysis.intervals:
+        return 0.0, 0.0
+    tops = [iv.upper if iv.upper is not None else (iv.scanned_to or 2.0 * iv.lower) for iv in analysis.intervals]
+    return float(min(iv.lower for iv in analysis.intervals)), float(max(tops))
+
+
+def _verdicts(analysis, speeds):
+    """The analysis' verdict (unstable?) and max|mu| at each speed, from the interval it lies
+    in (an interval is stable or unstable throughout as far as the scan sees)."""
+    unstable = np.zeros(speeds.size, dtype=bool)
+    modulus = np.ones(speeds.size)
+    for iv in analysis.intervals:
+        top = iv.upper if iv.upper is not None else np.inf
+        inside = (speeds >= iv.lower) & (speeds < top)
+        unstable[inside] = iv.unstable
+        peak = iv.max_multiplier if np.isfinite(iv.max_multiplier) else iv.midpoint_multiplier
+        modulus[inside] = max(float(peak), 1.0) if iv.unstable else 1.0
+    return unstable, modulus
+
+
+def _disagreements(speeds, check_unstable, analysis_unstable, check_growth, analysis_growth) -> list:
+    """Runs of consecutive grid speeds where the two verdicts differ."""
+    differ = check_unstable != analysis_unstable
+    bands = []
+    i = 0
+    while i < speeds.size:
+        if not differ[i]:
+            i += 1
+            continue
+        j = i
+        while j + 1 < speeds.size and differ[j + 1] and check_unstable[j + 1] == check_unstable[i]:
+            j += 1
+        appears = bool(check_unstable[i])
+        growth = check_growth[i : j + 1] if appears else analysis_growth[i : j + 1]
+        k = i + int(np.argmax(growth))
+        bands.append(
+            CheckBand(
+                float(speeds[i]),
+                float(speeds[j]),
+                "appears" if appears else "vanishes",
+                float(speeds[k]),
+                float(np.max(growth)),
+            )
+        )
+        i = j + 1
+    return bands
