@@ -117,7 +117,7 @@ def eigen_sweep(
     n_solve = min(system.n, n_modes + spare_modes)
     phi2 = fourier.sample_angles(n_fft)
     if method == "substructure":
-        omega, modes, psi = SubstructureSolver(system).solve(phi2, n_solve, link_vectors=True)
+        omega, modes, psi = SubstructureSolver(system).solve(phi2, n_solve, link_vectors=True, polished=n_modes)
     else:
         omega, modes = natural_frequencies(system, phi2, n_solve, method)
         psi = system.full_vectors(modes, phi2)  # (N, n_full, m)

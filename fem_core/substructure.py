@@ -262,7 +262,7 @@ class SubstructureSolver:
         return np.searchsorted(np.sort(self.theta), lam, side="left")
 
     # ------------------------------------------------------------------ solver
-    def solve(self, phi2, n_modes: int, anchors: int = 16, link_vectors: bool = False):
+    def solve(self, phi2, n_modes: int, anchors: int = 16, link_vectors: bool = False, polished: int | None = None):
         """Natural circular frequencies (N, n_modes) and mass-normalised modes (N, n, n_modes)
         at crank angles ``phi2``.
 
@@ -273,7 +273,9 @@ class SubstructureSolver:
         so most roots converge in two Newton steps.
 
         With ``link_vectors`` the modes in link coordinates psi = T(phi2) X, (N, n_full,
-        n_modes), are returned as a third array (the solver builds them anyway).
+        n_modes), are returned as a third array (the solver builds them anyway). ``polished``:
+        how many of the lowest modes get their Rayleigh quotient (default all; the rest keep
+        Newton's root, good to eps times the stiffness ratio).
         """
         phi2 = np.atleast_1d(np.asarray(phi2, dtype=float))
         n = phi2.size
@@ -327,12 +329,14 @@ class SubstructureSolver:
         vecs, vec_ok, q_full = self._mode_shapes(lam_m[rows], cfg.take(rows))
         # Each root to the precision of its mode: the Rayleigh quotient in square-root form
         # (docs/formulation.md section 6.2); Newton on det D leaves eps x the stiffness ratio.
-        strain, kinetic = modal_energies(self.system, np.swapaxes(q_full, 1, 2))
-        usable = vec_ok & (kinetic > 0.0)
+        # Only the first ``polished`` modes (the sweep's spare modes only carry the tracking).
+        top = n_modes if polished is None else min(int(polished), n_modes)
+        strain, kinetic = modal_energies(self.system, np.swapaxes(q_full[:, :top], 1, 2))
+        usable = vec_ok[:, :top] & (kinetic > 0.0)
         kinetic = np.where(usable, kinetic, 1.0)
-        lam_m[rows] = np.where(usable, strain / kinetic, lam_m[rows])
-        q_full /= np.sqrt(kinetic)[..., None]
-        vecs /= np.sqrt(kinetic)[:, None, :]
+        lam_m[rows, :top] = np.where(usable, strain / kinetic, lam_m[rows, :top])
+        q_full[:, :top] /= np.sqrt(kinetic)[..., None]
+        vecs[:, :, :top] /= np.sqrt(kinetic)[:, None, :]
         modes[rows] = vecs
         # psi (N, n_full, m) as a view of mode-major rows (N, m, n_full): the layout the solver
         # builds, and the one in which psi^T M is one matrix product for the caller
