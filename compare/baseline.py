@@ -1,3 +1,34 @@
+"""Regression baselines for element formulations: ``fourbar baseline save`` and ``fourbar regress``.
+
+A baseline holds the numbers the report checks that an element formulation determines,
+computed on a fine regression mesh (:data:`REGRESSION_MESH`, where discretisations agree closely):
+
+* ``frequencies``: the first four natural frequencies (Hz) of every paper case at phi2 = 0, 90 deg;
+* ``harmonics``: cosine and sine harmonics (orders 0-8, Hz) of case 1's first two frequencies;
+* ``critical_speeds``: case 2's critical speeds of period 2 pi and 4 pi in Table 5's window
+  (rad/s; harmonic balance with the paper's settings);
+* ``growth_rates``: Floquet growth per revolution (paper's settings) at fixed speeds of cases 1, 3, 4.
+
+Each value carries its measured round-off (docs/formulation.md section 6.2): ``baseline save``
+computes every quantity again under :data:`PERTURBATIONS`, changes that move nothing but
+round-off (the other eigensolver for every eigen sweep and frequency; two BLAS threads, another
+reduction order; the other Floquet kernel), and stores the largest difference per value as its
+``spread``, with the provenance of the machine (numpy, scipy, the BLAS and its kernel, the Floquet
+kernel, numba, the CPU, Python).
+
+``regress`` recomputes them with an element from the registry and compares them with the baseline
+of that element if there is one, else with the reference baseline (the paper's element). A value
+passes if |now - baseline| <= max(declared tolerance, :data:`SPREAD_FACTOR` x its spread). The
+declared tolerances are per quantity (:data:`TOLERANCES`): ``same`` when the element is the
+baseline's own (at least 100 times the round-off measured across BLAS kernels and thread counts,
+far below any change of formulation: a 0.1 % stiffer element moves the frequencies by 5e-4),
+``other`` when a different formulation is compared with the reference (its discretisation
+difference on the regression mesh; the two-node Hermite element measures 2.6e-4, 5.1e-5 Hz,
+1.0e-6 and 3.2e-5 against 3e-4, 1e-4 Hz, 1e-5 and 1e-4; no spread allowance: another
+formulation's difference is not round-off). A new element registered in :mod:`fem_core.elements`
+needs nothing else.
+"""
+
 from __future__ import annotations
 
 import contextlib

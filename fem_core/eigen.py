@@ -22,6 +22,7 @@ from scipy.optimize import linear_sum_assignment
 from . import fourier
 from .assembly import ReducedSystem, _mesh_text, check_memory, sweep_memory_bytes
 from .dense import check_angles, dense_solve
+from .energy import modal_energies
 from .errors import FourbarInputError, ModeTrackingError
 from .substructure import SubstructureSolver
 from .threads import single_threaded_blas
@@ -165,10 +166,23 @@ def eigen_sweep(
         )
     min_overlap = min(min_overlap, float(np.min(np.abs(closing[:n_modes]))))
     kept = raw[:, :n_modes]  # the spare modes were only there to be tracked through crossings
+    if method == "substructure":
+        _polish_spare(system, omega, psi, kept, n_modes)
     omega = omega[rows, kept]
     modes = np.take_along_axis(modes, kept[:, None, :], axis=2)
     modes *= sign[:, None, :n_modes]
     return EigenSweep(phi2=phi2, omega=omega, modes=modes, min_overlap=min_overlap, system=system)
+
+
+def _polish_spare(system, omega, psi, kept, n_polished: int) -> None:
+    """The Rayleigh quotient (docs/formulation.md 6.2) of every spare mode that tracking keeps
+    (a mode that crosses the top requested one), in place: the solver polished the first
+    ``n_polished`` of each configuration only."""
+    rows, cols = np.nonzero(kept >= n_polished)
+    if rows.size:
+        raw = kept[rows, cols]
+        strain, kinetic = modal_energies(system, psi[rows, :, raw][:, :, None])
+        omega[rows, raw] = np.sqrt(np.maximum(strain[:, 0] / kinetic[:, 0], 0.0))
 
 
 def check_sweep_memory(system: ReducedSystem, n_fft: int, n_modes: int, spare_modes: int = 4, limit=None) -> float:

@@ -81,3 +81,18 @@ def test_bad_periodic_input_is_rejected():
 
     with pytest.raises(FourbarInputError, match="shapes differ"):
         PeriodicSystem(np.ones((8, 2, 2)), np.ones((8, 1, 1)), np.ones((8, 2, 2)))
+
+
+def test_both_periods_solve_the_symmetric_definite_problem():
+    # With the a_0 columns weighted so that the real basis is unitary up to a scale, B and L of a
+    # Lagrangian system are symmetric for both periods and L is positive definite: the Cholesky
+    # path (a factor in the cache) is taken for 2 pi and 4 pi alike.
+    from fem_core.assembly import ReducedSystem
+    from fem_core.mechanism import load_mechanism
+    from fem_core.modal import modal_model
+    from fem_core.stability import PeriodicSystem
+
+    periodic = PeriodicSystem.from_modal(modal_model(ReducedSystem(load_mechanism("case1")), 2), 16)
+    hb = HarmonicBalance()
+    for period in ("2pi", "4pi"):
+        assert hb._reduced(periodic, period, hb.n_harmonics)[2] is not None, period

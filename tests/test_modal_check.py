@@ -81,10 +81,15 @@ def test_growth_names_the_speeds_that_more_modes_change(capsys):
     assert "modal check" not in text  # 10 modes already: nothing to check against
 
 
-def test_a_check_that_holds_says_so(capsys):
-    # The steel crank-rocker at 40 rad/s, far from its first tongues: stable with 2 and 10 modes.
-    rc, text, _ = run(["growth", "steel-crank-rocker", "--speeds", "40"], capsys)
+def test_a_check_that_holds_says_so_and_one_that_cannot_run_says_why(capsys):
+    # The steel crank-rocker at 90 and 100 rad/s: stable with 2 and with 10 modes.
+    rc, text, _ = run(["growth", "steel-crank-rocker", "--speeds", "90", "100"], capsys)
     assert rc == 0 and "every verdict and growth rate holds" in text
+    # 40 rad/s is below the lowest speed the 10-mode reference resolves (76.9 rad/s): not checked,
+    # and not reported as holding
+    rc, text, _ = run(["growth", "steel-crank-rocker", "--speeds", "40", "--json"], capsys)
+    check = json.loads(text)["modal_check"]
+    assert check["checked"] is False and "not resolved by the 10-mode reference" in check["notes"][0]
 
 
 def test_the_check_is_refused_where_it_does_nothing(capsys):

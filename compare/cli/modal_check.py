@@ -71,6 +71,8 @@ def growth_check(args, modal, speeds, result, zeta) -> dict | None:
     big = np.maximum(np.abs(ours), np.abs(growth)) > GROWTH_FLOOR
     moved = big & (np.abs(growth - ours) > GROWTH_RTOL * np.maximum(np.abs(ours), np.abs(growth)))
     changed = ok & ((stable != result.stable) | moved)
+    if not np.any(ok):
+        return {"checked": False, "notes": notes}
     return {
         "checked": True,
         "check_modes": used,

@@ -251,7 +251,7 @@ def cmd_critical_speeds(args) -> int:
         print_damped(args, extra)
         for name, rows in out.get("sensitivities", {}).items():
             _print_sensitivities(args, name, rows)
-    if check is not None and not check.holds:
+    if check is not None and check.holds is False:
         note(
             f"warning: {args.modes} modes are not enough here: with {check.check_modes} the verdicts change in "
             f"{len(check.bands)} band(s) (see 'modal check')"

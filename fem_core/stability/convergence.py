@@ -24,9 +24,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import ModeTrackingError
+from ..errors import ModeTrackingError, ResourceLimitError
 from ..modal import modal_model
 from .floquet import Floquet
+from .kernel import kernel_name
 from .periodic import PeriodicSystem
 from .results import stability_tolerance
 from .scan import fixed_step_multipliers, grid
@@ -38,7 +39,7 @@ CHECK_COEF_HARMONICS = 64
 CHECK_RESOLUTION = 2e-3
 COARSEST_RESOLUTION = 2e-2
 #: Measured cost of one Magnus step per speed at 10 modes (numba kernel, 2-core machine), for
-#: the budget; scaled by (modes / 10)^3 for other sizes.
+#: the budget; scaled by (modes / 10)^3 for other sizes and by 2.5 for the numpy kernel.
 STEP_SECONDS_10_MODES = 3e-5
 
 
@@ -79,9 +80,10 @@ class ModalCheck:
     notes: tuple = field(default_factory=tuple)
 
     @property
-    def holds(self) -> bool:
-        """True if the reference model agrees with the analysis at every grid speed."""
-        return not self.bands
+    def holds(self) -> bool | None:
+        """True if the reference model agrees with the analysis at every grid speed; None if no
+        speed was checked."""
+        return None if self.speeds.size == 0 else not self.bands
 
     @property
     def appearing(self) -> list:
@@ -162,6 +164,8 @@ def reference_model(modal, check_modes: int = CHECK_MODES, coef_harmonics: int =
         except ModeTrackingError as exc:
             note = f"{check_modes} modes do not track around the cycle ({exc}); the check uses fewer"
             continue
+        except ResourceLimitError as exc:
+            return None, modal.n_modes, f"no check: the {modes}-mode reference is over the memory limit ({exc})"
         if modes < check_modes and not note:
             note = f"the model has only {system.n} DOF"
         return PeriodicSystem.from_modal(model, coef_harmonics), modes, note
@@ -182,6 +186,7 @@ def modal_check(
     called with the number of grid speeds, returns an update callable (as the scan's)."""
     modes = analysis.modal.n_modes
     n1 = int(analysis.settings.get("coef_harmonics", 16))
+    e = float(analysis.settings.get("e", 1.0))
     empty = np.zeros(0)
     periodic, used, note = reference_model(analysis.modal, check_modes, coef_harmonics)
     notes = [note] if note else []
@@ -189,13 +194,13 @@ def modal_check(
         return ModalCheck(modes, n1, modes, coef_harmonics, resolution, empty, empty, empty, empty, (), tuple(notes))
     floquet = Floquet()
     lo, hi = _analysed_window(analysis)
-    floor = floquet.min_speed(periodic)
+    floor = floquet.min_speed(periodic, e)
     if lo < floor:
         notes.append(f"below {floor:.4g} rad/s the {used}-mode reference is not resolved and nothing is checked")
         lo = floor
     speeds = grid(lo, hi, resolution) if hi > lo else empty
-    scale = STEP_SECONDS_10_MODES * (used / 10.0) ** 3
-    estimate = scale * float(np.sum(floquet.steps(periodic, speeds))) if speeds.size else 0.0
+    scale = STEP_SECONDS_10_MODES * (used / 10.0) ** 3 * (1.0 if kernel_name() == "numba" else 2.5)
+    estimate = scale * float(np.sum(floquet.steps(periodic, speeds, e))) if speeds.size else 0.0
     if estimate > budget_s and resolution < COARSEST_RESOLUTION:
         coarser = min(COARSEST_RESOLUTION, resolution * estimate / budget_s)
         notes.append(
@@ -203,7 +208,7 @@ def modal_check(
         )
         resolution, speeds = coarser, grid(lo, hi, coarser)
     update = progress(speeds.size) if progress is not None and speeds.size else None
-    mult = fixed_step_multipliers(floquet, periodic, speeds, 1.0, 1, progress=update)
+    mult = fixed_step_multipliers(floquet, periodic, speeds, e, 1, progress=update)
     modulus = np.max(np.abs(mult), axis=1) if speeds.size else empty
     check_unstable = modulus > 1.0 + stability_tolerance(periodic)
     analysis_unstable, analysis_modulus = _verdicts(analysis, speeds)

@@ -141,7 +141,7 @@ class HarmonicBalance:
         return to_real(d), to_real(b), to_real(ell), j
 
     def _reduced(self, system: PeriodicSystem, period: str, n2: int):
-        """The problem's e-independent parts, kept with the system: (Cd, Cb, L, j).
+        """The problem's e-independent parts, kept with the system: (Cd, Cb, L, j, w).
 
         For a Lagrangian system -(D + e B) is symmetric and L positive definite (|B - B^T| /
         |B| = 1.4e-16 measured), so with L = G G^T (Cholesky, once) the critical speeds are the
@@ -153,28 +153,37 @@ class HarmonicBalance:
         cache = system.solver_cache
         if key not in cache:
             d, b, ell, j = self._matrices(system, period, n2)
+            # The real basis' a_0 columns have norm 1, its cos / sin columns 1 / sqrt(2): the
+            # diagonal similarity W^-1 X W with w = 1 / sqrt(2) on a_0 makes the basis unitary up
+            # to a scale, so that Hermitian B and L become symmetric (eigenvectors: F = W F').
+            w = np.ones(d.shape[0])
+            if np.any(j == 0.0):  # the real basis lists a_0 first (see _real_basis)
+                w[: system.n] = 1.0 / np.sqrt(2.0)
+            d, b, ell = (m * (1.0 / w)[:, None] * w[None, :] for m in (d, b, ell))
             factor = _cholesky_if_symmetric_definite(b, ell)
             if factor is not None:
-                cache[key] = (_congruence(factor, -d), _congruence(factor, -b), factor, j)
+                cache[key] = (_congruence(factor, -d), _congruence(factor, -b), factor, j, w)
             else:
                 lu = np.linalg.solve(ell, -np.hstack([d, b]))
                 size = d.shape[1]
-                cache[key] = (lu[:, :size], lu[:, size:], None, j)
+                cache[key] = (lu[:, :size], lu[:, size:], None, j, w)
         return cache[key]
 
     def _eigen(self, system: PeriodicSystem, period: str, n2: int, e: float, vectors: bool):
         """Real lam = 1 / w^2 (and the eigenvectors F in the real basis) of -(D + e B) F = lam L F."""
-        c_d, c_b, factor, j = self._reduced(system, period, n2)
+        c_d, c_b, factor, j, w = self._reduced(system, period, n2)
         matrix = c_d + e * c_b
         if factor is not None:
             if not vectors:
                 return scipy.linalg.eigvalsh(matrix, check_finite=False), None, j
             lam, y = scipy.linalg.eigh(matrix, check_finite=False)
-            return lam, scipy.linalg.solve_triangular(factor, y, lower=True, trans="T", check_finite=False), j
+            vec = scipy.linalg.solve_triangular(factor, y, lower=True, trans="T", check_finite=False)
+            return lam, w[:, None] * vec, j
         lam, vec = np.linalg.eig(matrix) if vectors else (np.linalg.eigvals(matrix), None)
         real = np.abs(lam.imag) <= 1e-7 * np.abs(lam.real)
         if vec is not None:
             vec = vec[:, real].real if np.all(np.abs(vec[:, real].imag) < 1e-12) else vec[:, real]
+            vec = w[:, None] * vec
         return lam.real[real], vec, j
 
     def _solve(self, system: PeriodicSystem, period: str, n2: int, e: float):

@@ -2,7 +2,7 @@
 many speeds at once (docs/formulation.md section 9.1).
 
 Two interchangeable implementations give the same numbers to round-off (a test holds them to
-1e-12 relative of the product, 100 times the 5e-14 measured at 10 modes):
+1e-11 relative of the product, 200 times the 5e-14 measured at 10 modes):
 
 ``numba`` (the default when numba imports)
     One compiled loop per speed over the steps: the Magnus exponent, the Pade step by Gaussian
