@@ -135,7 +135,8 @@ class Report:
             "",
             f"Generated {datetime.now(UTC).strftime('%Y-%m-%d %H:%M UTC')} by `fourbar report "
             f"--{self.profile.name}` in {wall_time:.0f} s on {platform.machine()} ({self.executor.workers} "
-            f"worker(s)){self._reuse_note()}; numpy {np.__version__}, Exudyn {exudyn.__version__}; "
+            f"worker(s)){self._reuse_note()}; flexible-fourbar {_package_version()}, numpy {np.__version__}, "
+            f"Exudyn {exudyn.__version__}; "
             f"cases {', '.join(self.cases)}.",
             "",
             "fem_core implements Yu & Cleghorn (2002); exudyn_models builds the same mechanisms in Exudyn with "
@@ -206,3 +207,13 @@ def run_report(
     timings["designer"] = time.perf_counter() - t1
     report.write(time.perf_counter() - t0)
     return report
+
+
+def _package_version() -> str:
+    """The installed flexible-fourbar version (the report names what produced it)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("flexible-fourbar")
+    except PackageNotFoundError:  # running from a source tree that is not installed
+        return "unknown"
