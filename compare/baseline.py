@@ -34,7 +34,7 @@ from __future__ import annotations
 import contextlib
 import json
 import platform
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -50,6 +50,8 @@ from fem_core.stability import Floquet, PeriodicSystem
 from fem_core.stability.analysis import stability_analysis
 from fem_core.stability.kernel import kernel_name, numba_available, use_kernel
 from fem_core.threads import blas_threads
+
+from .versions import installed_version
 
 REGRESSION_MESH = (8, 16, 16)
 #: Where ``fourbar baseline save`` writes, relative to the working folder; ``regress`` looks
@@ -180,19 +182,10 @@ def provenance() -> dict:
         "scipy": scipy.__version__,
         "blas": "; ".join(sorted(set(blas))) or "unknown",
         "floquet_kernel": kernel_name(),
-        "numba": _version("numba"),
+        "numba": installed_version("numba", "not installed"),
         "cpu": _cpu_model(),
         "python": platform.python_version(),
     }
-
-
-def _version(package: str) -> str:
-    from importlib import metadata
-
-    try:
-        return metadata.version(package)
-    except metadata.PackageNotFoundError:
-        return "not installed"
 
 
 def _cpu_model() -> str:
@@ -277,18 +270,8 @@ class Difference:
         return self.baseline is not None and self.now is not None and self.difference <= self.allowed
 
     def as_json(self) -> dict:
-        return {
-            "quantity": self.quantity,
-            "label": self.label,
-            "index": self.index,
-            "baseline": self.baseline,
-            "now": self.now,
-            "difference": None if self.difference == float("inf") else self.difference,
-            "declared": self.declared,
-            "spread": self.spread,
-            "allowed": self.allowed,
-            "passed": self.passed,
-        }
+        difference = None if self.difference == float("inf") else self.difference
+        return {**asdict(self), "difference": difference, "allowed": self.allowed, "passed": self.passed}
 
 
 @dataclass(frozen=True)

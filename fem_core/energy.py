@@ -10,11 +10,11 @@ the BLAS kernel and thread count. The energy of the same mode written as a sum o
     x^T K_r x = sum_links |R_l psi_l|^2,   x^T M_r x = sum_links |Q_l psi_l|^2,   psi = T(phi2) x,
 
 where R_l, Q_l are square roots of the link's matrices (K_l = R_l^T R_l, M_l = Q_l^T Q_l, built
-element by element from each element's deformation modes), has no such cancellation: R_l psi_l
-measures the link's strain, small for a nearly rigid link because the link barely strains, not
-because large terms cancel. Its rounding error relative to the
-energy is a few eps. The Rayleigh quotient of an eigenvector is stationary, so a mode accurate
-to delta in the energy norm gives the eigenvalue to about delta^2: with the modes of the
+from each element's Gauss-point rows), has no such cancellation: R_l psi_l measures the link's
+strain, small for a nearly rigid link because the link barely strains, not because large terms
+cancel. Its rounding error relative to the energy is a few eps. The Rayleigh quotient of an
+eigenvector is stationary, so a mode accurate to delta in the energy norm gives the eigenvalue to
+about delta^2: with the modes of the
 inverted pencil (:mod:`fem_core.dense`) or of the substructure solver, the lowest frequencies
 come out to about 1e-13 relative, whatever the stiffness ratio, the solver, the BLAS kernel or
 its thread count (measured: docs/formulation.md section 6.2).
@@ -39,17 +39,28 @@ def energy_factors(link_model) -> tuple[np.ndarray, np.ndarray]:
     masses, compressed by a QR factorisation, which keeps |R psi| to a few eps of |R| |psi|
     (backward stability) and makes the products n_dof wide. Checked against the link's
     assembled matrices: an element whose :meth:`matrices` were changed without its energy rows
-    is factored from its matrices instead (:func:`_factors_of_matrices`, less precise). Cached on
+    is factored from its matrices instead (:func:`_rows_of_matrices`, less precise). Cached on
     the link model (the factors are constant: the link's own frame).
     """
     cached = getattr(link_model, "_energy_factors", None)
     if cached is not None:
         return cached
+    factors = _link_factors(link_model, link_model.element.energy_rows)
+    mats = link_model.matrices
+    if not (_reproduces(factors[0], mats.stiffness) and _reproduces(factors[1], mats.mass)):
+        factors = _link_factors(link_model, _rows_of_matrices(link_model.element))
+    link_model._energy_factors = factors
+    return factors
+
+
+def _link_factors(link_model, element_rows) -> tuple[np.ndarray, np.ndarray]:
+    """(R, Q) of a link from ``element_rows(length, section, x_offset)`` -> (strain rows,
+    motion rows) over one element's DOFs, plus sqrt(m) rows for point masses."""
     n = link_model.n_dof
     length = link_model.length / link_model.n_elements
     strain, motion = [], []
     for e, dofs in enumerate(link_model._element_dofs):
-        r, q = link_model.element.energy_rows(length, link_model.section, x_offset=e * length)
+        r, q = element_rows(length, link_model.section, x_offset=e * length)
         for rows, out in ((r, strain), (q, motion)):
             block = np.zeros((rows.shape[0], n))
             block[:, dofs] = rows
@@ -57,12 +68,7 @@ def energy_factors(link_model) -> tuple[np.ndarray, np.ndarray]:
     for pm in link_model.point_masses:
         n_u, n_v = link_model.translation(pm.x)
         motion.append(np.sqrt(pm.mass) * np.vstack([n_u, n_v]))
-    factors = (_triangular(np.vstack(strain), n), _triangular(np.vstack(motion), n))
-    mats = link_model.matrices
-    if not (_reproduces(factors[0], mats.stiffness) and _reproduces(factors[1], mats.mass)):
-        factors = _factors_of_matrices(link_model)
-    link_model._energy_factors = factors
-    return factors
+    return _triangular(np.vstack(strain), n), _triangular(np.vstack(motion), n)
 
 
 def _reproduces(factor: np.ndarray, matrix: np.ndarray) -> bool:
@@ -76,32 +82,25 @@ def _reproduces(factor: np.ndarray, matrix: np.ndarray) -> bool:
 RIGID_BODY_CUTOFF = 1e-12
 
 
-def _factors_of_matrices(link_model) -> tuple[np.ndarray, np.ndarray]:
-    """(R, Q) from each element's matrices by their eigenvectors, K_e = sum_k s_k v_k v_k^T,
-    the rigid-body eigenvalues (below :data:`RIGID_BODY_CUTOFF` of the largest, zero in exact
-    arithmetic) dropped. Weak spot: the element's soft eigenvectors carry eps times its
-    stiffness ratio, so the eigenvalues come out to about 1e-10 (case 1 at 10/10/10), not 1e-13."""
-    n = link_model.n_dof
-    length = link_model.length / link_model.n_elements
-    strain, motion = [], []
-    for e, dofs in enumerate(link_model._element_dofs):
-        matrices = link_model.element.matrices(length, link_model.section, x_offset=e * length)
-        strain.append(_square_root_rows(matrices.stiffness, dofs, n, RIGID_BODY_CUTOFF))
-        motion.append(_square_root_rows(matrices.mass, dofs, n, 0.0))
-    for pm in link_model.point_masses:
-        n_u, n_v = link_model.translation(pm.x)
-        motion.append(np.sqrt(pm.mass) * np.vstack([n_u, n_v]))
-    return _triangular(np.vstack(strain), n), _triangular(np.vstack(motion), n)
+def _rows_of_matrices(element):
+    """``energy_rows`` from the element's own matrices, by their eigenvectors,
+    K_e = sum_k s_k v_k v_k^T, the rigid-body eigenvalues (below :data:`RIGID_BODY_CUTOFF` of the
+    largest, zero in exact arithmetic) dropped. Weak spot: the element's soft eigenvectors carry
+    eps times its stiffness ratio, so the eigenvalues come out to about 1e-10 (case 1 at
+    10/10/10), not 1e-13."""
+
+    def rows(length, section, x_offset=0.0):
+        matrices = element.matrices(length, section, x_offset=x_offset)
+        return _square_root_rows(matrices.stiffness, RIGID_BODY_CUTOFF), _square_root_rows(matrices.mass, 0.0)
+
+    return rows
 
 
-def _square_root_rows(matrix: np.ndarray, dofs, n: int, cutoff: float) -> np.ndarray:
-    """Rows W (k, n) with W^T W = the element matrix on ``dofs`` (eigenvalues below ``cutoff``
-    times the largest dropped)."""
+def _square_root_rows(matrix: np.ndarray, cutoff: float) -> np.ndarray:
+    """Rows W with W^T W = ``matrix`` (eigenvalues below ``cutoff`` times the largest dropped)."""
     values, vectors = np.linalg.eigh(0.5 * (matrix + matrix.T))
     keep = values > cutoff * max(float(values[-1]), 0.0)
-    rows = np.zeros((int(np.count_nonzero(keep)), n))
-    rows[:, dofs] = np.sqrt(values[keep])[:, None] * vectors[:, keep].T
-    return rows
+    return np.sqrt(values[keep])[:, None] * vectors[:, keep].T
 
 
 def _triangular(rows: np.ndarray, n: int) -> np.ndarray:
@@ -139,9 +138,3 @@ def _stacked_factors(link_model):
         cached = (scipy.sparse.csr_array(np.vstack([r, q])), r.shape[0])
         link_model._stacked_factors = cached
     return cached
-
-
-def rayleigh_quotients(system, psi: np.ndarray) -> np.ndarray:
-    """lambda = psi^T K psi / psi^T M psi per mode in square-root form, (N, m)."""
-    strain, kinetic = modal_energies(system, psi)
-    return strain / kinetic

@@ -14,10 +14,10 @@ from __future__ import annotations
 
 import os
 import sys
-from importlib.metadata import PackageNotFoundError, version
 
 from fem_core.errors import FourbarInputError
 
+from ..versions import installed_version
 from . import design, exudyn, frequencies, harness, paper, response, stability
 from .args import Formatter, Parser, given_options, join_negative_values
 
@@ -38,16 +38,9 @@ quick start:
 `fourbar COMMAND --help` shows each command's options, defaults, units and examples."""
 
 
-def _version() -> str:
-    try:
-        return version("flexible-fourbar")
-    except PackageNotFoundError:  # pragma: no cover - running from a source tree
-        return "unknown"
-
-
 def build_parser() -> Parser:
     parser = Parser(prog="fourbar", description=DESCRIPTION, epilog=EPILOG, formatter_class=Formatter)
-    parser.add_argument("--version", action="version", version=f"fourbar {_version()}")
+    parser.add_argument("--version", action="version", version=f"fourbar {installed_version()}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser, metavar="COMMAND")
     for module in COMMAND_MODULES:
         module.register(sub)

@@ -61,18 +61,17 @@ def growth_check(args, modal, speeds, result, zeta) -> dict | None:
     ok = speeds >= floor
     if not np.all(ok):
         notes.append(f"speeds below {floor:.4g} rad/s are not resolved by the {used}-mode reference, not checked")
+    if not np.any(ok):
+        return {"checked": False, "notes": notes}
     growth = np.full(speeds.size, np.nan)
     stable = np.ones(speeds.size, dtype=bool)
-    if np.any(ok):
-        zeta_ok = np.asarray(zeta)[ok] if np.ndim(zeta) else zeta
-        check = floquet.stability(periodic, speeds[ok], damping_ratio=zeta_ok)
-        growth[ok], stable[ok] = check.growth_per_revolution, check.stable
+    zeta_ok = np.asarray(zeta)[ok] if np.ndim(zeta) else zeta
+    check = floquet.stability(periodic, speeds[ok], damping_ratio=zeta_ok)
+    growth[ok], stable[ok] = check.growth_per_revolution, check.stable
     ours = result.growth_per_revolution
     big = np.maximum(np.abs(ours), np.abs(growth)) > GROWTH_FLOOR
     moved = big & (np.abs(growth - ours) > GROWTH_RTOL * np.maximum(np.abs(ours), np.abs(growth)))
     changed = ok & ((stable != result.stable) | moved)
-    if not np.any(ok):
-        return {"checked": False, "notes": notes}
     return {
         "checked": True,
         "check_modes": used,

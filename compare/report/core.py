@@ -17,6 +17,7 @@ from fem_core.stability.analysis import stability_analysis
 
 from ..reference import paper_tables
 from ..sweep import Executor, SerialExecutor
+from ..versions import installed_version
 from . import plan as growth_plan
 from .checks import Check
 from .profile import PROFILES, Profile
@@ -135,7 +136,7 @@ class Report:
             "",
             f"Generated {datetime.now(UTC).strftime('%Y-%m-%d %H:%M UTC')} by `fourbar report "
             f"--{self.profile.name}` in {wall_time:.0f} s on {platform.machine()} ({self.executor.workers} "
-            f"worker(s)){self._reuse_note()}; flexible-fourbar {_package_version()}, numpy {np.__version__}, "
+            f"worker(s)){self._reuse_note()}; flexible-fourbar {installed_version()}, numpy {np.__version__}, "
             f"Exudyn {exudyn.__version__}; "
             f"cases {', '.join(self.cases)}.",
             "",
@@ -207,13 +208,3 @@ def run_report(
     timings["designer"] = time.perf_counter() - t1
     report.write(time.perf_counter() - t0)
     return report
-
-
-def _package_version() -> str:
-    """The installed flexible-fourbar version (the report names what produced it)."""
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return version("flexible-fourbar")
-    except PackageNotFoundError:  # running from a source tree that is not installed
-        return "unknown"

@@ -146,8 +146,8 @@ class HarmonicBalance:
         For a Lagrangian system -(D + e B) is symmetric and L positive definite (|B - B^T| /
         |B| = 1.4e-16 measured), so with L = G G^T (Cholesky, once) the critical speeds are the
         eigenvalues of the symmetric Cd + e Cb, Cd = -G^-1 D G^-T, Cb = -G^-1 B G^-T: real by
-        construction, and for each e one symmetric eigenvalue problem (1.5-3 times faster than
-        the general one). ``L`` is then the factor G; otherwise it is None and Cd, Cb are
+        construction, and for each e one symmetric eigenvalue problem (5-6 times faster than
+        the general one, docs/formulation.md section 8). ``L`` is then the factor G; otherwise it is None and Cd, Cb are
         -L^-1 D, -L^-1 B for the general eigensolver."""
         key = ("harmonic balance", period, n2, self.n_coef_harmonics)
         cache = system.solver_cache
