@@ -119,14 +119,19 @@ class ProcessExecutor:
 
 
 def _init_worker() -> None:
-    """Single-threaded BLAS, and Ctrl-C left to the parent: it stops the pool and keeps what is
-    written (a worker would otherwise die printing its own KeyboardInterrupt traceback)."""
+    """Single-threaded BLAS and Floquet, and Ctrl-C left to the parent: it stops the pool and
+    keeps what is written (a worker would otherwise die printing its own KeyboardInterrupt
+    traceback)."""
+    import os
     import signal
 
     from threadpoolctl import threadpool_limits
 
+    from fem_core.stability.kernel import THREADS_VAR
+
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     threadpool_limits(1)
+    os.environ[THREADS_VAR] = "1"  # the pool's workers are the parallelism
 
 
 @dataclass(frozen=True)

@@ -42,3 +42,30 @@ def test_an_unknown_kernel_is_refused_by_name(monkeypatch):
     with pytest.raises(FourbarInputError, match="kernel = 'fortran'"):
         with use_kernel("fortran"):
             pass
+
+
+def test_the_thread_count_does_not_change_a_bit(monkeypatch):
+    # Speeds are split into chunks run on threads (docs/formulation.md section 9.1); each speed's
+    # product is the same loop whatever the chunking, so 1, 2 and 3 threads give identical bits.
+    from fem_core.assembly import ReducedSystem
+    from fem_core.mechanism import load_mechanism
+    from fem_core.modal import modal_model
+    from fem_core.stability import Floquet, PeriodicSystem
+    from fem_core.stability.kernel import THREADS_VAR
+
+    periodic = PeriodicSystem.from_modal(modal_model(ReducedSystem(load_mechanism("case1")), 4, 256), 32)
+    speeds = np.linspace(100.0, 200.0, 7)
+    out = []
+    for threads in ("1", "2", "3"):
+        monkeypatch.setenv(THREADS_VAR, threads)
+        out.append(Floquet().monodromy(periodic, speeds, n_steps=256))
+    assert np.array_equal(out[0], out[1]) and np.array_equal(out[0], out[2])
+
+
+def test_a_bad_thread_count_is_refused(monkeypatch):
+    from fem_core.errors import FourbarInputError
+    from fem_core.stability.kernel import THREADS_VAR, floquet_threads
+
+    monkeypatch.setenv(THREADS_VAR, "zero")
+    with pytest.raises(FourbarInputError, match="FOURBAR_FLOQUET_THREADS = 'zero'"):
+        floquet_threads()

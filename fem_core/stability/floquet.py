@@ -52,7 +52,7 @@ import numpy as np
 
 from ..errors import FourbarInputError
 from ..threads import single_threaded_blas
-from .kernel import block_products
+from .kernel import block_products, floquet_threads, parallel_map
 from .magnus import GAUSS3, magnus_alphas
 from .periodic import PeriodicSystem
 from .results import GENERAL_STABILITY_TOLERANCE, CriticalSpeeds, StabilityResult, stability_tolerance
@@ -353,18 +353,24 @@ class Floquet:
         whole = n_parts * 3 * n_steps * n2 * n2 <= _CACHE_NUMBERS
         block = n_steps if whole else _power_of_two_below(_BATCH_NUMBERS / (n_parts * 3 * n2 * n2), n_steps)
         out = np.empty((speeds.size, n2, n2))
+        chunks = self._chunks(speeds.size, block, system.n, floquet_threads())
         for start in range(0, n_steps, block):
             combos = self._step_parts(system, n_steps, damped, start, block, cache=whole)
-            for chunk in self._chunks(speeds.size, block, system.n):
+
+            def advance(chunk, combos=combos, start=start):
                 weights = [coef[chunk] for _, coef in terms]
                 product = self._block_product(combos, speeds[chunk], e[chunk], weights)
                 out[chunk] = product if start == 0 else product @ out[chunk]
+
+            parallel_map(advance, chunks)
         return out
 
     @staticmethod
-    def _chunks(n_speeds, n_steps, n):
-        # Batches of about 2e6 numbers (16 MB) per step array stay cache- and memory-friendly.
+    def _chunks(n_speeds, n_steps, n, threads=1):
+        # Batches of about 2e6 numbers (16 MB) per step array stay cache- and memory-friendly,
+        # and at least one per thread.
         per = max(1, int(_BATCH_NUMBERS // (n_steps * (2 * n) ** 2)))
+        per = min(per, -(-n_speeds // max(1, threads)))
         return [slice(i, min(i + per, n_speeds)) for i in range(0, n_speeds, per)]
 
     def _step_parts(self, system, n_steps, damped=(), start=0, count=None, cache=True):

@@ -14,6 +14,13 @@ Two interchangeable implementations give the same numbers to round-off (a test h
     products. No compiler needed.
 
 ``FOURBAR_KERNEL=numpy`` (or ``numba``) chooses; :func:`kernel_name` says which is in use.
+
+Speeds are independent, so a batch of them is split into chunks run on a few threads
+(:func:`parallel_map`; the numba loop releases the GIL, numpy's batched products do too). Every
+speed's product is computed by the same loop whatever the chunking, so the numbers do not depend
+on the thread count (a test holds them bit-identical). ``FOURBAR_FLOQUET_THREADS`` sets the count
+(default: the CPUs this process may use, at most 4); worker processes of a sweep set it to 1, as
+they do BLAS's, so that a pool never runs more threads than cores.
 Weak spot: the first call in a fresh installation compiles the loop (a few seconds, then cached
 on disk beside this module).
 """
@@ -21,6 +28,8 @@ on disk beside this module).
 from __future__ import annotations
 
 import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 
 import numpy as np
@@ -30,6 +39,8 @@ from .magnus import magnus_steps
 
 ENV_VAR = "FOURBAR_KERNEL"
 KERNELS = ("numba", "numpy")
+THREADS_VAR = "FOURBAR_FLOQUET_THREADS"
+MAX_DEFAULT_THREADS = 4
 
 try:  # numba is a dependency, but a platform without its wheels still has the numpy path
     from numba import njit
@@ -66,6 +77,53 @@ def kernel_name() -> str:
 
 def numba_available() -> bool:
     return njit is not None
+
+
+def floquet_threads() -> int:
+    """Threads for the independent speeds of one integration (module docstring)."""
+    text = os.environ.get(THREADS_VAR, "").strip()
+    if text:
+        try:
+            count = int(text)
+        except ValueError:
+            count = 0
+        if count < 1:
+            raise FourbarInputError(f"{THREADS_VAR} = {text!r}: a whole number of threads, at least 1")
+        return count
+    try:
+        available = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not on Linux
+        available = os.cpu_count() or 1
+    return max(1, min(MAX_DEFAULT_THREADS, available))
+
+
+_pool: ThreadPoolExecutor | None = None
+_pool_size = 0
+_pool_lock = threading.Lock()
+
+
+def _forget_pool() -> None:  # a forked child has none of its parent's threads
+    global _pool, _pool_size
+    _pool, _pool_size = None, 0
+
+
+os.register_at_fork(after_in_child=_forget_pool)
+
+
+def parallel_map(func, items: list) -> list:
+    """``[func(item) for item in items]``, on :func:`floquet_threads` threads when there are
+    several items (in order; an exception is raised as in the serial loop)."""
+    global _pool, _pool_size
+    threads = min(floquet_threads(), len(items))
+    if threads <= 1:
+        return [func(item) for item in items]
+    with _pool_lock:
+        if _pool is None or _pool_size < threads:
+            if _pool is not None:
+                _pool.shutdown(wait=False)
+            _pool, _pool_size = ThreadPoolExecutor(max_workers=threads, thread_name_prefix="floquet"), threads
+        pool = _pool
+    return list(pool.map(func, items))
 
 
 def block_products(alphas: np.ndarray, kernel: str | None = None) -> np.ndarray:
@@ -194,7 +252,7 @@ if njit is not None:
     _commutator = njit(cache=True, error_model="numpy")(_commutator)
     _solve_in_place = njit(cache=True, error_model="numpy")(_solve_in_place)
     _pade_step = njit(cache=True, error_model="numpy")(_pade_step)
-    _numba_products = njit(cache=True, error_model="numpy")(_products_loop)
+    _numba_products = njit(cache=True, error_model="numpy", nogil=True)(_products_loop)
 else:  # pragma: no cover
 
     def _numba_products(alphas):

@@ -142,6 +142,25 @@ def multiplier_kind(mu: complex, tolerance: float = 1e-6) -> str:
     return "combination"
 
 
+def multipliers_at_steps(floquet: Floquet, system: PeriodicSystem, speeds, steps, e, damping_ratio=0.0) -> np.ndarray:
+    """Multipliers (S, 2n) at ``speeds``, each integrated with its own fixed step count
+    ``steps`` (grouped by count: one batched integration per distinct count)."""
+    speeds = np.asarray(speeds, dtype=float)
+    steps = np.asarray(steps, dtype=int)
+    e = np.broadcast_to(np.asarray(e, dtype=float), speeds.shape)
+    ratio = np.broadcast_to(np.asarray(damping_ratio, dtype=float), speeds.shape)
+    out = np.empty((speeds.size, 2 * system.n), dtype=complex)
+    for count in np.unique(steps):
+        sel = np.nonzero(steps == count)[0]
+        out[sel] = floquet.multipliers(system, speeds[sel], e[sel], n_steps=int(count), damping_ratio=ratio[sel])
+    return out
+
+
+#: The bracket each finer level of the bisection starts from: the coarser level's edge +- this
+#: many times the bisection tolerance (widened to the whole bracket where it does not hold the edge).
+_REFINE_HALF_WIDTH = 4.0
+
+
 def bisect_changes(
     floquet: Floquet,
     system: PeriodicSystem,
@@ -156,22 +175,61 @@ def bisect_changes(
     """Bisect all brackets [left_k, right_k] (state ``left_unstable`` at left, the other at right)
     at once to a relative width ``rtol`` (with the modal damping ratio ``damping_ratio``).
     Returns the edges (bracket midpoints) and the leading multiplier on the unstable side of each,
-    which tells the edge's kind."""
-    a, b = np.array(left, dtype=float), np.array(right, dtype=float)
+    which tells the edge's kind.
+
+    The quantity reported is the edge, so the edge is what is converged in the step count
+    (docs/formulation.md section 12): each bracket is bisected with a fixed step count (the first
+    guess of its lower speed), then again with twice the steps from a narrow bracket around that
+    edge, until two levels agree within ``rtol`` (Richardson: the finer one is then within rtol / 63
+    for the sixth-order step) or ``max_steps`` is reached. With the symplectic step a verdict away
+    from an edge does not depend on the steps, so this costs a few fixed-step integrations per
+    level instead of an adaptive one per bisection step (measured 10 modes, case 1: 7 times fewer
+    steps for the same edges to 1e-7).
+    """
+    a0, b0 = np.array(left, dtype=float), np.array(right, dtype=float)
     left_unstable = np.asarray(left_unstable, dtype=bool)
+    if not a0.size:
+        return np.zeros(0), np.zeros(0, dtype=complex)
+    e = float(np.max(np.abs(e))) if np.ndim(e) else float(e)
+    ratio = np.broadcast_to(np.asarray(damping_ratio, dtype=float), a0.shape)
+    steps = np.minimum(floquet.steps(system, a0, e), floquet.max_steps)
+    edges, mu = _bisect_fixed(floquet, system, a0, b0, left_unstable, steps, e, tolerance, rtol, ratio)
+    active = steps < floquet.max_steps
+    while np.any(active):
+        idx = np.nonzero(active)[0]
+        finer = np.minimum(2 * steps[idx], floquet.max_steps)
+        half = _REFINE_HALF_WIDTH * rtol * edges[idx]
+        a, b = np.maximum(a0[idx], edges[idx] - half), np.minimum(b0[idx], edges[idx] + half)
+        ends = _unstable(
+            multipliers_at_steps(floquet, system, np.concatenate([a, b]), np.tile(finer, 2), e, np.tile(ratio[idx], 2)),
+            tolerance,
+        )
+        holds = (ends[: idx.size] == left_unstable[idx]) & (ends[idx.size :] != left_unstable[idx])
+        a, b = np.where(holds, a, a0[idx]), np.where(holds, b, b0[idx])
+        new, new_mu = _bisect_fixed(floquet, system, a, b, left_unstable[idx], finer, e, tolerance, rtol, ratio[idx])
+        moved = np.abs(new - edges[idx]) > rtol * new
+        edges[idx], mu[idx], steps[idx] = new, new_mu, finer
+        active[idx] = moved & (finer < floquet.max_steps)
+    return edges, mu
+
+
+def _unstable(multipliers: np.ndarray, tolerance: float) -> np.ndarray:
+    return np.max(np.abs(multipliers), axis=-1) > 1.0 + tolerance
+
+
+def _bisect_fixed(floquet, system, a, b, left_unstable, steps, e, tolerance, rtol, ratio):
+    """Bisection of the brackets [a, b] to ``rtol`` with a fixed step count per bracket; the
+    edges and the leading multiplier on the unstable side of each."""
+    a, b = a.copy(), b.copy()
     unstable_side = np.where(left_unstable, a, b)
-    mu_unstable = (
-        leading_multiplier(floquet.multipliers(system, unstable_side, e, damping_ratio=damping_ratio))
-        if a.size
-        else np.zeros(0)
-    )
-    while a.size and np.any(b - a > rtol * b):
-        mid = 0.5 * (a + b)
-        mult = floquet.multipliers(system, mid, e, damping_ratio=damping_ratio)
-        unstable = np.max(np.abs(mult), axis=-1) > 1.0 + tolerance
-        same_as_left = unstable == left_unstable
-        lead = leading_multiplier(mult)
-        mu_unstable = np.where(unstable, lead, mu_unstable)
-        a = np.where(same_as_left, mid, a)
-        b = np.where(same_as_left, b, mid)
+    mu_unstable = leading_multiplier(multipliers_at_steps(floquet, system, unstable_side, steps, e, ratio))
+    while np.any(b - a > rtol * b):
+        open_ = np.nonzero(b - a > rtol * b)[0]
+        mid = 0.5 * (a[open_] + b[open_])
+        mult = multipliers_at_steps(floquet, system, mid, steps[open_], e, ratio[open_])
+        unstable = _unstable(mult, tolerance)
+        same_as_left = unstable == left_unstable[open_]
+        mu_unstable[open_] = np.where(unstable, leading_multiplier(mult), mu_unstable[open_])
+        a[open_] = np.where(same_as_left, mid, a[open_])
+        b[open_] = np.where(same_as_left, b[open_], mid)
     return 0.5 * (a + b), mu_unstable
