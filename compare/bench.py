@@ -165,7 +165,26 @@ def design_map_benchmark(workers: int = 2) -> float:
         executor.close()
 
 
-def run_benchmarks(repeats: int = 5, exudyn: bool = True) -> dict[str, object]:
+def converged_benchmarks() -> dict[str, float]:
+    """Once each (tens of seconds): the converged-default ``critical-speeds`` of case 1 over
+    100-200 rad/s (model sequence, then harmonic balance and the scan with the chosen model),
+    and the 10-mode, N1 = 64 analysis of the steel crank-rocker over 160-260 rad/s."""
+    import contextlib
+    import io
+
+    from compare.cli import main
+
+    steel = ReducedSystem(load_mechanism("steel-crank-rocker"))
+    t0 = time.perf_counter()
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        main(["critical-speeds", "case1", "--speed-range", "100:200", "--json"])
+    t1 = time.perf_counter()
+    stability_analysis(steel, 10, 1024, 33, 64, speed_range=(160.0, 260.0))
+    t2 = time.perf_counter()
+    return {"critical_speeds_case1_converged_100_200_s": t1 - t0, "steel_10_modes_160_260_s": t2 - t1}
+
+
+def run_benchmarks(repeats: int = 5, exudyn: bool = True, converged: bool = True) -> dict[str, object]:
     """Figures: ``blas_threads`` (threads in each setting), each fem_core figure as
     {"single", "default", "ratio"}, the limit's entry cost, and the Exudyn figures (one value)."""
     case1 = load_mechanism("case1")
@@ -204,6 +223,8 @@ def run_benchmarks(repeats: int = 5, exudyn: bool = True) -> dict[str, object]:
     )
     figures.update(response_benchmarks(mesh2, few))
     figures["design_map_41x400_2_workers_s"] = design_map_benchmark()
+    if converged:
+        figures.update(converged_benchmarks())
     if exudyn:
         figures.update(exudyn_benchmarks())
     return figures

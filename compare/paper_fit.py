@@ -41,6 +41,7 @@ from fem_core.mechanism import Mechanism
 from fem_core.modal import modal_model
 from fem_core.stability import HarmonicBalance, PeriodicSystem
 from fem_core.stability.analysis import classify_intervals
+from fem_core.stability.presets import PAPER
 from fem_core.stability.results import CriticalSpeeds
 from fem_core.threads import single_threaded_blas
 
@@ -52,7 +53,7 @@ STANDARD_GRAVITY = 9.80665
 TABLE7_WINDOW = (29.0, 700.0)
 RULES = ("paper", "ours")
 #: The paper's settings (section 5 of the paper): modes, N_FFT, N1, N2.
-PAPER_SETTINGS = {"modes": 2, "nfft": 1024, "coef_harmonics": 16, "harmonics": 33}
+
 #: Confidence level of the profile interval on S.
 CONFIDENCE = 0.95
 
@@ -217,11 +218,11 @@ class ScaleStudy:
     ``knob = "axial"`` scales the whole axial force instead (``axial_force_scale``, one number).
     """
 
-    def __init__(self, mech: Mechanism, knob: str = "force-analysis", n_modes: int = PAPER_SETTINGS["modes"]):
+    def __init__(self, mech: Mechanism, knob: str = "force-analysis", n_modes: int = PAPER.modes):
         if knob not in ("force-analysis", "axial"):
             raise ValueError(f"knob = {knob!r}")
         self.system = ReducedSystem(mech)
-        nfft = PAPER_SETTINGS["nfft"]
+        nfft = PAPER.n_fft
         sweep = eigen_sweep(self.system, nfft, n_modes)
 
         def model(axial, force):
@@ -235,7 +236,7 @@ class ScaleStudy:
         else:
             self._base = model(1.0, (0.0, 0.0))
             self._parts = [model(1.0, (1.0, 0.0)).p - self._base.p, model(1.0, (0.0, 1.0)).p - self._base.p]
-        self._hb = HarmonicBalance(PAPER_SETTINGS["harmonics"], PAPER_SETTINGS["coef_harmonics"])
+        self._hb = HarmonicBalance(PAPER.harmonics, PAPER.coef_harmonics)
         self._cache: dict = {}
 
     def _scales(self, scale) -> tuple[float, ...]:
@@ -245,7 +246,7 @@ class ScaleStudy:
     def periodic(self, scale) -> PeriodicSystem:
         s = self._scales(scale)
         p = self._base.p + sum(v * part for v, part in zip(s, self._parts, strict=True))
-        return PeriodicSystem(self._base.lam, self._base.c, p, PAPER_SETTINGS["coef_harmonics"])
+        return PeriodicSystem(self._base.lam, self._base.c, p, PAPER.coef_harmonics)
 
     @single_threaded_blas
     def ranges(self, scale, rule: str) -> list[UnstableRange]:
@@ -466,7 +467,7 @@ class PaperFit:
             "rule": best.rule,
             "one_over_g": 1.0 / STANDARD_GRAVITY,
             "one_over_g_inside": best.contains_one_over_g,
-            "settings": dict(PAPER_SETTINGS, window_rad_s=list(TABLE7_WINDOW), mechanism="case4"),
+            "settings": dict(PAPER.as_dict(), window_rad_s=list(TABLE7_WINDOW), mechanism="case4"),
             "fits": {rule: fit.as_dict() for rule, fit in self.fits.items()},
             "two_scales": {rule: fit.as_dict() for rule, fit in self.two_scale.items()},
             "width_matching": self.widths,
@@ -526,12 +527,10 @@ def table5_at_scales(mech: Mechanism, scales=(1.0,)) -> dict:
     from .paper import table5_comparison
 
     system = ReducedSystem(mech)
-    sweep = eigen_sweep(system, PAPER_SETTINGS["nfft"], PAPER_SETTINGS["modes"])
+    sweep = eigen_sweep(system, PAPER.n_fft, PAPER.modes)
     out = {}
     for s in scales:
-        modal = modal_model(
-            system, PAPER_SETTINGS["modes"], PAPER_SETTINGS["nfft"], sweep=sweep, force_analysis_scale=s
-        )
+        modal = modal_model(system, PAPER.modes, PAPER.n_fft, sweep=sweep, force_analysis_scale=s)
         analysis = stability_analysis(system, modal=modal, scan=False, speed_range=(27.0, 49.0))
         table = table5_comparison(analysis)
         diffs_paper = [r["diff_paper_percent"] for r in table["rows"]]
@@ -604,10 +603,10 @@ def case3_prediction(mech: Mechanism, scale: float) -> dict:
     system = ReducedSystem(mech)
     analysis = stability_analysis(
         system,
-        PAPER_SETTINGS["modes"],
-        PAPER_SETTINGS["nfft"],
-        PAPER_SETTINGS["harmonics"],
-        PAPER_SETTINGS["coef_harmonics"],
+        PAPER.modes,
+        PAPER.n_fft,
+        PAPER.harmonics,
+        PAPER.coef_harmonics,
         force_analysis_scale=scale,
     )
     w_exp = EXPERIMENT_RPM / RPM

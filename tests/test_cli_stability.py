@@ -17,7 +17,11 @@ def run(argv, capsys):
 
 
 def test_critical_speeds_json_schema_and_units(capsys):
-    rc, out, _ = run(["critical-speeds", "case3", "--speed-range", "300:600", "--units", "rpm", "--json"], capsys)
+    rc, out, _ = run(
+        ["critical-speeds", "case3", "--speed-range", "300:600", "--units", "rpm", "--json", "--paper"]
+        + ["--check-modes", "0"],
+        capsys,
+    )
     assert rc == 0 and out.count("\n") == 1
     data = json.loads(out)
     assert data["case"] == "case3"
@@ -41,7 +45,7 @@ def test_critical_speeds_json_schema_and_units(capsys):
 
 def test_critical_speeds_case4_reports_table7_side_by_side(capsys):
     # the paper's setting, as the paper computed it: no modal check (tests/test_modal_check.py has it)
-    rc, out, _ = run(["critical-speeds", "case4", "--json", "--check-modes", "0"], capsys)
+    rc, out, _ = run(["critical-speeds", "case4", "--json", "--paper", "--check-modes", "0"], capsys)
     data = json.loads(out)
     assert "modal_check" not in data
     t7 = data["paper_table7"]
@@ -50,13 +54,13 @@ def test_critical_speeds_case4_reports_table7_side_by_side(capsys):
     gap = t7["stable_gaps"][-1]
     assert gap["paper_stable_gap_rad_s"] == [202.679, 465.448] and gap["fraction_unstable_ours"] == 1.0
     assert data["diagnostics"]["coupler_euler_speed_rad_s"] == pytest.approx(64.0, abs=0.5)
-    rc, text, _ = run(["critical-speeds", "case4", "--check-modes", "0"], capsys)
+    rc, text, _ = run(["critical-speeds", "case4", "--paper", "--check-modes", "0"], capsys)
     assert rc == 0 and "Table 7" in text and "Euler load" in text
     assert "modal check: none (--check-modes 0): whether more modes change these verdicts is not known" in text
 
 
 def test_growth_json(capsys):
-    rc, out, _ = run(["growth", "case4", "--speeds", "95", "120", "--json"], capsys)
+    rc, out, _ = run(["growth", "case4", "--speeds", "95", "120", "--json", "--paper", "--check-modes", "0"], capsys)
     data = json.loads(out)
     assert data["method"] == "floquet-modal" and data["speeds_rad_s"] == [95.0, 120.0]
     assert data["stable"] == [True, False]

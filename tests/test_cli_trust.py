@@ -79,9 +79,13 @@ def test_an_option_that_would_be_ignored_is_refused(argv, expected, capsys):
 
 def test_critical_speeds_csv_holds_the_json_bands(tmp_path, capsys):
     path = tmp_path / "bands.csv"
-    rc, out, _ = run(["critical-speeds", STEEL, "--speed-range", "320:340", "--json", "--csv", str(path)], capsys)
+    argv = ["critical-speeds", STEEL, "--speed-range", "320:340", "--paper", "--check-modes", "0"]
+    rc, out, _ = run([*argv, "--json", "--csv", str(path)], capsys)
     data = json.loads(out)
-    rows = list(csv.DictReader(path.open()))
+    lines = path.read_text().splitlines()
+    # the header comment says which model the numbers come from
+    assert lines[0] == "# model: 2 modes, N1 = 16 (the paper's setting, --paper)" and lines[1] == "# modal check: none"
+    rows = list(csv.DictReader(line for line in lines if not line.startswith("#")))
     assert rc == 0 and len(rows) == len(data["unstable_ranges"]) + len(data["stable_gaps"])
     combination = [r for r in rows if r["type"] == "combination"]
     assert len(combination) == 1 and combination[0]["state"] == "unstable"
@@ -177,7 +181,8 @@ def test_the_euler_warning_names_the_first_link_to_buckle_whichever_it_is(tmp_pa
     assert rc == 0 and f"warning: above {first.euler_speed:.4g} rad/s the rocker's" in err
     # critical-speeds warns too, with --json, when its window reaches beyond
     window = f"{0.9 * first.euler_speed:.6g}:{1.1 * first.euler_speed:.6g}"
-    rc, _, err = run(["critical-speeds", thin, "--speed-range", window, "--json"], capsys)
+    argv = ["critical-speeds", thin, "--speed-range", window, "--json", "--paper", "--check-modes", "0"]
+    rc, _, err = run(argv, capsys)
     assert rc == 0 and "the rocker's peak rigid-body compression" in err
 
 

@@ -1,6 +1,7 @@
-"""The modal check: every verdict of critical-speeds and growth checked against 10 modes (N1 = 64),
-on a mechanism where 2 modes miss unstable ranges (case 1 at 114.7 and 195.7 rad/s grow by 0.854
-and 2.79 per revolution with 10 modes; Exudyn: 0.8545 and 2.798)."""
+"""Modal convergence (docs/formulation.md sections 12.1-12.2): the default model is chosen by
+convergence, and a given model is checked against it, on a mechanism where 2 modes miss unstable
+ranges (case 1 at 114.7 and 195.7 rad/s grow by 0.854 and 2.79 per revolution with 10 modes;
+Exudyn: 0.8545 and 2.798)."""
 
 import json
 
@@ -9,10 +10,21 @@ import pytest
 
 from compare.cli import main
 from fem_core.assembly import ReducedSystem
+from fem_core.errors import ModeTrackingError
 from fem_core.mechanism import load_mechanism
 from fem_core.stability import Floquet
 from fem_core.stability.analysis import stability_analysis
-from fem_core.stability.convergence import modal_check, reference_model
+from fem_core.stability.convergence import modal_check
+from fem_core.stability.modal_convergence import (
+    ConvergenceTolerance,
+    ModelFamily,
+    ModelVerdicts,
+    compare_models,
+    converge_modes,
+)
+from fem_core.stability.presets import PAPER
+
+WINDOW = (110.0, 120.0)  # holds 114.7 rad/s: stable with 2 modes, 0.854 per revolution with 10
 
 
 def run(argv, capsys):
@@ -22,76 +34,104 @@ def run(argv, capsys):
 
 
 @pytest.fixture(scope="module")
-def case1_check():
-    analysis = stability_analysis(ReducedSystem(load_mechanism("case1")), speed_range=(100.0, 200.0))
-    return analysis, modal_check(analysis)
+def case1():
+    system = ReducedSystem(load_mechanism("case1"))
+    convergence, built = converge_modes(ModelFamily(system), WINDOW)
+    paper = stability_analysis(system, **PAPER.analysis_arguments(), speed_range=WINDOW)
+    return system, convergence, built, paper
 
 
-def _band_at(check, speed):
-    return next((b for b in check.bands if b.lower <= speed <= b.upper), None)
+def test_the_sequence_converges_beyond_two_modes_and_catches_114_7(case1):
+    _, convergence, built, _ = case1
+    assert convergence.converged and convergence.modes >= 4
+    # three models in a row agree, the first of them is the answer
+    assert [c.agrees for c in convergence.changes[-2:]] == [True, True]
+    assert not convergence.changes[0].agrees  # 2 -> 4 modes: bands appear
+    k = int(np.argmin(np.abs(convergence.speeds - 114.7)))
+    assert convergence.chosen.unstable[k] and not convergence.models[0].unstable[k]
+    # the chosen model's fixed-step growth there is its adaptive growth (rtol 1e-10): measured
+    # 1e-11 relative at 10 modes; 1e-8 is 1000 times that
+    _, periodic = built[convergence.modes]
+    adaptive = Floquet().stability(periodic, [convergence.speeds[k]]).growth_per_revolution[0]
+    assert convergence.chosen.growth[k] == pytest.approx(adaptive, rel=1e-8)
+    # and it is the 10-mode (and Exudyn) growth at 114.7 within the sequence's 5 % tolerance
+    assert Floquet().stability(periodic, [114.7]).growth_per_revolution[0] == pytest.approx(0.8545, rel=0.05)
 
 
-def test_the_check_finds_what_two_modes_miss_in_case1(case1_check):
-    analysis, check = case1_check
-    # 2 modes: both speeds in stable gaps
-    for w in (114.7, 195.7):
-        iv = next(iv for iv in analysis.intervals if iv.lower <= w < (iv.upper or np.inf))
-        assert not iv.unstable
-    assert not check.holds and check.check_modes == 10 and check.check_coef_harmonics == 64
-    for w, growth in ((114.7, 0.854), (195.7, 2.79)):
-        band = _band_at(check, w)
-        assert band is not None and band.change == "appears"
-        # the band's peak on the 0.2 % grid, at least the growth at the speed itself (grid
-        # spacing 0.2 %: the peak is within a cell of the tongue's top)
-        assert band.peak_growth >= 0.95 * growth
+def test_the_paper_setting_is_checked_and_the_band_says_how_many_modes_it_needs(case1):
+    _, convergence, _, paper = case1
+    iv = next(iv for iv in paper.intervals if iv.lower <= 114.7 < (iv.upper or np.inf))
+    assert not iv.unstable  # 2 modes, N1 = 16: a stable gap
+    check = modal_check(paper, convergence)
+    assert check.holds is False and check.check_modes == convergence.modes
+    band = next(b for b in check.bands if b.lower <= 114.7 <= b.upper)
+    assert band.change == "appears" and band.needs_modes is not None and 2 < band.needs_modes <= convergence.modes
+    assert f"needs {band.needs_modes} modes" in check.describe()
 
 
-def test_the_checks_grid_growth_is_the_adaptive_reference_growth(case1_check):
-    # The grid integrates with a fixed step count; at an unstable grid speed its growth agrees
-    # with the adaptive integration of the same model (rtol 1e-10): measured 1.1e-11 relative at
-    # 114.89 rad/s and 4.0e-11 at 197.81 (the step's error is below the adaptation's tolerance
-    # there); 1e-8 is 250 times that.
-    analysis, check = case1_check
-    band = _band_at(check, 114.7)
-    periodic, modes, _ = reference_model(analysis.modal)
-    adaptive = Floquet().stability(periodic, [band.peak_speed]).growth_per_revolution[0]
-    assert modes == 10 and band.peak_growth == pytest.approx(adaptive, rel=1e-8)
+def _verdicts(modes, unstable, growth):
+    unstable = np.array(unstable, dtype=bool)
+    return ModelVerdicts(modes, 64, np.ones(unstable.size, bool), unstable, np.array(growth, float), 0.0)
 
 
-def test_critical_speeds_says_that_two_modes_are_not_enough(capsys):
-    rc, text, err = run(["critical-speeds", "case1", "--speed-range", "100:200"], capsys)
-    assert rc == 0
-    line = next(x for x in text.splitlines() if x.startswith("modal check: 10 modes (N1 = 64) against this 2-mode"))
-    assert "The verdicts change" in line and "use --modes 10 --coef-harmonics 64" in line
-    assert "112.8-116.7" in line and "193.5-197.8" in line
-    assert "warning: 2 modes are not enough here" in err
-    rc, out, _ = run(["critical-speeds", "case1", "--speed-range", "100:200", "--json"], capsys)
-    data = json.loads(out)["modal_check"]
-    assert data["holds"] is False and data["speeds_checked"] == 347
-    assert any(b["lower_rad_s"] <= 114.7 <= b["upper_rad_s"] and b["change"] == "appears" for b in data["bands"])
+def test_a_moved_bound_agrees_and_a_new_band_does_not():
+    speeds = np.arange(10.0)
+    base = _verdicts(2, [0, 0, 1, 1, 1, 0, 0, 0, 0, 0], [0, 0, 0.1, 0.2, 0.1, 0, 0, 0, 0, 0])
+    moved = _verdicts(4, [0, 1, 1, 1, 1, 0, 0, 0, 0, 0], [0, 0.05, 0.1, 0.2, 0.1, 0, 0, 0, 0, 0])
+    new = _verdicts(4, [0, 0, 1, 1, 1, 0, 0, 1, 0, 0], [0, 0, 0.1, 0.2, 0.1, 0, 0, 0.05, 0, 0])
+    tol = ConvergenceTolerance(measure=0.2)
+    assert compare_models(base, moved, speeds, tol).agrees
+    change = compare_models(base, new, speeds, tol)
+    assert not change.agrees and change.appearing == ((7.0, 7.0),)
+    # a peak growth 6 % higher is beyond the 5 % tolerance
+    higher = _verdicts(4, base.unstable, base.growth * 1.06)
+    assert not compare_models(base, higher, speeds, ConvergenceTolerance(growth_atol=0.0)).agrees
 
 
-def test_growth_names_the_speeds_that_more_modes_change(capsys):
-    rc, text, err = run(["growth", "case1", "--speeds", "114.7", "150", "195.7", "--json"], capsys)
-    check = json.loads(text)["modal_check"]
-    assert rc == 0 and check["changed_speeds_rad_s"] == [114.7, 195.7] and check["stable"] == [False, False, False]
-    np.testing.assert_allclose(check["growth_per_revolution"][0], 0.854, atol=5e-4)
-    np.testing.assert_allclose(check["growth_per_revolution"][2], 2.79, atol=5e-3)
-    rc, text, err = run(["growth", "case1", "--speeds", "114.7", "--modes", "10", "--coef-harmonics", "64"], capsys)
-    assert "modal check" not in text  # 10 modes already: nothing to check against
+class _Untrackable(ModelFamily):
+    def build(self, modes, coef_harmonics=None):
+        if modes >= 6:
+            raise ModeTrackingError(f"modes = {modes}: tracked mode returns with its sign flipped")
+        return super().build(modes, coef_harmonics)
 
 
-def test_a_check_that_holds_says_so_and_one_that_cannot_run_says_why(capsys):
-    # The steel crank-rocker at 90 and 100 rad/s: stable with 2 and with 10 modes.
-    rc, text, _ = run(["growth", "steel-crank-rocker", "--speeds", "90", "100"], capsys)
-    assert rc == 0 and "every verdict and growth rate holds" in text
-    # 40 rad/s is below the lowest speed the 10-mode reference resolves (76.9 rad/s): not checked,
-    # and not reported as holding
-    rc, text, _ = run(["growth", "steel-crank-rocker", "--speeds", "40", "--json"], capsys)
-    check = json.loads(text)["modal_check"]
-    assert check["checked"] is False and "not resolved by the 10-mode reference" in check["notes"][0]
+def test_modes_that_do_not_track_end_the_sequence_and_say_so(case1):
+    system = case1[0]
+    convergence, _ = converge_modes(_Untrackable(system), WINDOW)
+    assert [m.modes for m in convergence.models] == [2, 4] and not convergence.converged
+    assert convergence.modes == 4 and "6 modes cannot be used" in convergence.notes[0]
+    assert "NOT converged within 4 modes" in convergence.describe()
 
 
-def test_the_check_is_refused_where_it_does_nothing(capsys):
-    rc, _, err = run(["growth", "case1", "--speeds", "120", "--method", "floquet-nodal", "--check-modes", "4"], capsys)
-    assert rc == 2 and "--check-modes" in err
+def test_critical_speeds_default_is_converged_and_the_paper_setting_warns(capsys):
+    rc, out, err = run(["critical-speeds", "case1", "--speed-range", "112:118", "--json"], capsys)
+    data = json.loads(out)
+    assert rc == 0 and data["model"]["chosen"] == "converged" and data["model"]["modes"] >= 4
+    assert data["modal_convergence"]["converged"] is True
+    assert any(r["lower_rad_s"] <= 114.7 <= r["upper_rad_s"] for r in data["unstable_ranges"])
+    rc, text, err = run(["critical-speeds", "case1", "--speed-range", "112:118", "--paper"], capsys)
+    assert rc == 0 and "model: 2 modes, N1 = 16 (the paper's setting, --paper)" in text
+    assert "The verdicts change" in text and "needs" in text and "warning: 2 modes are not enough here" in err
+
+
+def test_growth_default_and_a_given_model_that_more_modes_change(capsys):
+    rc, out, _ = run(["growth", "case1", "--speeds", "114.7", "195.7", "--json"], capsys)
+    data = json.loads(out)
+    # Exudyn's growth there: 0.8545 and 2.798 per revolution; the sequence's tolerance is 5 %
+    assert rc == 0 and data["model"]["chosen"] == "converged"
+    np.testing.assert_allclose(data["growth_per_revolution"], [0.8545, 2.798], rtol=0.05)
+    rc, out, err = run(["growth", "case1", "--speeds", "114.7", "195.7", "--modes", "2", "--json"], capsys)
+    check = json.loads(out)["modal_check"]
+    assert check["changed_speeds_rad_s"] == [114.7, 195.7] and check["stable"] == [False, False]
+    # the check's model is the default's: the same growth (fixed step against adaptive, 1e-8)
+    np.testing.assert_allclose(check["growth_per_revolution"], data["growth_per_revolution"], rtol=1e-8)
+
+
+def test_bad_choices_are_refused(capsys):
+    for argv, expected in (
+        (["critical-speeds", "case1", "--paper", "--modes", "4"], "--modes: not used with --paper"),
+        (["growth", "case1", "--speeds", "120", "--check-modes", "0"], "check-modes = 0"),
+        (["growth", "case1", "--speeds", "120", "--method", "floquet-nodal", "--paper"], "--paper"),
+    ):
+        rc, _, err = run(argv, capsys)
+        assert rc == 2 and expected in err and err.count("\n") == 1, err

@@ -68,6 +68,12 @@ def register(sub) -> None:
     )
     p.add_argument("--repeats", type=checked("repeats", int, 1), default=5, help="repeats per figure")
     p.add_argument("--no-exudyn", action="store_true", help="leave out the Exudyn figures (about a minute)")
+    p.add_argument(
+        "--no-converged",
+        action="store_true",
+        help="leave out the converged-model figures (case 1's converged critical-speeds, the steel 10-mode scan; "
+        "about a minute)",
+    )
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(func=cmd_bench)
 
@@ -158,7 +164,7 @@ def cmd_regress(args) -> int:
 def cmd_bench(args) -> int:
     from compare.bench import format_benchmarks, run_benchmarks
 
-    figures = run_benchmarks(repeats=args.repeats, exudyn=not args.no_exudyn)
+    figures = run_benchmarks(repeats=args.repeats, exudyn=not args.no_exudyn, converged=not args.no_converged)
     if args.json:
         print_json(figures)
         return 0

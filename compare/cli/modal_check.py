@@ -1,91 +1,187 @@
-"""``--check-modes``: every modal verdict of ``critical-speeds`` and ``growth`` checked against the
-converged reference model (10 modes, N1 = 64), and what changes said (docs/formulation.md section
-12.1)."""
+"""Which modal model a command answers with (docs/formulation.md section 12.2).
+
+By default the number of modes is chosen by convergence over the question asked (the window of
+``critical-speeds``, the speeds of ``growth``): models of 2, 4, 6, ... modes until three in a row
+agree. ``--modes M`` answers with M modes and still runs the sequence from M to say where more
+modes change the verdicts and how many each change needs; ``--paper`` is the paper's setting
+(2 modes, N1 = 16, N_FFT 1024), checked the same way. ``--check-modes N`` caps the sequence at N
+modes (0: no sequence; only with ``--modes`` or ``--paper``).
+"""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from fem_core.stability.convergence import CHECK_COEF_HARMONICS, CHECK_MODES
+from fem_core.errors import FourbarInputError
+from fem_core.stability.modal_convergence import (
+    FIRST_MODES,
+    MAX_MODES,
+    ConvergenceSettings,
+    ConvergenceTolerance,
+    ModalConvergence,
+    ModelFamily,
+    converge_modes,
+)
+from fem_core.stability.presets import PAPER
 
-from .args import checked
+from .args import checked, given, refuse_unused
 from .output import Progress, note
 
-#: Speeds whose growth per revolution differs by more than this (relative, where either exceeds
-#: GROWTH_FLOOR) count as changed by the check.
-GROWTH_RTOL = 0.1
-GROWTH_FLOOR = 1e-3
+#: The paper's setting (Yu & Cleghorn 2002: 2 modes, N1 = 16, N_FFT 1024).
+PAPER_MODES, PAPER_COEF_HARMONICS, PAPER_NFFT = PAPER.modes, PAPER.coef_harmonics, PAPER.n_fft
+#: N1 where --modes is given without --coef-harmonics: the converged sequence's.
+DEFAULT_COEF_HARMONICS = 64
+#: Time budget of the model sequence without --max-seconds (s).
+DEFAULT_BUDGET_S = 120.0
 
 
-def add_check_modes(p) -> None:
+@dataclass(frozen=True)
+class ModelChoice:
+    """The modal model a command answers with, and how it was chosen."""
+
+    kind: str  # "converged", "given" (--modes) or "paper" (--paper)
+    modes: int
+    coef_harmonics: int
+    convergence: ModalConvergence | None = None  # the sequence that chose it ("converged")
+    modal: object = None  # its ModalModel where the sequence built it (reused)
+    periodic: object = None  # its PeriodicSystem likewise
+
+    def describe(self) -> str:
+        what = {
+            "converged": "chosen by modal convergence",
+            "given": "as given by --modes",
+            "paper": "the paper's setting, --paper",
+        }[self.kind]
+        return f"model: {self.modes} modes, N1 = {self.coef_harmonics} ({what})"
+
+
+def add_model_choice(p) -> None:
+    p.add_argument(
+        "--paper",
+        action="store_true",
+        help=f"the paper's setting: {PAPER_MODES} modes, N1 = {PAPER_COEF_HARMONICS}, N_FFT {PAPER_NFFT} "
+        "(default: the number of modes chosen by convergence)",
+    )
     p.add_argument(
         "--check-modes",
         type=checked("check-modes", int, 0),
-        default=CHECK_MODES,
+        default=MAX_MODES,
         metavar="N",
-        help=f"check the verdicts against N modes (N1 = {CHECK_COEF_HARMONICS}) and say where they change; "
-        "0: no check (it is skipped where --modes is at least N)",
+        help=f"the largest model the convergence tries (default {MAX_MODES}); 0: none (with --modes or --paper: "
+        "no check of whether more modes change the verdicts)",
     )
 
 
-def wanted(args) -> bool:
-    return args.check_modes > args.modes
+def settle_paper_options(args) -> None:
+    """--paper sets --modes, --coef-harmonics and --nfft: refuse them beside it."""
+    if not getattr(args, "paper", False):
+        return
+    refuse_unused(args, ["--modes", "--coef-harmonics", "--nfft"], "with --paper (it sets them to the paper's)")
+    args.modes, args.coef_harmonics, args.nfft = PAPER_MODES, PAPER_COEF_HARMONICS, PAPER_NFFT
 
 
-def critical_speeds_check(args, analysis, label: str):
-    """The modal check of a critical-speeds analysis, with a progress bar (None: not wanted)."""
-    from fem_core.stability.convergence import modal_check
+def family_of(args, system) -> ModelFamily:
+    return ModelFamily(system, args.nfft, args.derivative, args.axial_force_scale, args.force_analysis_scale)
 
-    if not wanted(args):
+
+def sequence_settings(args, first: int = FIRST_MODES, pointwise: bool = False) -> ConvergenceSettings:
+    tolerance = ConvergenceTolerance(pointwise=pointwise, bound_cells=0 if pointwise else 2)
+    return ConvergenceSettings(
+        first=first,
+        max_modes=max(first, args.check_modes or MAX_MODES),
+        tolerance=tolerance,
+        budget_s=given(args, "max_seconds", DEFAULT_BUDGET_S),
+    )
+
+
+def run_sequence(args, system, label: str, first: int, window=None, speeds=None, pointwise=False):
+    """The model sequence from ``first`` modes over ``window`` (or at ``speeds``), with
+    progress bars: (ModalConvergence, models built)."""
+    with Progress(f"{label}: modal convergence") as bar:
+        return converge_modes(
+            family_of(args, system),
+            window,
+            sequence_settings(args, first, pointwise),
+            progress=lambda _what, total: bar.start(total),
+            speeds=speeds,
+        )
+
+
+def choose_model(args, system, label: str, window=None, speeds=None, pointwise=False) -> ModelChoice:
+    """The model of the command line: --paper, --modes, or converged over ``window`` / at
+    ``speeds``. Sets ``args.modes`` and ``args.coef_harmonics`` to the choice."""
+    settle_paper_options(args)
+    if args.paper:
+        return ModelChoice("paper", args.modes, args.coef_harmonics)
+    if args.modes is not None:
+        args.coef_harmonics = given(args, "coef_harmonics", DEFAULT_COEF_HARMONICS)
+        return ModelChoice("given", args.modes, args.coef_harmonics)
+    if not args.check_modes:
+        raise FourbarInputError("check-modes = 0: without --modes or --paper the modes are chosen by convergence")
+    convergence, built = run_sequence(args, system, label, FIRST_MODES, window, speeds, pointwise)
+    modal, periodic = built[convergence.modes]
+    args.modes = convergence.modes
+    if given(args, "coef_harmonics", None) is None:
+        args.coef_harmonics = convergence.coef_harmonics
+    else:
+        periodic = None  # another N1 than the sequence's: built again
+    return ModelChoice("converged", args.modes, args.coef_harmonics, convergence, modal, periodic)
+
+
+def wanted(args, choice: ModelChoice) -> bool:
+    """Is the check of a given model against more modes wanted?"""
+    return choice.kind != "converged" and args.check_modes > args.modes
+
+
+def critical_speeds_check(args, system, analysis, choice: ModelChoice, label: str):
+    """The check of a given (--modes / --paper) critical-speeds analysis against the model
+    sequence from its modes over its window (None: not wanted)."""
+    from fem_core.stability.convergence import _analysed_window, modal_check
+
+    if not wanted(args, choice):
         return None
-    with Progress(f"{label}: modal check, {args.check_modes} modes") as bar:
-        return modal_check(analysis, args.check_modes, progress=bar.start)
-
-
-def growth_check(args, modal, speeds, result, zeta) -> dict | None:
-    """The reference model's growth at the same speeds and the speeds whose verdict or growth
-    (by more than :data:`GROWTH_RTOL`) it changes; None where not wanted."""
-    from fem_core.stability import Floquet
-    from fem_core.stability.convergence import reference_model
-
-    if not wanted(args):
+    lo, hi = _analysed_window(analysis)
+    if not hi > lo:
         return None
-    if args.damping:
-        return {"checked": False, "notes": ["not checked with --damping (the reference has no beta K matrices)"]}
-    periodic, used, why = reference_model(modal, args.check_modes, CHECK_COEF_HARMONICS)
-    notes = [why] if why else []
-    if periodic is None:
-        return {"checked": False, "notes": notes}
-    floquet = Floquet()
-    floor = floquet.min_speed(periodic)
-    ok = speeds >= floor
-    if not np.all(ok):
-        notes.append(f"speeds below {floor:.4g} rad/s are not resolved by the {used}-mode reference, not checked")
-    if not np.any(ok):
-        return {"checked": False, "notes": notes}
-    growth = np.full(speeds.size, np.nan)
-    stable = np.ones(speeds.size, dtype=bool)
-    zeta_ok = np.asarray(zeta)[ok] if np.ndim(zeta) else zeta
-    check = floquet.stability(periodic, speeds[ok], damping_ratio=zeta_ok)
-    growth[ok], stable[ok] = check.growth_per_revolution, check.stable
-    ours = result.growth_per_revolution
-    big = np.maximum(np.abs(ours), np.abs(growth)) > GROWTH_FLOOR
-    moved = big & (np.abs(growth - ours) > GROWTH_RTOL * np.maximum(np.abs(ours), np.abs(growth)))
-    changed = ok & ((stable != result.stable) | moved)
+    convergence, _ = run_sequence(args, system, label, args.modes, (lo, hi))
+    return modal_check(analysis, convergence)
+
+
+def growth_check(args, system, speeds, result, choice: ModelChoice) -> dict | None:
+    """Where a given (--modes / --paper) model's growth at ``speeds`` differs from the model
+    sequence's choice (verdicts, or growth beyond its tolerance); None where not wanted."""
+    if not wanted(args, choice):
+        return None
+    if args.damping or args.damping_ratio:
+        return {"checked": False, "notes": ["not checked with damping (the sequence is undamped)"]}
+    convergence, _ = run_sequence(args, system, "growth", args.modes, speeds=speeds, pointwise=True)
+    ref = convergence.chosen
+    tol = convergence.tolerance
+    ours = np.maximum(result.growth_per_revolution, 0.0)
+    theirs = np.maximum(ref.growth, 0.0)
+    moved = np.abs(theirs - ours) > np.maximum(tol.growth_atol, tol.growth_rtol * np.maximum(ours, theirs))
+    changed = ref.judged & ((ref.unstable != ~result.stable) | moved)
+    notes = list(convergence.notes)
+    if not np.all(ref.judged):
+        notes.append(f"speeds below the {ref.modes}-mode model's lowest resolved speed are not checked")
     return {
-        "checked": True,
-        "check_modes": used,
-        "check_coef_harmonics": CHECK_COEF_HARMONICS,
-        "growth_per_revolution": [None if not np.isfinite(g) else float(g) for g in growth],
-        "stable": [bool(s) if k else None for s, k in zip(stable, ok, strict=True)],
+        "checked": bool(np.any(ref.judged)),
+        "check_modes": ref.modes,
+        "check_coef_harmonics": ref.coef_harmonics,
+        "converged": convergence.converged,
+        "growth_per_revolution": [float(g) if k else None for g, k in zip(ref.growth, ref.judged, strict=True)],
+        "stable": [bool(not u) if k else None for u, k in zip(ref.unstable, ref.judged, strict=True)],
         "changed_speeds_rad_s": [float(w) for w in speeds[changed]],
         "holds": not bool(np.any(changed)),
         "notes": notes,
+        "modal_convergence": convergence.as_dict(),
     }
 
 
 def print_growth_check(args, check: dict | None, speeds, scale: float) -> None:
-    """The check's sentence under the growth table (on stderr as a note where verdicts change)."""
+    """The check's sentence under the growth table (and a note on stderr where verdicts change)."""
     if check is None:
         return
     notes = "".join(f"; {n}" for n in check["notes"])
@@ -94,7 +190,7 @@ def print_growth_check(args, check: dict | None, speeds, scale: float) -> None:
         return
     head = f"modal check: {check['check_modes']} modes (N1 = {check['check_coef_harmonics']}) at the same speeds{notes}"
     if check["holds"]:
-        print(f"{head}: every verdict and growth rate holds (within {100 * GROWTH_RTOL:g} %)")
+        print(f"{head}: every verdict and growth rate holds (within the convergence tolerance)")
         return
     index = {float(w): i for i, w in enumerate(speeds)}
     parts = []
@@ -102,9 +198,17 @@ def print_growth_check(args, check: dict | None, speeds, scale: float) -> None:
         i = index[w]
         g, s = check["growth_per_revolution"][i], check["stable"][i]
         parts.append(f"{w * scale:.4g}: {'stable' if s else f'growth {g:.3g}/rev'}")
-    text = (
+    print(
         f"{head}: {len(parts)} speed(s) change with more modes ({args.units}): {', '.join(parts)}; "
-        f"use --modes {check['check_modes']} --coef-harmonics {check['check_coef_harmonics']}"
+        f"leave out --modes (converged) or use --modes {check['check_modes']}"
     )
-    print(text)
-    note(f"{args.modes} modes are not enough at {len(parts)} of these speeds (see 'modal check')")
+    note(f"warning: {args.modes} modes are not enough at {len(parts)} of these speeds (see 'modal check')")
+
+
+def print_convergence(choice: ModelChoice, units: str, scale: float) -> None:
+    """The model line and, for a converged choice, the sequence (a note where it did not converge)."""
+    print(choice.describe())
+    if choice.convergence is not None:
+        print(choice.convergence.describe(units, scale))
+        if not choice.convergence.converged:
+            note(f"warning: the modes did not converge (see 'modal convergence'); {choice.modes} modes used")

@@ -32,13 +32,18 @@ def print_table(columns: list[tuple[str, str, int]], rows: list[dict]) -> None:
         print(" ".join(f"{fmt(row.get(key), spec):>{width}}" for key, spec, width in columns))
 
 
-def write_csv(path: Path | None, rows: list[dict], fields: list[str] | None = None) -> Path | None:
+def write_csv(
+    path: Path | None, rows: list[dict], fields: list[str] | None = None, comment: list[str] | None = None
+) -> Path | None:
     """``rows`` (dicts) as CSV with a header (``fields``: the columns, default the first
-    row's keys); None and NaN as empty cells, floats with 10 significant digits."""
+    row's keys); None and NaN as empty cells, floats with 10 significant digits. ``comment``:
+    lines written first, each after '# ' (how the numbers were obtained)."""
     if path is None:
         return None
     fields = fields or (list(rows[0]) if rows else [])
     with open(path, "w", newline="") as fh:
+        for line in comment or []:
+            fh.write(f"# {line}\n")
         writer = csv.DictWriter(fh, fieldnames=fields, extrasaction="ignore")
         writer.writeheader()
         for row in rows:

@@ -35,14 +35,23 @@ from .damping import (
     print_damped,
     threshold_text,
 )
-from .modal_check import add_check_modes, critical_speeds_check, growth_check, print_growth_check
+from .modal_check import (
+    ModelChoice,
+    add_model_choice,
+    choose_model,
+    critical_speeds_check,
+    growth_check,
+    print_convergence,
+    print_growth_check,
+    settle_paper_options,
+)
 from .output import Progress, fmt, note, print_json, print_table, write_csv
 
 GROWTH_METHODS = ("floquet-modal", "floquet-nodal", "exudyn", "exudyn-multipliers")
 #: Options of the Exudyn growth runs, refused by fem_core's methods.
 EXUDYN_ONLY = ["--results", "--revolutions", "--workers", "--scheduler", "--elements-per-link"]
 #: Options of the modal reduction, refused by the nodal route.
-MODAL_ONLY = ["--modes", "--nfft", "--coef-harmonics", "--derivative", "--check-modes"]
+MODAL_ONLY = ["--modes", "--nfft", "--coef-harmonics", "--derivative", "--check-modes", "--paper"]
 #: ... and fem_core's, refused by --method exudyn (its model is the ANCF mesh).
 FEM_CORE_ONLY = [
     "--mesh",
@@ -55,21 +64,28 @@ FEM_CORE_ONLY = [
     "--force-analysis-scale",
     "--max-seconds",
     "--check-modes",
+    "--paper",
 ]
 
 
-def add_stability_model(p, modes: int = 2, modes_help: str = "modal coordinates (the paper: 2)", coef_harmonics=True):
-    """fem_core's model options: mesh, element, the modal reduction (``modes`` by default) and,
-    with ``coef_harmonics``, N1 (a command that sets it itself leaves it out)."""
+def add_stability_model(
+    p, modes: int | None = 2, modes_help: str = "modal coordinates (the paper: 2)", coef_harmonics=True
+):
+    """fem_core's model options: mesh, element, the modal reduction (``modes`` by default; None:
+    chosen by convergence, with ``--paper``) and, with ``coef_harmonics``, N1 (a command that
+    sets it itself leaves it out)."""
     add_model(p)
+    if modes is None:
+        modes_help = "modal coordinates (default: chosen by modal convergence; the paper: 2)"
     p.add_argument("--modes", type=checked("modes", int, 1), default=modes, help=modes_help)
     p.add_argument("--nfft", type=checked("nfft", int, 4), default=1024, help="crank angles of the eigen sweep")
     if coef_harmonics:
         p.add_argument(
             "--coef-harmonics",
             type=checked("coef-harmonics", int, 1),
-            default=16,
-            help="N1, harmonics kept in Lambda, C, P (the paper: 16)",
+            default=16 if modes is not None else None,
+            help="N1, harmonics kept in Lambda, C, P (the paper: 16"
+            + ("; default: the convergence's, 64 with --modes)" if modes is None else ")"),
         )
     p.add_argument(
         "--derivative", choices=("five-point", "spectral"), default="five-point", help="phi2-derivatives of the modes"
@@ -104,12 +120,13 @@ def register(sub) -> None:
         ],
     )
     add_case(p)
-    add_stability_model(p)
+    add_stability_model(p, modes=None)
     p.add_argument("--harmonics", type=checked("harmonics", int, 1), default=33, help="N2, harmonics in the solution")
     p.add_argument(
         "--speed-range",
         metavar="LO:HI",
-        help="analyse only this window (in --units); default: from the lowest critical speed to twice the highest",
+        help="analyse only this window (in --units); default: from the lowest critical speed of the 2-mode model "
+        "to twice its highest",
     )
     add_units(p)
     p.add_argument(
@@ -128,7 +145,12 @@ def register(sub) -> None:
     )
     add_suppression(p)
     add_damping_ratio(p, "scan every range again with it and print the parts that survive")
-    add_check_modes(p)
+    add_model_choice(p)
+    p.add_argument(
+        "--max-seconds",
+        type=checked("max-seconds", float, 0.0, strict=True),
+        help="time budget of the model sequence (s; default 120): a model that would exceed it ends the sequence",
+    )
     add_json_csv(p)
     p.set_defaults(func=cmd_critical_speeds)
 
@@ -155,7 +177,7 @@ def register(sub) -> None:
         "exudyn: ANCF time integration; exudyn-multipliers: the ANCF model's leading Floquet multipliers, next "
         "to fem_core's",
     )
-    add_stability_model(p)
+    add_stability_model(p, modes=None)
     p.add_argument(
         "--damping",
         type=checked("damping", float, 0.0),
@@ -171,10 +193,11 @@ def register(sub) -> None:
     p.add_argument(
         "--max-seconds",
         type=checked("max-seconds", float, 0.0, strict=True),
-        help="floquet-nodal only: refuse a speed whose estimated integration time exceeds this (s; default 600)",
+        help="floquet-nodal: refuse a speed whose estimated integration time exceeds this (s; default 600); "
+        "floquet-modal: the model sequence's time budget (s; default 120)",
     )
     add_exudyn_options(p, revolutions=12, multipliers=True)
-    add_check_modes(p)
+    add_model_choice(p)
     add_json_csv(p)
     p.set_defaults(func=cmd_growth)
 
@@ -234,8 +257,8 @@ def cmd_critical_speeds(args) -> int:
         raise FourbarInputError("--sensitivity: only of the physical model (research knobs at 1)")
     mech, system = model_inputs(args)
     writable_file(args.csv, "csv")
-    analysis, out = critical_speeds_result(args, mech, system)
-    check = critical_speeds_check(args, analysis, mech.name)
+    analysis, out, choice = critical_speeds_result(args, mech, system)
+    check = critical_speeds_check(args, system, analysis, choice, mech.name)
     if check is not None:
         out["modal_check"] = check.as_dict()
     extra = critical_speeds_damping(args, mech, analysis, out)
@@ -243,11 +266,15 @@ def cmd_critical_speeds(args) -> int:
         out["sensitivities"] = _sensitivities(args, mech, analysis, parameters)
     u = UNITS[args.units]
     thresholds = dict(zip(map(id, analysis.unstable_ranges), extra["thresholds"] or [], strict=False))
-    write_csv(args.csv, [_band_row(iv, u, args.units, thresholds, args.suppression) for iv in analysis.intervals])
+    write_csv(
+        args.csv,
+        [_band_row(iv, u, args.units, thresholds, args.suppression) for iv in analysis.intervals],
+        comment=[choice.describe(), *_convergence_lines(choice, check, args.units, u)],
+    )
     if args.json:
         print_json(out)
     else:
-        _print_critical_speeds(args, system, analysis, out, extra["thresholds"], check)
+        _print_critical_speeds(args, system, analysis, out, extra["thresholds"], check, choice)
         print_damped(args, extra)
         for name, rows in out.get("sensitivities", {}).items():
             _print_sensitivities(args, name, rows)
@@ -303,14 +330,69 @@ def _print_sensitivities(args, name: str, rows: list[dict]) -> None:
     print(f"(speed and dw_dp in {args.units}; dw_dp per SI unit of {name})")
 
 
+def _convergence_lines(choice: ModelChoice, check, units: str, scale: float) -> list[str]:
+    """What was done about the modes, for the CSV's header comment."""
+    if choice.convergence is not None:
+        return [choice.convergence.describe(units, scale)]
+    return [check.describe(units, scale)] if check is not None else ["modal check: none"]
+
+
+def _converged_window(args, system, window):
+    """The window of a converged analysis: the one asked for, else the 2-mode model's default
+    (from its lowest critical speed to twice its highest, from where it is resolved)."""
+    from fem_core.stability import Floquet
+    from fem_core.stability.harmonic_balance import HarmonicBalance
+    from fem_core.stability.modal_convergence import FIRST_MODES
+
+    from .modal_check import family_of
+
+    _, periodic = family_of(args, system).build(FIRST_MODES)
+    floor = Floquet().min_speed(periodic)
+    if window is not None:
+        if window[0] < floor:
+            raise FourbarInputError(
+                f"speed-range starts at {window[0] * UNITS[args.units]:.6g} {args.units}, below the lowest speed "
+                f"Floquet resolves for this system with {FIRST_MODES} modes ({floor * UNITS[args.units]:.3g} "
+                f"{args.units}): no verdict is possible there"
+            )
+        return window
+    speeds = HarmonicBalance(args.harmonics, periodic.n_harmonics).critical_speeds(periodic).merged()[0]
+    if not speeds.size:
+        raise FourbarInputError("no critical speed found: give --speed-range")
+    return max(float(speeds[0]), floor), 2.0 * float(speeds[-1])
+
+
+def _resolved(choice: ModelChoice, window):
+    """The window clipped to the lowest speed the chosen model resolves (a note says so)."""
+    from fem_core.stability import Floquet
+
+    if choice.periodic is None:
+        return window
+    floor = Floquet().min_speed(choice.periodic)
+    if window[0] >= floor:
+        return window
+    if floor >= window[1]:
+        raise FourbarInputError(
+            f"speed-range: the {choice.modes}-mode model resolves nothing below {floor:.4g} rad/s, above the window"
+        )
+    note(f"below {floor:.4g} rad/s the {choice.modes}-mode model is not resolved: the analysis starts there")
+    return floor, window[1]
+
+
 def critical_speeds_result(args, mech, system):
-    """The stability analysis of ``critical-speeds`` and its JSON object."""
+    """The stability analysis of ``critical-speeds``, its JSON object and the model choice."""
     from compare import paper
     from fem_core.stability.analysis import stability_analysis
     from fem_core.stability.diagnostics import axial_force_margin, mathieu_parameters
     from fem_core.stability.scan import ScanSettings
 
     window = speed_window(args)
+    settle_paper_options(args)
+    if not args.paper and args.modes is None:
+        window = _converged_window(args, system, window)
+    choice = choose_model(args, system, mech.name, window=window)
+    if choice.kind == "converged":
+        window = _resolved(choice, window)
     with Progress(f"{mech.name}: Floquet scan") as bar:
         analysis = stability_analysis(
             system,
@@ -324,6 +406,7 @@ def critical_speeds_result(args, mech, system):
             force_analysis_scale=args.force_analysis_scale,
             scan=ScanSettings(resolution=args.scan_resolution / 100.0),
             progress=bar.start,
+            modal=choice.modal,
         )
 
     def inside(w):
@@ -342,6 +425,8 @@ def critical_speeds_result(args, mech, system):
             "coefficient_resolution": resolution,
         },
         "checked": analysis.describe_check(),
+        "model": {"modes": choice.modes, "coef_harmonics": choice.coef_harmonics, "chosen": choice.kind},
+        "modal_convergence": None if choice.convergence is None else choice.convergence.as_dict(),
         "critical_speeds_rad_s": {
             "2pi": [float(w) for w in crit.period_2pi if inside(w)],
             "4pi": [float(w) for w in crit.period_4pi if inside(w)],
@@ -357,12 +442,12 @@ def critical_speeds_result(args, mech, system):
             ],
         },
     }
-    # the paper's tables, for the paper's own mechanisms (any mesh): the whole description, not the name
-    if window is None and _is_paper_case(mech, "case2"):
+    # the paper's tables, for the paper's own mechanisms (any mesh) in the paper's setting
+    if args.paper and window is None and _is_paper_case(mech, "case2"):
         out["paper_table5"] = paper.table5_comparison(analysis)
-    if window is None and _is_paper_case(mech, "case4"):
+    if args.paper and window is None and _is_paper_case(mech, "case4"):
         out["paper_table7"] = paper.table7_comparison(analysis)
-    return analysis, out
+    return analysis, out, choice
 
 
 def _knobs_text(args) -> str:
@@ -378,7 +463,7 @@ def _knobs_text(args) -> str:
     return f"; research knobs (not the physics): {', '.join(knobs)}" if knobs else ""
 
 
-def _print_critical_speeds(args, system, analysis, out, thresholds=None, check=None) -> None:
+def _print_critical_speeds(args, system, analysis, out, thresholds=None, check=None, choice=None) -> None:
     u = UNITS[args.units]
     ranges = analysis.unstable_ranges
     print(
@@ -391,7 +476,10 @@ def _print_critical_speeds(args, system, analysis, out, thresholds=None, check=N
         f"({len(analysis.combination_ranges)} found by the Floquet scan only), {len(analysis.stable_gaps)} stable gaps"
     )
     print(f"checked: {analysis.describe_check()}")
-    if check is not None:
+    if choice is not None and choice.convergence is not None:
+        print_convergence(choice, args.units, u)
+    elif check is not None:
+        print(choice.describe() if choice is not None else "")
         print(check.describe(args.units, u))
     elif args.check_modes:
         print(f"modal check: none ({args.modes} modes, at least the --check-modes {args.check_modes} it would use)")
@@ -564,12 +652,13 @@ def cmd_growth(args) -> int:
     zeta = damping_ratio(args)
     equivalent = None
     check = None
+    choice = None
     if args.method == "floquet-modal":
-        modal = modal_from_args(args, system)
-        result = Floquet().stability(
-            PeriodicSystem.from_modal(modal, args.coef_harmonics), speeds, damping=args.damping, damping_ratio=zeta
-        )
-        check = growth_check(args, modal, speeds, result, zeta)
+        choice = choose_model(args, system, mech.name, speeds=speeds, pointwise=True)
+        modal = choice.modal or modal_from_args(args, system)
+        periodic = choice.periodic or PeriodicSystem.from_modal(modal, args.coef_harmonics)
+        result = Floquet().stability(periodic, speeds, damping=args.damping, damping_ratio=zeta)
+        check = growth_check(args, system, speeds, result, choice)
     else:
         nodal = NodalFloquet(
             system,
@@ -624,6 +713,7 @@ def cmd_growth(args) -> int:
                     for row in result.multipliers
                 ],
                 **({"modal_check": check} if check is not None else {}),
+                **_model_json(choice),
             }
         )
         warn_where_doubtful(mech, speeds, args.units)
@@ -632,6 +722,8 @@ def cmd_growth(args) -> int:
         f"; modal damping ratio {zeta:g}" if zeta else (f"; damping D = {args.damping:g} s x K" if args.damping else "")
     )
     print(f"{system.describe()}; method {args.method}{damped}{_knobs_text(args)}")
+    if choice is not None:
+        print_convergence(choice, args.units, u)
     print(f"verdict: unstable where max|mu| > 1 + {result.tolerance:.0e} (any growth at all)")
     key = f"speed_{args.units.replace('/', '_')}"
     print_table(
@@ -647,6 +739,15 @@ def cmd_growth(args) -> int:
     print_growth_check(args, check, speeds, u)
     warn_where_doubtful(mech, speeds, args.units)
     return 0
+
+
+def _model_json(choice: ModelChoice | None) -> dict:
+    if choice is None:
+        return {}
+    return {
+        "model": {"modes": choice.modes, "coef_harmonics": choice.coef_harmonics, "chosen": choice.kind},
+        "modal_convergence": None if choice.convergence is None else choice.convergence.as_dict(),
+    }
 
 
 def _nodal_stability(nodal, speeds):

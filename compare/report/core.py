@@ -14,6 +14,7 @@ import numpy as np
 from fem_core.assembly import ReducedSystem
 from fem_core.mechanism import BUILTIN_CASES, load_mechanism
 from fem_core.stability.analysis import stability_analysis
+from fem_core.stability.presets import PAPER
 
 from ..reference import paper_tables
 from ..sweep import Executor, SerialExecutor
@@ -75,7 +76,7 @@ class Report:
         """Stage 1: fem_core against the paper (sections 1-4 and 7)."""
         tables = paper_tables()
         for name in self.cases:
-            self.analyses[name] = stability_analysis(ReducedSystem(self.mechs[name]))
+            self.analyses[name] = stability_analysis(ReducedSystem(self.mechs[name]), **PAPER.analysis_arguments())
             bar.update(1)
         if "case1" in self.cases:
             frequencies.table3(self, tables)

@@ -14,6 +14,7 @@ import numpy as np
 from exudyn_models.tasks import RECORD_FORMAT, MultiplierTask, SpeedTask, run_task, settings_fingerprint
 from fem_core.assembly import ReducedSystem
 from fem_core.mechanism import Mechanism
+from fem_core.stability.presets import PAPER
 
 from .. import crosscheck
 from ..sweep import key_text, run_sweep
@@ -53,7 +54,9 @@ def run_item(item) -> dict:
 
         t0 = time.perf_counter()
         ref = crosscheck.reference_growth(item.mechanism, item.speeds)
-        paper_setting = PeriodicSystem.from_modal(modal_model(ReducedSystem(item.mechanism), 2), 16)
+        paper_setting = PeriodicSystem.from_modal(
+            modal_model(ReducedSystem(item.mechanism), PAPER.modes, PAPER.n_fft), PAPER.coef_harmonics
+        )
         pm = Floquet().stability(paper_setting, np.asarray(item.speeds)).growth_per_revolution
         leading = crosscheck.largest_first(ref.multipliers)
         return {

@@ -20,27 +20,17 @@ some linkages), the largest number that tracks is used, and said.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from ..errors import ModeTrackingError, ResourceLimitError
 from ..modal import modal_model
-from .floquet import Floquet
-from .kernel import kernel_name
 from .periodic import PeriodicSystem
-from .results import stability_tolerance
-from .scan import fixed_step_multipliers, grid
 
 #: The converged reference model the check compares with (the report's reference setting).
 CHECK_MODES = 10
 CHECK_COEF_HARMONICS = 64
-#: Relative spacing of the check's grid, and the coarsest it may be made to keep within budget.
-CHECK_RESOLUTION = 2e-3
-COARSEST_RESOLUTION = 2e-2
-#: Measured cost of one Magnus step per speed at 10 modes (numba kernel, 2-core machine), for
-#: the budget; scaled by (modes / 10)^3 for other sizes and by 2.5 for the numpy kernel.
-STEP_SECONDS_10_MODES = 3e-5
 
 
 @dataclass(frozen=True)
@@ -52,6 +42,7 @@ class CheckBand:
     change: str  # "appears" (unstable with more modes) or "vanishes" (stable with more modes)
     peak_speed: float  # rad/s, where the unstable side grows fastest
     peak_growth: float  # per revolution, of the unstable side there
+    needs_modes: int | None = None  # the fewest modes from which on the verdicts there are the reference's
 
     def as_dict(self) -> dict:
         return {
@@ -60,6 +51,7 @@ class CheckBand:
             "change": self.change,
             "peak_speed_rad_s": self.peak_speed,
             "peak_growth_per_revolution": self.peak_growth,
+            "needs_modes": self.needs_modes,
         }
 
 
@@ -113,7 +105,7 @@ class ModalCheck:
                 worst = sorted(bands, key=lambda b: -b.peak_growth)
                 listed = ", ".join(
                     f"{b.lower * scale:.4g}-{b.upper * scale:.4g} (growth {b.peak_growth:.3g}/rev at "
-                    f"{b.peak_speed * scale:.4g})"
+                    f"{b.peak_speed * scale:.4g}{_needs(b)})"
                     for b in worst[:5]
                 )
                 more = f" and {len(bands) - 5} more" if len(bands) > 5 else ""
@@ -123,8 +115,8 @@ class ModalCheck:
             + notes
             + ". The verdicts change: "
             + "; ".join(parts)
-            + f" ({units}). This model needs more modes there: use --modes {self.check_modes} --coef-harmonics "
-            f"{self.check_coef_harmonics}"
+            + f" ({units}). This model needs more modes there: leave out --modes (converged), or use --modes "
+            f"{self.check_modes} --coef-harmonics {self.check_coef_harmonics}"
         )
 
     def as_dict(self) -> dict:
@@ -143,6 +135,10 @@ class ModalCheck:
             "bands": [b.as_dict() for b in self.bands],
             "notes": list(self.notes),
         }
+
+
+def _needs(band: CheckBand) -> str:
+    return "" if band.needs_modes is None else f", needs {band.needs_modes} modes"
 
 
 def reference_model(modal, check_modes: int = CHECK_MODES, coef_harmonics: int = CHECK_COEF_HARMONICS):
@@ -172,54 +168,35 @@ def reference_model(modal, check_modes: int = CHECK_MODES, coef_harmonics: int =
     return None, modal.n_modes, note or "no model with more modes tracks around the cycle"
 
 
-def modal_check(
-    analysis,
-    check_modes: int = CHECK_MODES,
-    coef_harmonics: int = CHECK_COEF_HARMONICS,
-    resolution: float = CHECK_RESOLUTION,
-    budget_s: float = 30.0,
-    progress=None,
-) -> ModalCheck:
-    """Check a :class:`~fem_core.stability.analysis.StabilityAnalysis` against the reference model
-    (module docstring). ``budget_s`` bounds the estimated integration time: the grid is coarsened
-    (up to :data:`COARSEST_RESOLUTION`) to stay within it, and the result says so. ``progress``:
-    called with the number of grid speeds, returns an update callable (as the scan's)."""
+def modal_check(analysis, convergence) -> ModalCheck:
+    """Check a :class:`~fem_core.stability.analysis.StabilityAnalysis` against the model a
+    :class:`~fem_core.stability.modal_convergence.ModalConvergence` chose (converged, or its
+    finest where it did not converge), speed by speed on its grid (module docstring); each band
+    that changes says how many modes it needs."""
     modes = analysis.modal.n_modes
     n1 = int(analysis.settings.get("coef_harmonics", 16))
-    e = float(analysis.settings.get("e", 1.0))
-    empty = np.zeros(0)
-    periodic, used, note = reference_model(analysis.modal, check_modes, coef_harmonics)
-    notes = [note] if note else []
-    if periodic is None:
-        return ModalCheck(modes, n1, modes, coef_harmonics, resolution, empty, empty, empty, empty, (), tuple(notes))
-    floquet = Floquet()
-    lo, hi = _analysed_window(analysis)
-    floor = floquet.min_speed(periodic, e)
-    if lo < floor:
-        notes.append(f"below {floor:.4g} rad/s the {used}-mode reference is not resolved and nothing is checked")
-        lo = floor
-    speeds = grid(lo, hi, resolution) if hi > lo else empty
-    scale = STEP_SECONDS_10_MODES * (used / 10.0) ** 3 * (1.0 if kernel_name() == "numba" else 2.5)
-    estimate = scale * float(np.sum(floquet.steps(periodic, speeds, e))) if speeds.size else 0.0
-    if estimate > budget_s and resolution < COARSEST_RESOLUTION:
-        coarser = min(COARSEST_RESOLUTION, resolution * estimate / budget_s)
+    reference = convergence.chosen
+    notes = list(convergence.notes)
+    if not convergence.converged:
+        notes.append(f"the model sequence did not converge within {convergence.finest.modes} modes")
+    judged = reference.judged
+    speeds = convergence.speeds[judged]
+    if speeds.size < convergence.speeds.size:
         notes.append(
-            f"grid coarsened from {100 * resolution:.2g} % to {100 * coarser:.2g} % to stay within {budget_s:g} s"
+            f"below {speeds[0] if speeds.size else np.inf:.4g} rad/s the {reference.modes}-mode model is not resolved"
         )
-        resolution, speeds = coarser, grid(lo, hi, coarser)
-    update = progress(speeds.size) if progress is not None and speeds.size else None
-    mult = fixed_step_multipliers(floquet, periodic, speeds, e, 1, progress=update)
-    modulus = np.max(np.abs(mult), axis=1) if speeds.size else empty
-    check_unstable = modulus > 1.0 + stability_tolerance(periodic)
     analysis_unstable, analysis_modulus = _verdicts(analysis, speeds)
-    growth = np.log(np.maximum(modulus, 1e-300))
-    bands = _disagreements(speeds, check_unstable, analysis_unstable, growth, np.log(analysis_modulus))
+    check_unstable, growth = reference.unstable[judged], reference.growth[judged]
+    bands = [
+        replace(b, needs_modes=convergence.needs(b.lower, b.upper))
+        for b in _disagreements(speeds, check_unstable, analysis_unstable, growth, np.log(analysis_modulus))
+    ]
     return ModalCheck(
         modes,
         n1,
-        used,
-        coef_harmonics,
-        resolution,
+        reference.modes,
+        reference.coef_harmonics,
+        convergence.resolution,
         speeds,
         growth,
         check_unstable,
