@@ -166,9 +166,10 @@ def test_cli_warns_where_coefficients_are_not_resolved(steel, tmp_path, capsys):
     mech = dataclasses.replace(DesignParameter.parse("coupler.thickness").apply(steel, 5.6e-3), name="veering")
     path = tmp_path / "veering.toml"
     path.write_text(mech.to_toml())
-    rc, _, err = run(["growth", str(path), "--speeds", "100"], capsys)
+    paper = ["--paper", "--check-modes", "0"]
+    rc, _, err = run(["growth", str(path), "--speeds", "100", *paper], capsys)
     assert rc == 0 and "does not resolve them" in err
-    rc, _, err = run(["growth", STEEL, "--speeds", "100"], capsys)
+    rc, _, err = run(["growth", STEEL, "--speeds", "100", *paper], capsys)
     assert rc == 0 and "resolve" not in err
 
 

@@ -656,6 +656,8 @@ def cmd_growth(args) -> int:
     if args.method == "floquet-modal":
         choice = choose_model(args, system, mech.name, speeds=speeds, pointwise=True)
         modal = choice.modal or modal_from_args(args, system)
+        if choice.modal is not None:
+            resolution_warning(modal, args.coef_harmonics)
         periodic = choice.periodic or PeriodicSystem.from_modal(modal, args.coef_harmonics)
         result = Floquet().stability(periodic, speeds, damping=args.damping, damping_ratio=zeta)
         check = growth_check(args, system, speeds, result, choice)

@@ -431,7 +431,13 @@ class Floquet:
         s = speeds.size
         columns = [np.ones(s), e, e**2, 1.0 / speeds**2] + [np.asarray(w) / speeds for w in damping_weights]
         coef = np.column_stack(columns)  # (S, n_parts)
-        alphas = (coef @ combos.reshape(n_parts, -1)).reshape(s, 3, n_steps, n2, n2)
+        # a fixed sum over the parts, not a matrix product: BLAS would pick another kernel (and
+        # another rounding) for a batch of one speed, and a speed's bits would depend on its batch
+        flat = combos.reshape(n_parts, -1)
+        alphas = coef[:, :1] * flat[0]
+        for k in range(1, n_parts):
+            alphas += coef[:, k : k + 1] * flat[k]
+        alphas = alphas.reshape(s, 3, n_steps, n2, n2)
         return block_products(alphas)
 
     def multipliers(
