@@ -138,11 +138,11 @@ def wanted(args, choice: ModelChoice) -> bool:
 def critical_speeds_check(args, system, analysis, choice: ModelChoice, label: str):
     """The check of a given (--modes / --paper) critical-speeds analysis against the model
     sequence from its modes over its window (None: not wanted)."""
-    from fem_core.stability.convergence import _analysed_window, modal_check
+    from fem_core.stability.convergence import analysed_window, modal_check
 
     if not wanted(args, choice):
         return None
-    lo, hi = _analysed_window(analysis)
+    lo, hi = analysed_window(analysis)
     if not hi > lo:
         return None
     convergence, _ = run_sequence(args, system, label, args.modes, (lo, hi))

@@ -1,21 +1,18 @@
-"""Does a verdict hold with more modes? The modal check of a stability analysis
+"""Does a given model's verdict hold with more modes? The modal check of a stability analysis
 (docs/formulation.md section 12.1).
 
 The paper's modal truncation (2 modes, N1 = 16) calls speeds stable where a higher mode takes
 part: case 1 at 114.7 and 195.7 rad/s is stable with 2 modes and grows by 0.854 and 2.79 per
-revolution with 10 modes (Exudyn: 0.8545 and 2.798). So every analysis with fewer modes than
-:data:`CHECK_MODES` is checked against the converged reference model (10 modes, N1 = 64): its
-Floquet multipliers on a geometric grid over the analysed window, with the grid's fixed step count
-(the symplectic integrator keeps stable multipliers on the unit circle whatever the step, as in
-the scan, section 12), compared speed by speed with the analysis' verdict. Runs of grid speeds
-where the two disagree are reported as bands that *appear* (unstable with more modes inside a
-stable gap) or *vanish* (an unstable range the reference calls stable).
+revolution with 10 modes (Exudyn: 0.8545 and 2.798). So an analysis with a given number of modes
+is compared, speed by speed on the grid of a model sequence from its modes
+(:mod:`.modal_convergence`), with the model that sequence chose. Runs of grid speeds where the two
+disagree are reported as bands that *appear* (unstable with more modes inside a stable gap) or
+*vanish* (an unstable range the converged model calls stable), each with the modes it needs.
 
-Weak spots, stated in every result: the grid is coarser than the scan (``resolution``, default
-0.2 % of speed, coarsened to keep the check within ``budget_s``), so a band narrower than a grid
-cell is not seen; speeds below the reference's lowest resolved speed are not checked; where the
-reference model's modes cannot be tracked around the cycle (a 4 pi-periodic mode at 8-10 modes on
-some linkages), the largest number that tracks is used, and said.
+Weak spots, stated in every result: the grid is coarser than the scan (0.2 % of speed), so a
+band narrower than a grid cell is not seen; speeds below the converged model's lowest resolved
+speed are not checked; where the sequence did not converge (modes that do not track around the
+cycle, the time budget), the check is against the finest model it had, and says so.
 """
 
 from __future__ import annotations
@@ -23,14 +20,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-
-from ..errors import ModeTrackingError, ResourceLimitError
-from ..modal import modal_model
-from .periodic import PeriodicSystem
-
-#: The converged reference model the check compares with (the report's reference setting).
-CHECK_MODES = 10
-CHECK_COEF_HARMONICS = 64
 
 
 @dataclass(frozen=True)
@@ -141,33 +130,6 @@ def _needs(band: CheckBand) -> str:
     return "" if band.needs_modes is None else f", needs {band.needs_modes} modes"
 
 
-def reference_model(modal, check_modes: int = CHECK_MODES, coef_harmonics: int = CHECK_COEF_HARMONICS):
-    """The check's periodic system built like ``modal`` (same mechanism, mesh, element, N_FFT,
-    derivative and research knobs) with ``check_modes`` modes, or fewer where the modes do not
-    track around the cycle: (PeriodicSystem, modes used, note or '')."""
-    system = modal.sweep.system
-    note = ""
-    for modes in range(min(check_modes, system.n), modal.n_modes, -1):
-        try:
-            model = modal_model(
-                system,
-                modes,
-                modal.sweep.n_fft,
-                modal.derivative,
-                modal.axial_force_scale,
-                force_analysis_scale=modal.force_analysis_scale,
-            )
-        except ModeTrackingError as exc:
-            note = f"{check_modes} modes do not track around the cycle ({exc}); the check uses fewer"
-            continue
-        except ResourceLimitError as exc:
-            return None, modal.n_modes, f"no check: the {modes}-mode reference is over the memory limit ({exc})"
-        if modes < check_modes and not note:
-            note = f"the model has only {system.n} DOF"
-        return PeriodicSystem.from_modal(model, coef_harmonics), modes, note
-    return None, modal.n_modes, note or "no model with more modes tracks around the cycle"
-
-
 def modal_check(analysis, convergence) -> ModalCheck:
     """Check a :class:`~fem_core.stability.analysis.StabilityAnalysis` against the model a
     :class:`~fem_core.stability.modal_convergence.ModalConvergence` chose (converged, or its
@@ -206,7 +168,7 @@ def modal_check(analysis, convergence) -> ModalCheck:
     )
 
 
-def _analysed_window(analysis) -> tuple[float, float]:
+def analysed_window(analysis) -> tuple[float, float]:
     """The speeds the analysis judged: its window, else its intervals' span (an unbounded top
     interval up to where it was scanned, or twice its lower bound)."""
     window = analysis.settings.get("speed_range_rad_s")
