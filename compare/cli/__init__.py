@@ -5,8 +5,9 @@ path of a TOML file. Bad input ends with one line ``fourbar <command>: error: ..
 exit status 2, never a traceback; Ctrl-C with one line and status 130, keeping every result
 already written. SI units inside; Hz, rpm and degrees only here at the edge.
 
-The commands are grouped in modules (:mod:`.frequencies`, :mod:`.stability`, :mod:`.response`,
-:mod:`.exudyn`, :mod:`.design`, :mod:`.harness`, :mod:`.paper`), each with a ``register(subparsers)``;
+The commands are grouped in modules (:mod:`.frequencies`, :mod:`.critical_speeds`, :mod:`.growth`,
+:mod:`.chart`, :mod:`.response`, :mod:`.exudyn`, :mod:`.design`, :mod:`.harness`, :mod:`.paper`), each
+with a ``register(subparsers)``;
 :data:`COMMAND_MODULES` is their order.
 """
 
@@ -18,10 +19,10 @@ import sys
 from fem_core.errors import FourbarInputError
 
 from ..versions import installed_version
-from . import design, exudyn, frequencies, harness, paper, response, stability
+from . import chart, critical_speeds, design, exudyn, frequencies, growth, harness, paper, response
 from .args import Formatter, Parser, given_options, join_negative_values
 
-COMMAND_MODULES = (frequencies, stability, response, exudyn, design, harness, paper)
+COMMAND_MODULES = (frequencies, critical_speeds, growth, chart, response, exudyn, design, harness, paper)
 
 DESCRIPTION = """\
 Where does a high-speed flexible four-bar linkage become dynamically unstable? The finite-element

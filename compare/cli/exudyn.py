@@ -28,7 +28,7 @@ from .output import note, print_json, print_table, write_csv
 
 
 def register(sub) -> None:
-    from .stability import add_exudyn_options
+    from .model_options import add_exudyn_options
 
     p = add_command(
         sub,
@@ -94,7 +94,7 @@ def growth_exudyn(args) -> int:
 
     from .caveats import warn_where_doubtful
     from .damping import exudyn_damping
-    from .stability import FEM_CORE_ONLY
+    from .model_options import FEM_CORE_ONLY
 
     refuse_unused(args, FEM_CORE_ONLY, "by --method exudyn (it integrates its own ANCF model)")
     mech = load_case(args)
@@ -186,7 +186,7 @@ def multipliers_exudyn(args) -> int:
     from fem_core.errors import ModeTrackingError
 
     from .caveats import warn_where_doubtful
-    from .stability import FEM_CORE_ONLY
+    from .model_options import FEM_CORE_ONLY
 
     refuse_unused(args, FEM_CORE_ONLY, "by --method exudyn-multipliers (it integrates its own ANCF model)")
     refuse_unused(

@@ -212,3 +212,12 @@ def print_convergence(choice: ModelChoice, units: str, scale: float) -> None:
         print(choice.convergence.describe(units, scale))
         if not choice.convergence.converged:
             note(f"warning: the modes did not converge (see 'modal convergence'); {choice.modes} modes used")
+
+
+def model_json(choice: ModelChoice | None) -> dict:
+    if choice is None:
+        return {}
+    return {
+        "model": {"modes": choice.modes, "coef_harmonics": choice.coef_harmonics, "chosen": choice.kind},
+        "modal_convergence": None if choice.convergence is None else choice.convergence.as_dict(),
+    }

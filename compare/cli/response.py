@@ -45,7 +45,7 @@ ASSUMPTIONS = (
 
 
 def register(sub) -> None:
-    from .stability import add_exudyn_options, add_stability_model
+    from .model_options import add_exudyn_options, add_stability_model
 
     p = add_command(
         sub,

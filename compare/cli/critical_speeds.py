@@ -1,8 +1,8 @@
-"""``fourbar critical-speeds``, ``growth`` (fem_core's methods) and ``chart``."""
+"""``fourbar critical-speeds``: the critical running speeds by harmonic balance, every interval
+judged by a Floquet scan, the model chosen by modal convergence (docs/formulation.md sections
+8-12)."""
 
 from __future__ import annotations
-
-from pathlib import Path
 
 import numpy as np
 
@@ -13,15 +13,10 @@ from .args import (
     add_case,
     add_command,
     add_json_csv,
-    add_model,
-    add_speeds,
     add_units,
-    case_output_dir,
     checked,
     given,
     model_inputs,
-    refuse_unused,
-    sampled_speeds,
     speed_window,
     writable_file,
 )
@@ -30,8 +25,6 @@ from .damping import (
     add_damping_ratio,
     add_suppression,
     critical_speeds_damping,
-    damping_ratio,
-    describe_equivalent,
     print_damped,
     threshold_text,
 )
@@ -40,72 +33,14 @@ from .modal_check import (
     add_model_choice,
     choose_model,
     critical_speeds_check,
-    growth_check,
     print_convergence,
-    print_growth_check,
     settle_paper_options,
 )
+from .model_options import (
+    add_stability_model,
+    knobs_text,
+)
 from .output import Progress, fmt, note, print_json, print_table, write_csv
-
-GROWTH_METHODS = ("floquet-modal", "floquet-nodal", "exudyn", "exudyn-multipliers")
-#: Options of the Exudyn growth runs, refused by fem_core's methods.
-EXUDYN_ONLY = ["--results", "--revolutions", "--workers", "--scheduler", "--elements-per-link"]
-#: Options of the modal reduction, refused by the nodal route.
-MODAL_ONLY = ["--modes", "--nfft", "--coef-harmonics", "--derivative", "--check-modes", "--paper"]
-#: ... and fem_core's, refused by --method exudyn (its model is the ANCF mesh).
-FEM_CORE_ONLY = [
-    "--mesh",
-    "--element",
-    "--modes",
-    "--nfft",
-    "--coef-harmonics",
-    "--derivative",
-    "--axial-force-scale",
-    "--force-analysis-scale",
-    "--max-seconds",
-    "--check-modes",
-    "--paper",
-]
-
-
-def add_stability_model(
-    p, modes: int | None = 2, modes_help: str = "modal coordinates (the paper: 2)", coef_harmonics=True
-):
-    """fem_core's model options: mesh, element, the modal reduction (``modes`` by default; None:
-    chosen by convergence, with ``--paper``) and, with ``coef_harmonics``, N1 (a command that
-    sets it itself leaves it out)."""
-    add_model(p)
-    if modes is None:
-        modes_help = "modal coordinates (default: chosen by modal convergence; the paper: 2)"
-    p.add_argument("--modes", type=checked("modes", int, 1), default=modes, help=modes_help)
-    p.add_argument("--nfft", type=checked("nfft", int, 4), default=1024, help="crank angles of the eigen sweep")
-    if coef_harmonics:
-        p.add_argument(
-            "--coef-harmonics",
-            type=checked("coef-harmonics", int, 1),
-            default=16 if modes is not None else None,
-            help="N1, harmonics kept in Lambda, C, P (the paper: 16"
-            + ("; default: the convergence's, 64 with --modes)" if modes is None else ")"),
-        )
-    p.add_argument(
-        "--derivative", choices=("five-point", "spectral"), default="five-point", help="phi2-derivatives of the modes"
-    )
-    p.add_argument(
-        "--axial-force-scale",
-        type=checked("axial-force-scale", float),
-        default=1.0,
-        metavar="S",
-        help="research knob: scale the rigid-body axial force N(x) by S (1 = the physics)",
-    )
-    p.add_argument(
-        "--force-analysis-scale",
-        type=checked("force-analysis-scale", float, 0.0),
-        default=1.0,
-        metavar="S",
-        help="research knob: scale only the force analysis' parts of N(x), the joint force P_o and the "
-        "axial-acceleration term, by S; centrifugal, mass and gyroscopic terms unchanged (1 = the physics; "
-        "`fourbar paper-fit` fits S to the paper's Table 7)",
-    )
 
 
 def register(sub) -> None:
@@ -154,101 +89,7 @@ def register(sub) -> None:
     add_json_csv(p)
     p.set_defaults(func=cmd_critical_speeds)
 
-    p = add_command(
-        sub,
-        "growth",
-        "growth of small disturbances at crank speeds (Floquet, or Exudyn time integration)",
-        [
-            "fourbar growth case4 --speeds 95 120",
-            "fourbar growth my.toml --speed-range 100:300:9 --modes 10 --coef-harmonics 64",
-            "fourbar growth my.toml --speeds 160 250 --method exudyn --results my.jsonl",
-            "fourbar growth case4 --speeds 98.4 120 221.7 --method exudyn-multipliers --json",
-        ],
-        exit_status="0 done, 1 some Exudyn run failed (reported per speed), 2 bad input, 130 interrupted",
-    )
-    add_case(p)
-    add_speeds(p, default_count=11)
-    add_units(p)
-    p.add_argument(
-        "--method",
-        choices=GROWTH_METHODS,
-        default="floquet-modal",
-        help="floquet-modal: the paper's reduced equations; floquet-nodal: every nodal DOF (slow); "
-        "exudyn: ANCF time integration; exudyn-multipliers: the ANCF model's leading Floquet multipliers, next "
-        "to fem_core's",
-    )
-    add_stability_model(p, modes=None)
-    p.add_argument(
-        "--damping",
-        type=checked("damping", float, 0.0),
-        default=0.0,
-        metavar="BETA",
-        help="stiffness-proportional material damping D = BETA K, seconds",
-    )
-    add_damping_ratio(
-        p,
-        "exact in floquet-modal; floquet-nodal and exudyn take its stiffness-proportional equivalent "
-        "BETA = 2 Z / w1 (w1: the first mode's cycle-mean frequency)",
-    )
-    p.add_argument(
-        "--max-seconds",
-        type=checked("max-seconds", float, 0.0, strict=True),
-        help="floquet-nodal: refuse a speed whose estimated integration time exceeds this (s; default 600); "
-        "floquet-modal: the model sequence's time budget (s; default 120)",
-    )
-    add_exudyn_options(p, revolutions=12, multipliers=True)
-    add_model_choice(p)
-    add_json_csv(p)
-    p.set_defaults(func=cmd_growth)
 
-    p = add_command(
-        sub,
-        "chart",
-        "stability chart: critical speeds against the fictitious parameter e (the paper's Fig. 6)",
-        ["fourbar chart case2 --e-steps 51 --out results/case2"],
-    )
-    add_case(p)
-    add_stability_model(p)
-    p.add_argument("--e-steps", type=checked("e-steps", int, 1), default=101, help="values of e from 0 to 1")
-    p.add_argument(
-        "--speed-range",
-        metavar="LO:HI",
-        help="speed window (in --units; default from w1/12 to 2.5 w_m: order 24 of the first mode to "
-        "beyond order 1 of the highest)",
-    )
-    add_units(p)
-    p.add_argument("--harmonics", type=checked("harmonics", int, 1), default=33, help="N2, harmonics in the solution")
-    p.add_argument("--out", type=Path, metavar="DIR", help="output folder (default results/NAME)")
-    p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
-    p.set_defaults(func=cmd_chart)
-
-
-def add_exudyn_options(p, revolutions: int, multipliers: bool = False) -> None:
-    from .args import add_executor
-
-    p.add_argument(
-        "--elements-per-link",
-        type=checked("elements-per-link", int, 1),
-        help="ANCF elements per flexible link (Exudyn only; default 8)",
-    )
-    p.add_argument(
-        "--revolutions",
-        type=checked("revolutions", int, 1),
-        help=f"measured crank revolutions per Exudyn run (Exudyn only; default {revolutions}, stable speeds "
-        "extend to 40"
-        + ("; exudyn-multipliers: its Krylov revolutions, default 2, extending to 5)" if multipliers else ")"),
-    )
-    add_executor(p)
-    p.add_argument(
-        "--results",
-        type=Path,
-        metavar="FILE.jsonl",
-        help="Exudyn only: append each speed's result as it finishes; a rerun reuses the records whose "
-        "mechanism and settings are identical",
-    )
-
-
-# ------------------------------------------------------------------------------ critical-speeds
 def cmd_critical_speeds(args) -> int:
     from fem_core.design import DesignParameter
 
@@ -450,25 +291,12 @@ def critical_speeds_result(args, mech, system):
     return analysis, out, choice
 
 
-def _knobs_text(args) -> str:
-    """The research knobs that are not at the physics, for the summary line ('' when none)."""
-    knobs = [
-        f"{name} {value:g}"
-        for name, value in (
-            ("axial-force scale", args.axial_force_scale),
-            ("force-analysis scale", args.force_analysis_scale),
-        )
-        if value != 1.0
-    ]
-    return f"; research knobs (not the physics): {', '.join(knobs)}" if knobs else ""
-
-
 def _print_critical_speeds(args, system, analysis, out, thresholds=None, check=None, choice=None) -> None:
     u = UNITS[args.units]
     ranges = analysis.unstable_ranges
     print(
         f"{system.describe()}; {args.modes} modes, N_FFT {args.nfft}, N2 = {args.harmonics}, "
-        f"N1 = {args.coef_harmonics}{_knobs_text(args)}"
+        f"N1 = {args.coef_harmonics}{knobs_text(args)}"
     )
     print(
         f"critical speeds: {len(out['critical_speeds_rad_s']['2pi'])} of period 2 pi, "
@@ -609,214 +437,3 @@ def _print_table7(t7) -> None:
             f"  {lo:8.3f} - {hi:8.3f} rad/s: {100 * g['fraction_unstable_ours']:5.1f} % unstable, "
             f"max|mu| {g['max_multiplier_ours']:.4g}"
         )
-
-
-def modal_from_args(args, system):
-    """The modal model of the command line's settings (modes, N_FFT, derivative, research knobs),
-    with the warning where its coefficients are not resolved (docs/formulation.md section 7.1)."""
-    from fem_core.modal import modal_model
-
-    modal = modal_model(
-        system,
-        args.modes,
-        args.nfft,
-        args.derivative,
-        args.axial_force_scale,
-        force_analysis_scale=args.force_analysis_scale,
-    )
-    resolution_warning(modal, args.coef_harmonics)
-    return modal
-
-
-# ------------------------------------------------------------------------------ growth
-def cmd_growth(args) -> int:
-    if args.method == "exudyn":
-        from .exudyn import growth_exudyn
-
-        return growth_exudyn(args)
-    if args.method == "exudyn-multipliers":
-        from .exudyn import multipliers_exudyn
-
-        return multipliers_exudyn(args)
-    from fem_core.stability import Floquet, PeriodicSystem
-    from fem_core.stability.nodal import NodalFloquet
-
-    refuse_unused(args, EXUDYN_ONLY, f"by --method {args.method} (Exudyn options)")
-    if args.method == "floquet-modal":
-        refuse_unused(args, ["--max-seconds"], "by --method floquet-modal (the nodal route's budget)")
-    if args.method == "floquet-nodal":
-        refuse_unused(args, MODAL_ONLY, "by --method floquet-nodal (it integrates every nodal DOF, no modes)")
-    mech, system = model_inputs(args)
-    writable_file(args.csv, "csv")
-    speeds = sampled_speeds(args, default_count=11)
-    zeta = damping_ratio(args)
-    equivalent = None
-    check = None
-    choice = None
-    if args.method == "floquet-modal":
-        choice = choose_model(args, system, mech.name, speeds=speeds, pointwise=True)
-        modal = choice.modal or modal_from_args(args, system)
-        if choice.modal is not None:
-            resolution_warning(modal, args.coef_harmonics)
-        periodic = choice.periodic or PeriodicSystem.from_modal(modal, args.coef_harmonics)
-        result = Floquet().stability(periodic, speeds, damping=args.damping, damping_ratio=zeta)
-        check = growth_check(args, system, speeds, result, choice)
-    else:
-        nodal = NodalFloquet(
-            system,
-            args.axial_force_scale,
-            damping=args.damping,
-            force_analysis_scale=args.force_analysis_scale,
-            max_seconds=given(args, "max_seconds", 600.0),
-            progress=True,  # its own bar over the steps of all speeds, on a terminal only
-            damping_ratio=zeta,
-        )
-        if zeta:
-            equivalent = {"beta_s": nodal.equivalent_beta, "reference_frequency_rad_s": nodal.reference_frequency}
-            note(describe_equivalent(zeta, nodal.equivalent_beta, nodal.reference_frequency, args.units))
-        result = _nodal_stability(nodal, speeds)
-    u = UNITS[args.units]
-    rows = [
-        {
-            f"speed_{args.units.replace('/', '_')}": float(w * u),
-            "growth_rate_per_s": float(g),
-            "growth_per_revolution": float(r),
-            "max_multiplier": float(m),
-            "verdict": "stable" if st else "unstable",
-        }
-        for w, g, r, m, st in zip(
-            speeds,
-            result.growth_rate_per_s,
-            result.growth_per_revolution,
-            result.max_multiplier,
-            result.stable,
-            strict=True,
-        )
-    ]
-    write_csv(args.csv, rows)
-    if args.json:
-        print_json(
-            {
-                "case": mech.name,
-                "method": args.method,
-                "axial_force_scale": args.axial_force_scale,
-                "force_analysis_scale": args.force_analysis_scale,
-                "damping_s": args.damping,
-                "damping_ratio": zeta,
-                "damping_ratio_equivalent": equivalent,
-                "speeds_rad_s": speeds.tolist(),
-                "growth_rate_per_s": result.growth_rate_per_s.tolist(),
-                "growth_per_revolution": result.growth_per_revolution.tolist(),
-                "max_multiplier": result.max_multiplier.tolist(),
-                "stable": result.stable.tolist(),
-                # every multiplier as [re, im], largest modulus first (as --method exudyn-multipliers)
-                "multipliers": [
-                    [[float(m.real), float(m.imag)] for m in sorted(row, key=abs, reverse=True)]
-                    for row in result.multipliers
-                ],
-                **({"modal_check": check} if check is not None else {}),
-                **_model_json(choice),
-            }
-        )
-        warn_where_doubtful(mech, speeds, args.units)
-        return 0
-    damped = (
-        f"; modal damping ratio {zeta:g}" if zeta else (f"; damping D = {args.damping:g} s x K" if args.damping else "")
-    )
-    print(f"{system.describe()}; method {args.method}{damped}{_knobs_text(args)}")
-    if choice is not None:
-        print_convergence(choice, args.units, u)
-    print(f"verdict: unstable where max|mu| > 1 + {result.tolerance:.0e} (any growth at all)")
-    key = f"speed_{args.units.replace('/', '_')}"
-    print_table(
-        [
-            (key, ".4f", 14),
-            ("growth_rate_per_s", ".5g", 18),
-            ("growth_per_revolution", ".4g", 22),
-            ("max_multiplier", ".6g", 14),
-            ("verdict", "s", 9),
-        ],
-        rows,
-    )
-    print_growth_check(args, check, speeds, u)
-    warn_where_doubtful(mech, speeds, args.units)
-    return 0
-
-
-def _model_json(choice: ModelChoice | None) -> dict:
-    if choice is None:
-        return {}
-    return {
-        "model": {"modes": choice.modes, "coef_harmonics": choice.coef_harmonics, "chosen": choice.kind},
-        "modal_convergence": None if choice.convergence is None else choice.convergence.as_dict(),
-    }
-
-
-def _nodal_stability(nodal, speeds):
-    """The nodal route with its cost stated first (it is seconds to minutes per speed); speeds
-    beyond its budgets are refused before any integration."""
-    costs = [nodal.check(w) for w in speeds]
-    note(
-        f"floquet-nodal: {len(costs)} speed(s), about {sum(c.seconds for c in costs):.3g} s in all "
-        f"(largest: {max(costs, key=lambda c: c.seconds).describe()})"
-    )
-    return nodal.stability(speeds)
-
-
-# ------------------------------------------------------------------------------ chart
-def cmd_chart(args) -> int:
-    from compare import plots
-    from fem_core.stability import Floquet, PeriodicSystem
-    from fem_core.stability.chart import default_window, stability_chart
-
-    mech, system = model_inputs(args)
-    out_dir = case_output_dir(args, mech)
-    modal = modal_from_args(args, system)
-    periodic = PeriodicSystem.from_modal(modal, args.coef_harmonics)
-    asked = speed_window(args)
-    window = asked or default_window(modal.lam)
-    floor = Floquet().min_speed(periodic)  # below it no interval can be judged
-    if window[0] < floor:
-        if asked:
-            raise FourbarInputError(
-                f"speed-range starts at {window[0] * UNITS[args.units]:.6g} {args.units}, below the lowest speed "
-                f"Floquet resolves for this system with {args.modes} modes ({floor * UNITS[args.units]:.3g} "
-                f"{args.units}): no verdict is possible there"
-            )
-        window = (floor, window[1])
-    e_values = np.linspace(0.0, 1.0, args.e_steps) if args.e_steps > 1 else np.array([1.0])
-    with Progress(f"{mech.name}: chart", unit="e") as bar:
-        chart = stability_chart(periodic, window, e_values, args.harmonics, progress=bar.start(e_values.size))
-    crit_csv = write_csv(
-        out_dir / "chart_critical.csv",
-        [{"e": e, "speed_rad_s": w, "period": p} for e, w, p in chart.rows_critical()],
-    )
-    iv_csv = write_csv(
-        out_dir / "chart_intervals.csv",
-        [
-            {"e": e, "lower_rad_s": lo, "upper_rad_s": hi, "max_multiplier": m, "state": st}
-            for e, lo, hi, m, st in chart.rows_intervals()
-        ],
-    )
-    png = plots.stability_chart(chart, out_dir / "chart.png", f"{mech.name}: stability chart ({args.modes} modes)")
-    summary = {
-        "case": mech.name,
-        "axial_force_scale": args.axial_force_scale,
-        "force_analysis_scale": args.force_analysis_scale,
-        "e_steps": int(e_values.size),
-        "speed_range_rad_s": list(window),
-        "checked": "each interval at e judged by the Floquet multiplier at its midpoint (a chart, not a scan: "
-        "use critical-speeds for the scanned ranges at e = 1)",
-        "files": {"critical_csv": str(crit_csv), "intervals_csv": str(iv_csv), "figure_png": str(png)},
-    }
-    if args.json:
-        print_json(summary)
-        return 0
-    u = UNITS[args.units]
-    print(
-        f"stability chart of {mech.name}, {e_values.size} values of e, {window[0] * u:.4g} to {window[1] * u:.4g} "
-        f"{args.units}{_knobs_text(args)}"
-    )
-    print(f"checked: {summary['checked']}")
-    print(f"wrote {crit_csv}, {iv_csv}, {png}")
-    return 0

@@ -1,0 +1,108 @@
+"""``fourbar chart``: the stability chart, critical speeds against the fictitious parameter e
+(the paper's Fig. 6; docs/formulation.md section 10)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from fem_core.errors import FourbarInputError
+
+from .args import (
+    UNITS,
+    add_case,
+    add_command,
+    add_units,
+    case_output_dir,
+    checked,
+    model_inputs,
+    speed_window,
+)
+from .model_options import (
+    add_stability_model,
+    knobs_text,
+    modal_from_args,
+)
+from .output import Progress, print_json, write_csv
+
+
+def register(sub) -> None:
+    p = add_command(
+        sub,
+        "chart",
+        "stability chart: critical speeds against the fictitious parameter e (the paper's Fig. 6)",
+        ["fourbar chart case2 --e-steps 51 --out results/case2"],
+    )
+    add_case(p)
+    add_stability_model(p)
+    p.add_argument("--e-steps", type=checked("e-steps", int, 1), default=101, help="values of e from 0 to 1")
+    p.add_argument(
+        "--speed-range",
+        metavar="LO:HI",
+        help="speed window (in --units; default from w1/12 to 2.5 w_m: order 24 of the first mode to "
+        "beyond order 1 of the highest)",
+    )
+    add_units(p)
+    p.add_argument("--harmonics", type=checked("harmonics", int, 1), default=33, help="N2, harmonics in the solution")
+    p.add_argument("--out", type=Path, metavar="DIR", help="output folder (default results/NAME)")
+    p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+    p.set_defaults(func=cmd_chart)
+
+
+def cmd_chart(args) -> int:
+    from compare import plots
+    from fem_core.stability import Floquet, PeriodicSystem
+    from fem_core.stability.chart import default_window, stability_chart
+
+    mech, system = model_inputs(args)
+    out_dir = case_output_dir(args, mech)
+    modal = modal_from_args(args, system)
+    periodic = PeriodicSystem.from_modal(modal, args.coef_harmonics)
+    asked = speed_window(args)
+    window = asked or default_window(modal.lam)
+    floor = Floquet().min_speed(periodic)  # below it no interval can be judged
+    if window[0] < floor:
+        if asked:
+            raise FourbarInputError(
+                f"speed-range starts at {window[0] * UNITS[args.units]:.6g} {args.units}, below the lowest speed "
+                f"Floquet resolves for this system with {args.modes} modes ({floor * UNITS[args.units]:.3g} "
+                f"{args.units}): no verdict is possible there"
+            )
+        window = (floor, window[1])
+    e_values = np.linspace(0.0, 1.0, args.e_steps) if args.e_steps > 1 else np.array([1.0])
+    with Progress(f"{mech.name}: chart", unit="e") as bar:
+        chart = stability_chart(periodic, window, e_values, args.harmonics, progress=bar.start(e_values.size))
+    crit_csv = write_csv(
+        out_dir / "chart_critical.csv",
+        [{"e": e, "speed_rad_s": w, "period": p} for e, w, p in chart.rows_critical()],
+    )
+    iv_csv = write_csv(
+        out_dir / "chart_intervals.csv",
+        [
+            {"e": e, "lower_rad_s": lo, "upper_rad_s": hi, "max_multiplier": m, "state": st}
+            for e, lo, hi, m, st in chart.rows_intervals()
+        ],
+    )
+    png = plots.stability_chart(chart, out_dir / "chart.png", f"{mech.name}: stability chart ({args.modes} modes)")
+    summary = {
+        "case": mech.name,
+        "axial_force_scale": args.axial_force_scale,
+        "force_analysis_scale": args.force_analysis_scale,
+        "e_steps": int(e_values.size),
+        "speed_range_rad_s": list(window),
+        "checked": "each interval at e judged by the Floquet multiplier at its midpoint (a chart, not a scan: "
+        "use critical-speeds for the scanned ranges at e = 1)",
+        "files": {"critical_csv": str(crit_csv), "intervals_csv": str(iv_csv), "figure_png": str(png)},
+    }
+    if args.json:
+        print_json(summary)
+        return 0
+    u = UNITS[args.units]
+    print(
+        f"stability chart of {mech.name}, {e_values.size} values of e, {window[0] * u:.4g} to {window[1] * u:.4g} "
+        f"{args.units}{knobs_text(args)}"
+    )
+    print(f"checked: {summary['checked']}")
+    print(f"wrote {crit_csv}, {iv_csv}, {png}")
+    return 0

@@ -1,0 +1,218 @@
+"""``fourbar growth``: the growth of small disturbances at crank speeds (fem_core's Floquet on
+the modal or the nodal equations; Exudyn's time integration or multipliers)."""
+
+from __future__ import annotations
+
+from .args import (
+    UNITS,
+    add_case,
+    add_command,
+    add_json_csv,
+    add_speeds,
+    add_units,
+    checked,
+    given,
+    model_inputs,
+    refuse_unused,
+    sampled_speeds,
+    writable_file,
+)
+from .caveats import resolution_warning, warn_where_doubtful
+from .damping import (
+    add_damping_ratio,
+    damping_ratio,
+    describe_equivalent,
+)
+from .modal_check import (
+    add_model_choice,
+    choose_model,
+    growth_check,
+    model_json,
+    print_convergence,
+    print_growth_check,
+)
+from .model_options import (
+    EXUDYN_ONLY,
+    MODAL_ONLY,
+    add_exudyn_options,
+    add_stability_model,
+    knobs_text,
+    modal_from_args,
+)
+from .output import note, print_json, print_table, write_csv
+
+GROWTH_METHODS = ("floquet-modal", "floquet-nodal", "exudyn", "exudyn-multipliers")
+
+
+def register(sub) -> None:
+    p = add_command(
+        sub,
+        "growth",
+        "growth of small disturbances at crank speeds (Floquet, or Exudyn time integration)",
+        [
+            "fourbar growth case4 --speeds 95 120",
+            "fourbar growth my.toml --speed-range 100:300:9 --modes 10 --coef-harmonics 64",
+            "fourbar growth my.toml --speeds 160 250 --method exudyn --results my.jsonl",
+            "fourbar growth case4 --speeds 98.4 120 221.7 --method exudyn-multipliers --json",
+        ],
+        exit_status="0 done, 1 some Exudyn run failed (reported per speed), 2 bad input, 130 interrupted",
+    )
+    add_case(p)
+    add_speeds(p, default_count=11)
+    add_units(p)
+    p.add_argument(
+        "--method",
+        choices=GROWTH_METHODS,
+        default="floquet-modal",
+        help="floquet-modal: the paper's reduced equations; floquet-nodal: every nodal DOF (slow); "
+        "exudyn: ANCF time integration; exudyn-multipliers: the ANCF model's leading Floquet multipliers, next "
+        "to fem_core's",
+    )
+    add_stability_model(p, modes=None)
+    p.add_argument(
+        "--damping",
+        type=checked("damping", float, 0.0),
+        default=0.0,
+        metavar="BETA",
+        help="stiffness-proportional material damping D = BETA K, seconds",
+    )
+    add_damping_ratio(
+        p,
+        "exact in floquet-modal; floquet-nodal and exudyn take its stiffness-proportional equivalent "
+        "BETA = 2 Z / w1 (w1: the first mode's cycle-mean frequency)",
+    )
+    p.add_argument(
+        "--max-seconds",
+        type=checked("max-seconds", float, 0.0, strict=True),
+        help="floquet-nodal: refuse a speed whose estimated integration time exceeds this (s; default 600); "
+        "floquet-modal: the model sequence's time budget (s; default 120)",
+    )
+    add_exudyn_options(p, revolutions=12, multipliers=True)
+    add_model_choice(p)
+    add_json_csv(p)
+    p.set_defaults(func=cmd_growth)
+
+
+def cmd_growth(args) -> int:
+    if args.method == "exudyn":
+        from .exudyn import growth_exudyn
+
+        return growth_exudyn(args)
+    if args.method == "exudyn-multipliers":
+        from .exudyn import multipliers_exudyn
+
+        return multipliers_exudyn(args)
+    from fem_core.stability import Floquet, PeriodicSystem
+    from fem_core.stability.nodal import NodalFloquet
+
+    refuse_unused(args, EXUDYN_ONLY, f"by --method {args.method} (Exudyn options)")
+    if args.method == "floquet-modal":
+        refuse_unused(args, ["--max-seconds"], "by --method floquet-modal (the nodal route's budget)")
+    if args.method == "floquet-nodal":
+        refuse_unused(args, MODAL_ONLY, "by --method floquet-nodal (it integrates every nodal DOF, no modes)")
+    mech, system = model_inputs(args)
+    writable_file(args.csv, "csv")
+    speeds = sampled_speeds(args, default_count=11)
+    zeta = damping_ratio(args)
+    equivalent = None
+    check = None
+    choice = None
+    if args.method == "floquet-modal":
+        choice = choose_model(args, system, mech.name, speeds=speeds, pointwise=True)
+        modal = choice.modal or modal_from_args(args, system)
+        if choice.modal is not None:
+            resolution_warning(modal, args.coef_harmonics)
+        periodic = choice.periodic or PeriodicSystem.from_modal(modal, args.coef_harmonics)
+        result = Floquet().stability(periodic, speeds, damping=args.damping, damping_ratio=zeta)
+        check = growth_check(args, system, speeds, result, choice)
+    else:
+        nodal = NodalFloquet(
+            system,
+            args.axial_force_scale,
+            damping=args.damping,
+            force_analysis_scale=args.force_analysis_scale,
+            max_seconds=given(args, "max_seconds", 600.0),
+            progress=True,  # its own bar over the steps of all speeds, on a terminal only
+            damping_ratio=zeta,
+        )
+        if zeta:
+            equivalent = {"beta_s": nodal.equivalent_beta, "reference_frequency_rad_s": nodal.reference_frequency}
+            note(describe_equivalent(zeta, nodal.equivalent_beta, nodal.reference_frequency, args.units))
+        result = _nodal_stability(nodal, speeds)
+    u = UNITS[args.units]
+    rows = [
+        {
+            f"speed_{args.units.replace('/', '_')}": float(w * u),
+            "growth_rate_per_s": float(g),
+            "growth_per_revolution": float(r),
+            "max_multiplier": float(m),
+            "verdict": "stable" if st else "unstable",
+        }
+        for w, g, r, m, st in zip(
+            speeds,
+            result.growth_rate_per_s,
+            result.growth_per_revolution,
+            result.max_multiplier,
+            result.stable,
+            strict=True,
+        )
+    ]
+    write_csv(args.csv, rows)
+    if args.json:
+        print_json(
+            {
+                "case": mech.name,
+                "method": args.method,
+                "axial_force_scale": args.axial_force_scale,
+                "force_analysis_scale": args.force_analysis_scale,
+                "damping_s": args.damping,
+                "damping_ratio": zeta,
+                "damping_ratio_equivalent": equivalent,
+                "speeds_rad_s": speeds.tolist(),
+                "growth_rate_per_s": result.growth_rate_per_s.tolist(),
+                "growth_per_revolution": result.growth_per_revolution.tolist(),
+                "max_multiplier": result.max_multiplier.tolist(),
+                "stable": result.stable.tolist(),
+                # every multiplier as [re, im], largest modulus first (as --method exudyn-multipliers)
+                "multipliers": [
+                    [[float(m.real), float(m.imag)] for m in sorted(row, key=abs, reverse=True)]
+                    for row in result.multipliers
+                ],
+                **({"modal_check": check} if check is not None else {}),
+                **model_json(choice),
+            }
+        )
+        warn_where_doubtful(mech, speeds, args.units)
+        return 0
+    damped = (
+        f"; modal damping ratio {zeta:g}" if zeta else (f"; damping D = {args.damping:g} s x K" if args.damping else "")
+    )
+    print(f"{system.describe()}; method {args.method}{damped}{knobs_text(args)}")
+    if choice is not None:
+        print_convergence(choice, args.units, u)
+    print(f"verdict: unstable where max|mu| > 1 + {result.tolerance:.0e} (any growth at all)")
+    key = f"speed_{args.units.replace('/', '_')}"
+    print_table(
+        [
+            (key, ".4f", 14),
+            ("growth_rate_per_s", ".5g", 18),
+            ("growth_per_revolution", ".4g", 22),
+            ("max_multiplier", ".6g", 14),
+            ("verdict", "s", 9),
+        ],
+        rows,
+    )
+    print_growth_check(args, check, speeds, u)
+    warn_where_doubtful(mech, speeds, args.units)
+    return 0
+
+
+def _nodal_stability(nodal, speeds):
+    """The nodal route with its cost stated first (it is seconds to minutes per speed); speeds
+    beyond its budgets are refused before any integration."""
+    costs = [nodal.check(w) for w in speeds]
+    note(
+        f"floquet-nodal: {len(costs)} speed(s), about {sum(c.seconds for c in costs):.3g} s in all "
+        f"(largest: {max(costs, key=lambda c: c.seconds).describe()})"
+    )
+    return nodal.stability(speeds)

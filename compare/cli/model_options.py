@@ -1,0 +1,121 @@
+"""fem_core's model options shared by the commands (mesh, element, modal reduction, research
+knobs), the Exudyn run options, and the option sets one method refuses of another."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .args import add_executor, add_model, checked
+from .caveats import resolution_warning
+
+#: Options of the Exudyn growth runs, refused by fem_core's methods.
+EXUDYN_ONLY = ["--results", "--revolutions", "--workers", "--scheduler", "--elements-per-link"]
+#: Options of the modal reduction, refused by the nodal route.
+MODAL_ONLY = ["--modes", "--nfft", "--coef-harmonics", "--derivative", "--check-modes", "--paper"]
+#: ... and fem_core's, refused by --method exudyn (its model is the ANCF mesh).
+FEM_CORE_ONLY = [
+    "--mesh",
+    "--element",
+    "--modes",
+    "--nfft",
+    "--coef-harmonics",
+    "--derivative",
+    "--axial-force-scale",
+    "--force-analysis-scale",
+    "--max-seconds",
+    "--check-modes",
+    "--paper",
+]
+
+
+def add_stability_model(
+    p, modes: int | None = 2, modes_help: str = "modal coordinates (the paper: 2)", coef_harmonics=True
+):
+    """fem_core's model options: mesh, element, the modal reduction (``modes`` by default; None:
+    chosen by convergence, with ``--paper``) and, with ``coef_harmonics``, N1 (a command that
+    sets it itself leaves it out)."""
+    add_model(p)
+    if modes is None:
+        modes_help = "modal coordinates (default: chosen by modal convergence; the paper: 2)"
+    p.add_argument("--modes", type=checked("modes", int, 1), default=modes, help=modes_help)
+    p.add_argument("--nfft", type=checked("nfft", int, 4), default=1024, help="crank angles of the eigen sweep")
+    if coef_harmonics:
+        p.add_argument(
+            "--coef-harmonics",
+            type=checked("coef-harmonics", int, 1),
+            default=16 if modes is not None else None,
+            help="N1, harmonics kept in Lambda, C, P (the paper: 16"
+            + ("; default: the convergence's, 64 with --modes)" if modes is None else ")"),
+        )
+    p.add_argument(
+        "--derivative", choices=("five-point", "spectral"), default="five-point", help="phi2-derivatives of the modes"
+    )
+    p.add_argument(
+        "--axial-force-scale",
+        type=checked("axial-force-scale", float),
+        default=1.0,
+        metavar="S",
+        help="research knob: scale the rigid-body axial force N(x) by S (1 = the physics)",
+    )
+    p.add_argument(
+        "--force-analysis-scale",
+        type=checked("force-analysis-scale", float, 0.0),
+        default=1.0,
+        metavar="S",
+        help="research knob: scale only the force analysis' parts of N(x), the joint force P_o and the "
+        "axial-acceleration term, by S; centrifugal, mass and gyroscopic terms unchanged (1 = the physics; "
+        "`fourbar paper-fit` fits S to the paper's Table 7)",
+    )
+
+
+def add_exudyn_options(p, revolutions: int, multipliers: bool = False) -> None:
+    p.add_argument(
+        "--elements-per-link",
+        type=checked("elements-per-link", int, 1),
+        help="ANCF elements per flexible link (Exudyn only; default 8)",
+    )
+    p.add_argument(
+        "--revolutions",
+        type=checked("revolutions", int, 1),
+        help=f"measured crank revolutions per Exudyn run (Exudyn only; default {revolutions}, stable speeds "
+        "extend to 40"
+        + ("; exudyn-multipliers: its Krylov revolutions, default 2, extending to 5)" if multipliers else ")"),
+    )
+    add_executor(p)
+    p.add_argument(
+        "--results",
+        type=Path,
+        metavar="FILE.jsonl",
+        help="Exudyn only: append each speed's result as it finishes; a rerun reuses the records whose "
+        "mechanism and settings are identical",
+    )
+
+
+def modal_from_args(args, system):
+    """The modal model of the command line's settings (modes, N_FFT, derivative, research knobs),
+    with the warning where its coefficients are not resolved (docs/formulation.md section 7.1)."""
+    from fem_core.modal import modal_model
+
+    modal = modal_model(
+        system,
+        args.modes,
+        args.nfft,
+        args.derivative,
+        args.axial_force_scale,
+        force_analysis_scale=args.force_analysis_scale,
+    )
+    resolution_warning(modal, args.coef_harmonics)
+    return modal
+
+
+def knobs_text(args) -> str:
+    """The research knobs that are not at the physics, for the summary line ('' when none)."""
+    knobs = [
+        f"{name} {value:g}"
+        for name, value in (
+            ("axial-force scale", args.axial_force_scale),
+            ("force-analysis scale", args.force_analysis_scale),
+        )
+        if value != 1.0
+    ]
+    return f"; research knobs (not the physics): {', '.join(knobs)}" if knobs else ""
