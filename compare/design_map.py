@@ -20,7 +20,7 @@ from fem_core.stability.results import STABILITY_TOLERANCE
 from .sweep import Executor, run_sweep
 
 #: Raise when what a map record means changes (part of every key).
-MAP_RECORD_FORMAT = 2
+MAP_RECORD_FORMAT = 3
 
 
 def _sha256(obj) -> str:
@@ -86,6 +86,7 @@ class DesignMap:
     stress_ratio: np.ndarray | None = None  # (P, S) peak bending stress / yield, where computed
     deflection_ratio: np.ndarray | None = None  # (P, S) peak deflection / link length
     deflection_limit: float = 0.01
+    modes: np.ndarray | None = None  # (P,) the modes each design used (0: not analysed)
 
     @property
     def safe(self) -> np.ndarray:
@@ -125,6 +126,7 @@ class DesignMap:
                 for v, c in zip(self.values, self.critical, strict=True)
             ],
             "lowest_resolved_speed_rad_s": self.lowest_resolved_speed.tolist(),
+            "modes": None if self.modes is None else self.modes.tolist(),
             "failed": [{"value": v, "reason": r} for v, r in self.failures],
         }
 
@@ -171,6 +173,7 @@ def _assemble(parameter: str, values, speeds, records: list[dict], fixed) -> Des
         fixed=fixed,
         stress_ratio=_stack([c.stress_ratio for c in columns], len(speeds)),
         deflection_ratio=_stack([c.deflection_ratio for c in columns], len(speeds)),
+        modes=np.array([c.n_modes for c in columns], dtype=int),
     )
 
 

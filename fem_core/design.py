@@ -21,17 +21,20 @@ from dataclasses import dataclass
 import numpy as np
 
 from .assembly import ReducedSystem
-from .errors import FourbarInputError
+from .errors import FourbarInputError, ModeTrackingError
 from .mechanism import LINK_NAMES, Link, Mechanism, PinMasses
 from .modal import modal_model
 from .response import ViscousDamping, forced_response, response_model
 from .stability import Floquet, HarmonicBalance, PeriodicSystem
 from .stability.damping import check_damping_ratio
+from .stability.modal_convergence import COEF_HARMONICS, ConvergenceSettings, ModelFamily, converge_modes
 from .stability.resolution import UnresolvedCoefficientsError, adequate_coef_harmonics, series_resolution
 from .stability.scan import fixed_step_multipliers
 from .threads import single_threaded_blas
 
 _TOP_LEVEL = ("ground_length",)
+#: The fewest modes a design falls back to where the map's modes do not track (the paper's).
+MIN_MAP_MODES = 2
 
 
 def _numeric_fields(cls) -> tuple[str, ...]:
@@ -130,6 +133,7 @@ class MapColumn:
     error: str | None = None
     n_fft: int = 0  # what resolved this design's coefficients (0: not analysed)
     n_coef_harmonics: int = 0
+    n_modes: int = 0  # the modes used: the map's, or fewer where its modes do not track (0: not analysed)
     deflection_ratio: np.ndarray | None = None  # (S,) largest peak deflection / length of any flexible link
     stress_ratio: np.ndarray | None = None  # (S,) largest peak bending stress / yield (links with one)
 
@@ -148,6 +152,7 @@ class MapColumn:
             "error": self.error,
             "n_fft": self.n_fft,
             "n_coef_harmonics": self.n_coef_harmonics,
+            "n_modes": self.n_modes,
             "deflection_ratio": None if self.deflection_ratio is None else floats(self.deflection_ratio),
             "stress_ratio": None if self.stress_ratio is None else floats(self.stress_ratio),
         }
@@ -170,6 +175,7 @@ class MapColumn:
             error=record.get("error"),
             n_fft=int(record.get("n_fft", 0)),
             n_coef_harmonics=int(record.get("n_coef_harmonics", 0)),
+            n_modes=int(record.get("n_modes", 0)),
             deflection_ratio=None if record.get("deflection_ratio") is None else arr("deflection_ratio"),
             stress_ratio=None if record.get("stress_ratio") is None else arr("stress_ratio"),
         )
@@ -229,6 +235,7 @@ def map_column(mech: Mechanism, speeds, settings: MapSettings | None = None, val
         lowest_resolved_speed=float(floor),
         n_fft=int(modal.phi2.size),
         n_coef_harmonics=int(n1),
+        n_modes=int(modal.n_modes),
         deflection_ratio=deflection,
         stress_ratio=stress,
     )
@@ -248,10 +255,18 @@ def _response_ratios(system: ReducedSystem, modal, speeds: np.ndarray, damping_r
 
 def resolved_modal_model(system: ReducedSystem, settings: MapSettings):
     """The modal model and N1 that resolve this design's coefficients (see :class:`MapSettings`);
-    UnresolvedCoefficientsError if even ``max_fft`` angles do not."""
-    n_fft = settings.n_fft
+    UnresolvedCoefficientsError if even ``max_fft`` angles do not. Where the map's modes do not
+    track around the cycle for this design (section 6), 2 fewer, down to :data:`MIN_MAP_MODES`
+    (the column records the modes it used)."""
+    n_fft, modes = settings.n_fft, settings.n_modes
     while True:
-        modal = modal_model(system, settings.n_modes, n_fft)
+        try:
+            modal = modal_model(system, modes, n_fft)
+        except ModeTrackingError:
+            if modes <= MIN_MAP_MODES:
+                raise
+            modes -= 2  # the map's modes do not all track for this design: the most that do
+            continue
         n1 = adequate_coef_harmonics(modal, minimum=settings.n_coef_harmonics)
         if n1 is not None:
             return modal, n1
@@ -263,3 +278,101 @@ def resolved_modal_model(system: ReducedSystem, settings: MapSettings):
                 "veer too sharply; no verdict for this design"
             )
         n_fft *= 4
+
+
+@dataclass(frozen=True)
+class DesignConvergence:
+    """The model sequence at one design of a map (or why that design could not be analysed), and
+    the model it gives the map: the sequence's choice where that judges every map speed, else the
+    most modes that do (more modes raise the lowest speed Floquet resolves, section 9)."""
+
+    changes: tuple  # ((parameter name, value), ...) applied to the base mechanism
+    convergence: object = None  # fem_core.stability.modal_convergence.ModalConvergence
+    error: str | None = None
+
+    def label(self) -> str:
+        return ", ".join(f"{name} = {value:.6g}" for name, value in self.changes)
+
+    @property
+    def model(self):
+        """The ModelVerdicts the map takes from this design (None if not analysed)."""
+        if self.convergence is None:
+            return None
+        if np.all(self.convergence.chosen.judged):
+            return self.convergence.chosen
+        whole = [m for m in self.convergence.models if np.all(m.judged)]
+        return whole[-1] if whole else self.convergence.models[0]
+
+    @property
+    def converged(self) -> bool:
+        return self.convergence is not None and self.convergence.converged and self.model is self.convergence.chosen
+
+    def note(self, scale: float = 1.0, units: str = "rad/s") -> str:
+        """Why the map takes fewer modes than the sequence chose ('' where it does not)."""
+        if self.convergence is None or self.model is self.convergence.chosen:
+            return ""
+        chosen = self.convergence.chosen
+        floor = float(np.min(self.convergence.speeds[chosen.judged])) if np.any(chosen.judged) else float("nan")
+        return (
+            f"{chosen.modes} modes judge only from {floor * scale:.4g} {units}; the map takes {self.model.modes}, "
+            "the most that judge its lowest speed (start the map higher for more)"
+        )
+
+
+@dataclass(frozen=True)
+class MapModel:
+    """The modal model a whole map uses: the most modes (and N1) any sampled design gives it.
+
+    Weak point, stated in every map: the sequence runs at a few designs (the ends and the middle
+    of the parameter range, :func:`sampled_designs`), not at each; a design between them that
+    needs more modes is judged with the map's."""
+
+    modes: int
+    coef_harmonics: int
+    designs: tuple  # DesignConvergence per sampled design
+
+    @property
+    def converged(self) -> bool:
+        done = [d for d in self.designs if d.convergence is not None]
+        return bool(done) and all(d.converged for d in done)
+
+
+def sampled_designs(vary: list) -> list[tuple]:
+    """The designs a map's model sequence runs at: the first, middle and last value of the first
+    parameter, paired with the first, middle and last of the second (the diagonal), if any."""
+    (first, values), *rest = vary
+    n = len(values)
+    out = []
+    for i in sorted({0, (n - 1) // 2, n - 1}):
+        changes = ((first, float(values[i])),)
+        if rest:  # the same fraction of the second parameter's range
+            second, values2 = rest[0]
+            changes += ((second, float(values2[round(i / (n - 1) * (len(values2) - 1))])),)
+        out.append(changes)
+    return out
+
+
+def converge_map_modes(mech: Mechanism, vary: list, speeds, settings=None, n_fft: int = 1024, progress=None):
+    """The model sequence (docs/formulation.md section 12.2) at each of :func:`sampled_designs`
+    on the map's ``speeds`` (rad/s) with ``settings`` (:class:`ConvergenceSettings`), and the
+    :class:`MapModel` of the most modes and N1 any of them chose. A design that cannot be analysed
+    (invalid geometry, a tracking failure at the first model) is listed with the reason; if none
+    can be, the map uses the first model of the sequence."""
+    settings = settings or ConvergenceSettings()
+    speeds = np.asarray(speeds, dtype=float)
+    designs = []
+    for changes in sampled_designs(vary):
+        try:
+            design = mech
+            for name, value in changes:
+                design = DesignParameter.parse(name).apply(design, value)
+            family = ModelFamily(ReducedSystem(design), n_fft)
+            convergence, _ = converge_modes(family, settings=settings, progress=progress, speeds=speeds)
+        except FourbarInputError as exc:
+            designs.append(DesignConvergence(changes, error=str(exc)))
+        else:
+            designs.append(DesignConvergence(changes, convergence))
+    done = [d.model for d in designs if d.convergence is not None]
+    if not done:
+        return MapModel(settings.first, COEF_HARMONICS, tuple(designs))
+    return MapModel(max(m.modes for m in done), max(m.coef_harmonics for m in done), tuple(designs))

@@ -278,6 +278,18 @@ def _static_residual(system: ReducedSystem, modal: ModalModel, load: np.ndarray)
 
 
 @single_threaded_blas
+def check_harmonics(harmonics, n_samples: int) -> None:
+    """Refuse H that is not a whole number >= 1 or whose 2H coefficient harmonics ``n_samples``
+    crank angles do not resolve."""
+    if isinstance(harmonics, bool) or not isinstance(harmonics, (int, np.integer)) or harmonics < 1:
+        raise FourbarInputError(f"harmonics = {harmonics!r}: must be a whole number of at least 1")
+    if 2 * harmonics > n_samples // 2:
+        raise FourbarInputError(
+            f"harmonics = {harmonics}: the coefficients need 2H = {2 * harmonics} harmonics, more than the "
+            f"{n_samples // 2} that {n_samples} crank angles resolve (raise nfft or lower harmonics)"
+        )
+
+
 def response_model(
     system: ReducedSystem,
     n_modes: int = 2,
@@ -301,15 +313,9 @@ def response_model(
     sample_points : {link name: link coordinates (m)} to look for that link's peaks at exactly
         those points instead (to measure where another model measures, e.g. Exudyn's nodes)
     """
-    if isinstance(harmonics, bool) or not isinstance(harmonics, (int, np.integer)) or harmonics < 1:
-        raise FourbarInputError(f"harmonics = {harmonics!r}: must be a whole number of at least 1")
+    check_harmonics(harmonics, n_fft if modal is None else modal.phi2.size)
     modal = modal or modal_model(system, n_modes, n_fft, derivative, axial_force_scale)
-    n_samples = modal.phi2.size
-    if 2 * harmonics > n_samples // 2:
-        raise FourbarInputError(
-            f"harmonics = {harmonics}: the coefficients need 2H = {2 * harmonics} harmonics, more than the "
-            f"{n_samples // 2} that {n_samples} crank angles resolve (raise nfft or lower harmonics)"
-        )
+    check_harmonics(harmonics, modal.phi2.size)
     phi2 = modal.phi2
     load = inertia_load(system, phi2)
     psi = system.full_vectors(modal.sweep.modes[:, :, : modal.n_modes], phi2)

@@ -118,16 +118,42 @@ def test_design_map_command(tmp_path, capsys):
             str(tmp_path),
             "--workers",
             "1",
+            "--modes",
+            "2",
+            "--check-modes",
+            "0",
             "--json",
         ],
         capsys,
     )
     assert rc == 0, err
     summary = json.loads(out)
+    assert summary["model"] == {"modes": 2, "coef_harmonics": 64, "chosen": "given"}
     (m,) = summary["maps"]
     assert m["values"] == pytest.approx([3e-3, 4e-3, 5e-3]) and len(m["growth_per_revolution"][0]) == 12
     assert (tmp_path / "design_map.png").stat().st_size > 10_000
     assert (tmp_path / "design_map.csv").read_text().startswith("coupler.thickness,speed_rad_s")
+
+
+def test_design_map_converges_where_the_papers_two_modes_miss_a_band(tmp_path, capsys):
+    # Case 1 at 114.7 and 195.7 rad/s: stable with the paper's 2 modes, growing with more
+    # (Exudyn's ANCF model: 0.8545 and 2.798 per revolution, README). The default map chooses its
+    # modes by convergence and lands within 2 % of Exudyn (measured 0.2 % and 0.9 %: the two
+    # models' element and mesh differ, and the sequence's own tolerance is 5 %); --paper is
+    # stable at both speeds and warns that the map needs more modes.
+    argv = ["design-map", "case1", "--vary", "coupler.thickness=1.6e-3:1.61e-3:2", "--speed-range"]
+    argv += ["114.7:195.7:2", "--out", str(tmp_path), "--workers", "1", "--json"]
+    rc, out, err = run(argv, capsys)
+    assert rc == 0, err
+    summary = json.loads(out)
+    assert summary["model"]["chosen"] == "converged" and summary["modal_convergence"]["converged"]
+    assert summary["model"]["modes"] >= 4
+    growth = summary["maps"][0]["growth_per_revolution"][0]  # the design of case 1 itself
+    assert growth == pytest.approx([0.8545, 2.798], rel=0.02)
+    rc, out, err = run(argv + ["--paper"], capsys)
+    assert rc == 0, err
+    assert max(json.loads(out)["maps"][0]["max_multiplier"][0]) < 1.0 + 1e-9
+    assert "2 modes are not enough for this map" in err
 
 
 @pytest.mark.parametrize(

@@ -180,7 +180,8 @@ def test_the_full_exudyn_model_bends_the_links_as_much_at_a_dynamic_speed():
 
 # ------------------------------------------------------------------------------ the command
 def test_response_json_gives_every_flexible_link_and_the_stress_ratio_only_with_a_yield_strength(capsys, tmp_path):
-    assert main(["response", "steel-crank-rocker", "--speeds", "40", "333.9", "--modes", "2", "--json"]) == 0
+    two_modes = ["--modes", "2", "--check-modes", "0"]
+    assert main(["response", "steel-crank-rocker", "--speeds", "40", "333.9", *two_modes, "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["speeds_rad_s"] == [40.0, 333.9]
     assert set(out["links"]) == {"crank", "coupler", "rocker"}
@@ -190,7 +191,7 @@ def test_response_json_gives_every_flexible_link_and_the_stress_ratio_only_with_
     assert out["stability"]["verdict"] == ["stable", "unstable"]
     assert "null" in out["assumptions"] or "none" in out["assumptions"]
     # the paper's case 1 gives no yield strength: no ratio (null), nothing assumed
-    assert main(["response", "case1", "--speeds", "20", "--modes", "2", "--json"]) == 0
+    assert main(["response", "case1", "--speeds", "20", "--modes", "2", "--check-modes", "0", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert all(link["stress_ratio"] is None for link in out["links"].values())
     assert all(link["yield_strength_pa"] is None for link in out["links"].values())
@@ -198,14 +199,15 @@ def test_response_json_gives_every_flexible_link_and_the_stress_ratio_only_with_
     case4 = load_mechanism("case4").replace_link("crank", rigid=True).replace_link("rocker", rigid=True)
     path = tmp_path / "case4-rigid.toml"
     path.write_text(case4.to_toml())
-    assert main(["response", str(path), "--speeds", "20", "--modes", "2", "--json"]) == 0
+    assert main(["response", str(path), "--speeds", "20", "--modes", "2", "--check-modes", "0", "--json"]) == 0
     assert set(json.loads(capsys.readouterr().out)["links"]) == {"coupler"}
 
 
 def test_response_writes_its_figure_and_table_and_refuses_bad_input(tmp_path, capsys):
     out = tmp_path / "resp"
     csv = tmp_path / "r.csv"
-    code = main(["response", "case1", "--speed-range", "5:30:4", "--modes", "2", "--out", str(out), "--csv", str(csv)])
+    argv = ["response", "case1", "--speed-range", "5:30:4", "--modes", "2", "--check-modes", "0"]
+    code = main([*argv, "--out", str(out), "--csv", str(csv)])
     assert code == 0
     assert (out / "response.png").stat().st_size > 10_000
     lines = csv.read_text().splitlines()
@@ -237,7 +239,7 @@ def test_response_exudyn_compares_each_link_with_the_full_models_record(tmp_path
     # steel-crank-rocker --speeds 40 --exudyn` wrote it (13.5 s of Exudyn; 512 samples per
     # revolution, each link's own peak at its 9 nodes), reused from --results by its whole key:
     # the command compares without running Exudyn again. fem_core at the same nodes gives those
-    # peaks within 0.05 % (measured -0.04, +0.01, +0.03 %; the deflection is 0.2 % of the length,
+    # peaks within 0.05 % with 10 modes (measured -0.04, +0.01, +0.03 %; the deflection is 0.2 % of the length,
     # quasi-static: first mode 470 rad/s); tolerance 0.1 %.
     from compare.crosscheck import forced_settings
     from compare.sweep import key_text
@@ -253,7 +255,7 @@ def test_response_exudyn_compares_each_link_with_the_full_models_record(tmp_path
     results = tmp_path / "steel.jsonl"
     results.write_text(json.dumps({**record, **key, "task": key_text(key)}) + "\n")
     argv = ["response", "steel-crank-rocker", "--speeds", "40", "--exudyn", "--results", str(results)]
-    assert main([*argv, "--harmonics", "64", "--json"]) == 0
+    assert main([*argv, "--harmonics", "64", "--modes", "10", "--check-modes", "0", "--json"]) == 0
     captured = capsys.readouterr()
     assert "1 of 1 results reused" in captured.err
     rows = {row["link"]: row for row in json.loads(captured.out)["exudyn"]}
@@ -262,3 +264,22 @@ def test_response_exudyn_compares_each_link_with_the_full_models_record(tmp_path
         assert rows[name]["exudyn"] == value and rows[name]["status"] == "ok"
         assert abs(rows[name]["difference"]) < 1e-3
         assert rows[name]["fem_core_at_nodes"] <= rows[name]["fem_core"]  # 9 nodes within the fine sampling
+
+
+def test_response_chooses_its_modes_where_the_papers_two_miss_the_instability(capsys):
+    # Case 1 at 114.7 rad/s: 2 modes call the periodic solution stable, more modes find it
+    # unstable with max|mu| = exp(0.8545) per revolution in Exudyn's ANCF model (README). The
+    # default chooses the modes by the verdicts and the peaks (docs/formulation.md section 23.1)
+    # and lands within 2 % of Exudyn's multiplier (measured 0.2 %: the models' element and mesh
+    # differ); --modes 2 keeps its stable verdict and warns that it needs more modes.
+    assert main(["response", "case1", "--speeds", "114.7", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["model"]["chosen"] == "converged" and out["peak_convergence"]["converged"]
+    assert out["model"]["modes"] >= 6 and out["stability"]["verdict"] == ["unstable"]
+    assert out["stability"]["max_multiplier"][0] == pytest.approx(np.exp(0.8545), rel=0.02)
+    changes = out["peak_convergence"]["largest_change"]
+    assert max(changes[-2:]) <= out["peak_convergence"]["tolerance"] < changes[0]
+    assert main(["response", "case1", "--speeds", "114.7", "--modes", "2", "--json"]) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["stability"]["verdict"] == ["stable"]
+    assert "2 modes are not enough at these speeds" in captured.err

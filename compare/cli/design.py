@@ -27,6 +27,7 @@ from .args import (
     to_rad_s,
 )
 from .damping import add_damping_ratio
+from .modal_check import add_model_choice, map_convergence_json, map_model, model_json, print_map_model
 from .output import note, print_json, write_csv
 
 #: Map columns are cheap (about 1 s per design at 400 speeds, 2 modes): a bound on the work.
@@ -58,8 +59,19 @@ def register(sub) -> None:
     )
     p.add_argument("--speed-range", required=True, metavar="LO:HI:N", help="N evenly spaced crank speeds (in --units)")
     add_units(p)
-    p.add_argument("--modes", type=checked("modes", int, 1), default=2, help="modal coordinates")
+    p.add_argument(
+        "--modes",
+        type=checked("modes", int, 1),
+        help="modal coordinates of every design (default: chosen by modal convergence at the first, middle and "
+        "last design; the paper: 2)",
+    )
     p.add_argument("--nfft", type=checked("nfft", int, 4), default=1024, help="crank angles of the eigen sweep")
+    add_model_choice(p)
+    p.add_argument(
+        "--max-seconds",
+        type=checked("max-seconds", float, 0.0, strict=True),
+        help="time budget of the model sequence at each sampled design (s; default 120)",
+    )
     add_damping_ratio(p, "the map's growth and its safe region include it (the drawn critical speeds stay undamped)")
     p.add_argument("--out", type=Path, metavar="DIR", help="output folder (default results/NAME)")
     p.add_argument(
@@ -109,7 +121,13 @@ def cmd_design_map(args) -> int:
     speeds = to_rad_s(np.linspace(lo, hi, n), args.units, "speed-range")
     out_dir = case_output_dir(args, mech)
     results = results_file(args.results)
-    settings = MapSettings(n_modes=args.modes, n_fft=args.nfft, damping_ratio=args.damping_ratio or 0.0)
+    choice, map_model_result = map_model(args, mech, vary, speeds)
+    settings = MapSettings(
+        n_modes=choice.modes,
+        n_fft=args.nfft,
+        n_coef_harmonics=choice.coef_harmonics,
+        damping_ratio=args.damping_ratio or 0.0,
+    )
     executor = make_executor(args.workers, args.scheduler)
     try:
         maps, records = design_maps(mech, vary, speeds, settings, executor, results, progress="design map")
@@ -135,6 +153,8 @@ def cmd_design_map(args) -> int:
         "case": mech.name,
         "settings": settings.as_dict(),
         "speed_units_in_files": "rad/s",
+        **model_json(choice),
+        "modal_convergence": None if map_model_result is None else map_convergence_json(map_model_result),
         "maps": [m.to_json() for m in maps],
         "files": files,
         "checked": "each design: Floquet multipliers at every map speed (fixed steps, symplectic), "
@@ -143,14 +163,25 @@ def cmd_design_map(args) -> int:
     (out_dir / "design_map.json").write_text(json.dumps(jsonable(summary)))
     files.append(str(out_dir / "design_map.json"))
     if args.json:
+        print_map_model(choice, map_model_result, args.units, u, text=False)
         print_json(summary)
         return 0
+    _print_maps(args, mech, maps, settings, choice, map_model_result, summary["checked"])
+    print("wrote " + ", ".join(files))
+    return 0
+
+
+def _print_maps(args, mech, maps, settings, choice, map_model_result, checked_text: str) -> None:
+    """The text summary: the map's model and each map's shares, failures and fallbacks."""
+    speeds, u = maps[0].speeds, UNITS[args.units]
+    designs = sum(m.values.size for m in maps)
     zeta = f", modal damping ratio {settings.damping_ratio:g}" if settings.damping_ratio else ", undamped"
     print(
-        f"{mech.name}: {designs} designs x {speeds.size} speeds, {lo:g} to {hi:g} {args.units}, "
+        f"{mech.name}: {designs} designs x {speeds.size} speeds, {speeds[0] * u:g} to {speeds[-1] * u:g} {args.units}, "
         f"{args.modes} modes{zeta}"
     )
-    print(f"checked: {summary['checked']}")
+    print(f"checked: {checked_text}")
+    print_map_model(choice, map_model_result, args.units, u)
     for dmap in maps:
         head = dmap.parameter if dmap.fixed is None else f"{dmap.parameter} ({dmap.fixed[0]} = {dmap.fixed[1]:.6g})"
         resolved = dmap.resolved
@@ -161,5 +192,7 @@ def cmd_design_map(args) -> int:
         )
         for value, reason in dmap.failures:
             print(f"    {dmap.parameter} = {value:.6g}: failed: {reason}")
-    print("wrote " + ", ".join(files))
-    return 0
+        fewer = [(v, m) for v, m in zip(dmap.values, dmap.modes, strict=True) if 0 < m < choice.modes]
+        if fewer:
+            shown = ", ".join(f"{v:.6g} ({m})" for v, m in fewer)
+            print(f"    fewer modes where the map's {choice.modes} do not track around the cycle: {shown}")

@@ -47,6 +47,7 @@ class ModelChoice:
     convergence: ModalConvergence | None = None  # the sequence that chose it ("converged")
     modal: object = None  # its ModalModel where the sequence built it (reused)
     periodic: object = None  # its PeriodicSystem likewise
+    built: dict | None = None  # {modes: (ModalModel, PeriodicSystem)} of every model the sequence built
 
     def describe(self) -> str:
         what = {
@@ -127,7 +128,7 @@ def choose_model(args, system, label: str, window=None, speeds=None, pointwise=F
         args.coef_harmonics = convergence.coef_harmonics
     else:
         periodic = None  # another N1 than the sequence's: built again
-    return ModelChoice("converged", args.modes, args.coef_harmonics, convergence, modal, periodic)
+    return ModelChoice("converged", args.modes, args.coef_harmonics, convergence, modal, periodic, built)
 
 
 def wanted(args, choice: ModelChoice) -> bool:
@@ -221,3 +222,80 @@ def model_json(choice: ModelChoice | None) -> dict:
         "model": {"modes": choice.modes, "coef_harmonics": choice.coef_harmonics, "chosen": choice.kind},
         "modal_convergence": None if choice.convergence is None else choice.convergence.as_dict(),
     }
+
+
+def map_model(args, mech, vary, speeds):
+    """The model of a design map: --paper, --modes, or the most modes the model sequence chooses at
+    the sampled designs (:func:`fem_core.design.converge_map_modes`) on the map's speeds. Returns
+    (ModelChoice, MapModel or None where no sequence ran); sets ``args.modes``."""
+    from fem_core.design import converge_map_modes
+
+    settle_paper_options(args)
+    choice = None
+    if args.paper:
+        choice = ModelChoice("paper", args.modes, args.coef_harmonics)
+    elif args.modes is not None:
+        choice = ModelChoice("given", args.modes, DEFAULT_COEF_HARMONICS)
+    elif not args.check_modes:
+        raise FourbarInputError("check-modes = 0: without --modes or --paper the modes are chosen by convergence")
+    if choice is not None and not wanted(args, choice):
+        return choice, None
+    first = FIRST_MODES if choice is None else choice.modes
+    with Progress("design map: modal convergence") as bar:
+        result = converge_map_modes(
+            mech,
+            vary,
+            speeds,
+            sequence_settings(args, first),
+            args.nfft,
+            progress=lambda _what, total: bar.start(total),
+        )
+    choice = choice or ModelChoice("converged", result.modes, result.coef_harmonics)
+    args.modes = choice.modes
+    return choice, result
+
+
+def map_convergence_json(result) -> dict:
+    return {
+        "modes": result.modes,
+        "coef_harmonics": result.coef_harmonics,
+        "converged": result.converged,
+        "designs": [
+            {
+                "design": {name: value for name, value in d.changes},
+                "error": d.error,
+                "map_modes": None if d.model is None else d.model.modes,
+                "converged": d.converged,
+                "note": d.note(),
+                "sequence": None if d.convergence is None else d.convergence.as_dict(),
+            }
+            for d in result.designs
+        ],
+    }
+
+
+def print_map_model(choice: ModelChoice, result, units: str, scale: float, text: bool = True) -> None:
+    """The map's model line, each sampled design's sequence (``text``), and a warning on stderr
+    where the map's model is not converged or (``--modes`` / ``--paper``) has fewer modes than a
+    design needs."""
+    if text:
+        print(choice.describe())
+    if result is None:
+        return
+    for d in result.designs if text else ():
+        line = f"not analysed: {d.error}" if d.convergence is None else d.convergence.describe(units, scale)
+        extra = d.note(scale, units)
+        print(f"  at {d.label()}: {line}" + (f"; {extra}" if extra else ""))
+    done = [d for d in result.designs if d.convergence is not None]
+    short = [d for d in done if d.convergence.modes > choice.modes]
+    if choice.kind != "converged" and short:
+        worst = max(short, key=lambda d: d.convergence.modes)
+        note(
+            f"warning: {choice.modes} modes are not enough for this map: at {worst.label()} the verdicts need "
+            f"{worst.convergence.modes} (leave out --modes and --paper for the converged model)"
+        )
+    elif choice.kind == "converged" and not result.converged:
+        note(
+            f"warning: the map's {choice.modes} modes are not converged at every sampled design (see 'at ...' "
+            "above: more modes change verdicts, or resolve only higher speeds)"
+        )

@@ -26,6 +26,7 @@ from .args import (
     writable_dir,
     writable_file,
 )
+from .modal_check import ModelChoice, add_model_choice, choose_model, model_json, run_sequence, wanted
 from .output import note, print_json, print_table, write_csv
 
 #: Options of the Exudyn cross-check, refused without --exudyn.
@@ -63,7 +64,17 @@ def register(sub) -> None:
     add_speeds(p, default_count=50)
     add_units(p)
     add_stability_model(
-        p, modes=10, modes_help="modal coordinates (the modes above: quasi-static correction)", coef_harmonics=False
+        p,
+        modes=None,
+        modes_help="modal coordinates (the modes above: quasi-static correction; default: chosen by modal "
+        "convergence of the verdicts and the peaks; the paper: 2)",
+        coef_harmonics=False,
+    )
+    add_model_choice(p)
+    p.add_argument(
+        "--max-seconds",
+        type=checked("max-seconds", float, 0.0, strict=True),
+        help="time budget of the model sequence (s; default 120)",
     )
     p.add_argument(
         "--harmonics",
@@ -90,7 +101,13 @@ def register(sub) -> None:
 
 
 def cmd_response(args) -> int:
-    from fem_core.response import ViscousDamping, forced_response, response_model, response_stability
+    from fem_core.response import (
+        ViscousDamping,
+        check_harmonics,
+        forced_response,
+        response_model,
+        response_stability,
+    )
 
     from .caveats import warn_where_doubtful
 
@@ -102,7 +119,11 @@ def cmd_response(args) -> int:
     if args.exudyn:
         results_file(args.results)
     speeds = sampled_speeds(args, default_count=50)
-    model = response_model(system, args.modes, args.harmonics, args.nfft, args.derivative, args.axial_force_scale)
+    check_harmonics(args.harmonics, 1024 if args.paper else args.nfft)  # before the model sequence
+    choice, peaks = _model_choice(args, system, speeds)
+    model = response_model(
+        system, args.modes, args.harmonics, args.nfft, args.derivative, args.axial_force_scale, modal=choice.modal
+    )
     damping = ViscousDamping.stiffness_proportional(model.modal, args.damping) if args.damping else None
     response = forced_response(model, speeds, damping)
     stability = response_stability(model, speeds, damping)
@@ -122,12 +143,65 @@ def cmd_response(args) -> int:
         )
     failed = comparison is not None and any(c.status != "ok" for c in comparison)
     if args.json:
-        print_json(_json(mech, response, stability, comparison, files))
+        print_json({**_json(mech, response, stability, comparison, files), **_model_json(choice, peaks)})
     else:
         _print(system, response, stability, rows, comparison, args.units, files)
+        _print_model(choice, peaks, args.units)
+    _warn_model(choice, peaks)
     _warn(response, stability, speeds, args.units)
     warn_where_doubtful(mech, speeds, args.units, [getattr(args, "results", None)])
     return 1 if failed else 0
+
+
+def _model_choice(args, system, speeds) -> tuple[ModelChoice, object]:
+    """The response's model: --paper, --modes, or converged (the stability sequence at the speeds,
+    pointwise, then the most modes the peaks need among its models: fem_core.response_convergence);
+    with --modes / --paper the same sequence from its modes checks it. Returns (ModelChoice,
+    PeakConvergence or None)."""
+    from fem_core.response_convergence import converge_peaks
+
+    from .modal_check import family_of, sequence_settings
+
+    choice = choose_model(args, system, "response", speeds=speeds, pointwise=True)
+    convergence, built = choice.convergence, choice.built
+    if choice.kind != "converged":
+        if not wanted(args, choice):
+            return choice, None
+        convergence, built = run_sequence(args, system, "response", args.modes, speeds=speeds, pointwise=True)
+    settings = sequence_settings(args, choice.modes)
+    peaks = converge_peaks(family_of(args, system), built, choice.modes, speeds, args.harmonics, args.damping, settings)
+    if choice.kind != "converged":
+        return ModelChoice(choice.kind, choice.modes, 2 * args.harmonics, convergence), peaks
+    args.modes = max(choice.modes, peaks.chosen)
+    return ModelChoice("converged", args.modes, 2 * args.harmonics, convergence, built[args.modes][0]), peaks
+
+
+def _model_json(choice: ModelChoice, peaks) -> dict:
+    return {**model_json(choice), "peak_convergence": None if peaks is None else peaks.as_dict()}
+
+
+def _print_model(choice: ModelChoice, peaks, units: str) -> None:
+    print(choice.describe().replace(f"N1 = {choice.coef_harmonics}", f"coefficients to {choice.coef_harmonics}"))
+    if choice.convergence is not None:
+        print(choice.convergence.describe(units, UNITS[units]))
+    if peaks is not None:
+        print(peaks.describe())
+
+
+def _warn_model(choice: ModelChoice, peaks) -> None:
+    """A warning where more modes change the verdicts or the peaks of the model used."""
+    if choice.convergence is None:
+        return
+    if choice.kind == "converged":
+        if not choice.convergence.converged:
+            note(f"warning: the modes did not converge (see 'modal convergence'); {choice.modes} modes used")
+        return
+    need = max(choice.convergence.modes, peaks.chosen)
+    if need > choice.modes:
+        note(
+            f"warning: {choice.modes} modes are not enough at these speeds: the verdicts or the peaks need {need} "
+            "(see 'modal convergence'; leave out --modes and --paper for the converged model)"
+        )
 
 
 def _exudyn_comparison(args, mech, system, model, response, damping):
