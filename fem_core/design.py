@@ -202,10 +202,8 @@ def map_column(mech: Mechanism, speeds, settings: MapSettings | None = None, val
     settings = settings or MapSettings()
     try:
         system = ReducedSystem(mech)
-        modal, n1 = resolved_modal_model(system, settings)
-        periodic = PeriodicSystem.from_modal(modal, n1)
+        modal, n1, periodic, floor = _judging_model(system, settings, float(np.min(speeds)))
         floquet = Floquet()
-        floor = floquet.min_speed(periodic)
         critical = HarmonicBalance(settings.n_harmonics, n1).critical_speeds(periodic)
     except FourbarInputError as exc:
         return MapColumn.failed(value, speeds, str(exc))
@@ -251,6 +249,19 @@ def _response_ratios(system: ReducedSystem, modal, speeds: np.ndarray, damping_r
     deflection = np.max([pk.deflection_ratio for pk in links], axis=0) if links else None
     stresses = [pk.stress_ratio for pk in links if pk.stress_ratio is not None]
     return deflection, (np.max(stresses, axis=0) if stresses else None)
+
+
+def _judging_model(system: ReducedSystem, settings: MapSettings, lowest: float):
+    """(modal, N1, PeriodicSystem, lowest resolved speed) of the design: the map's modes, or 2
+    fewer at a time (down to :data:`MIN_MAP_MODES`) while their lowest resolved speed (section 9)
+    is above the map's ``lowest`` speed, so that every map speed gets a verdict."""
+    while True:
+        modal, n1 = resolved_modal_model(system, settings)
+        periodic = PeriodicSystem.from_modal(modal, n1)
+        floor = Floquet().min_speed(periodic)
+        if floor <= lowest or modal.n_modes <= MIN_MAP_MODES:
+            return modal, n1, periodic, floor
+        settings = dataclasses.replace(settings, n_modes=modal.n_modes - 2)
 
 
 def resolved_modal_model(system: ReducedSystem, settings: MapSettings):
@@ -352,13 +363,17 @@ def sampled_designs(vary: list) -> list[tuple]:
     return out
 
 
-def converge_map_modes(mech: Mechanism, vary: list, speeds, settings=None, n_fft: int = 1024, progress=None):
+def converge_map_modes(
+    mech: Mechanism, vary: list, speeds, settings=None, n_fft: int = 1024, damping_ratio=0.0, progress=None
+):
     """The model sequence (docs/formulation.md section 12.2) at each of :func:`sampled_designs`
-    on the map's ``speeds`` (rad/s) with ``settings`` (:class:`ConvergenceSettings`), and the
+    on the map's ``speeds`` (rad/s) with ``settings`` (:class:`ConvergenceSettings`; it ends at the
+    first model that leaves a map speed unjudged, since the map cannot use it; every model with the
+    map's modal ``damping_ratio``), and the
     :class:`MapModel` of the most modes and N1 any of them chose. A design that cannot be analysed
     (invalid geometry, a tracking failure at the first model) is listed with the reason; if none
     can be, the map uses the first model of the sequence."""
-    settings = settings or ConvergenceSettings()
+    settings = dataclasses.replace(settings or ConvergenceSettings(), whole_window=True, damping_ratio=damping_ratio)
     speeds = np.asarray(speeds, dtype=float)
     designs = []
     for changes in sampled_designs(vary):

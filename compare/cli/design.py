@@ -195,4 +195,7 @@ def _print_maps(args, mech, maps, settings, choice, map_model_result, checked_te
         fewer = [(v, m) for v, m in zip(dmap.values, dmap.modes, strict=True) if 0 < m < choice.modes]
         if fewer:
             shown = ", ".join(f"{v:.6g} ({m})" for v, m in fewer)
-            print(f"    fewer modes where the map's {choice.modes} do not track around the cycle: {shown}")
+            print(
+                f"    fewer modes where the map's {choice.modes} do not track around the cycle or do not judge "
+                f"its lowest speed: {shown}"
+            )

@@ -248,6 +248,7 @@ def map_model(args, mech, vary, speeds):
             speeds,
             sequence_settings(args, first),
             args.nfft,
+            args.damping_ratio or 0.0,
             progress=lambda _what, total: bar.start(total),
         )
     choice = choice or ModelChoice("converged", result.modes, result.coef_harmonics)

@@ -241,15 +241,18 @@ class ModalConvergence:
         }
 
 
-def model_verdicts(periodic: PeriodicSystem, modes: int, n1: int, speeds: np.ndarray, e: float = 1.0, progress=None):
-    """Fixed-step verdicts of one model on ``speeds`` (see the module docstring)."""
+def model_verdicts(periodic: PeriodicSystem, modes: int, n1: int, speeds, e=1.0, progress=None, damping_ratio=0.0):
+    """Fixed-step verdicts of one model on ``speeds`` (see the module docstring), with the modal
+    damping ratio ``damping_ratio`` of every mode (section 22)."""
     start = time.perf_counter()
     floquet = Floquet()
     judged = speeds >= floquet.min_speed(periodic, e)
     unstable = np.zeros(speeds.size, dtype=bool)
     growth = np.full(speeds.size, np.nan)
     if np.any(judged):
-        mult = fixed_step_multipliers(floquet, periodic, speeds[judged], e, 1, progress=progress)
+        mult = fixed_step_multipliers(
+            floquet, periodic, speeds[judged], e, 1, progress=progress, damping_ratio=damping_ratio
+        )
         modulus = np.max(np.abs(mult), axis=1)
         unstable[judged] = modulus > 1.0 + stability_tolerance(periodic)
         growth[judged] = np.log(modulus)
@@ -339,6 +342,12 @@ class ConvergenceSettings:
     resolution: float = RESOLUTION
     tolerance: ConvergenceTolerance = field(default_factory=ConvergenceTolerance)
     budget_s: float = 120.0
+    #: End the sequence after the first model that leaves some speed unjudged (its floor, section
+    #: 9, is above it): for a caller that needs every speed judged by one model (a design map),
+    #: finer models cannot be used, only compared.
+    whole_window: bool = False
+    #: The modal damping ratio of every mode of every model (section 22; a damped design map's).
+    damping_ratio: float = 0.0
 
 
 def converge_modes(family: ModelFamily, window=None, settings=None, e: float = 1.0, progress=None, speeds=None):
@@ -371,7 +380,7 @@ def converge_modes(family: ModelFamily, window=None, settings=None, e: float = 1
             )
             break
         update = progress(f"{modes} modes", int(speeds.size)) if progress is not None and speeds.size else None
-        verdicts = model_verdicts(periodic, modes, periodic.n_harmonics, speeds, e, update)
+        verdicts = model_verdicts(periodic, modes, periodic.n_harmonics, speeds, e, update, settings.damping_ratio)
         if models and not np.any(verdicts.judged):
             notes.append(f"{modes} modes resolve none of these speeds; the sequence ends at {models[-1].modes}")
             break
@@ -382,6 +391,10 @@ def converge_modes(family: ModelFamily, window=None, settings=None, e: float = 1
             changes.append(compare_models(models[-2], models[-1], speeds, settings.tolerance))
         if len(changes) >= 2 and changes[-1].agrees and changes[-2].agrees:
             converged = True
+            break
+        if settings.whole_window and not np.all(verdicts.judged):
+            floor = float(np.min(speeds[verdicts.judged]))
+            notes.append(f"{modes} modes judge only from {floor:.4g} rad/s; the sequence ends there")
             break
     if not converged and len(models) < 3 and not notes:
         notes.append(f"the linkage's model has only {family.system.n} DOF" if top < settings.max_modes else "")
@@ -415,7 +428,7 @@ def _check_coef_harmonics(family, chosen, built, speeds, settings, e, progress):
     n1 = 2 * chosen.coef_harmonics
     modal, periodic = family.build(chosen.modes, n1)
     update = progress(f"{chosen.modes} modes, N1 = {n1}", int(speeds.size)) if progress is not None else None
-    finer = model_verdicts(periodic, chosen.modes, n1, speeds, e, update)
+    finer = model_verdicts(periodic, chosen.modes, n1, speeds, e, update, settings.damping_ratio)
     change = compare_models(chosen, finer, speeds, settings.tolerance)
     if change.agrees:
         return chosen, change
