@@ -371,6 +371,12 @@ def converge_modes(family: ModelFamily, window=None, settings=None, e: float = 1
             if not models:
                 raise
             notes.append(f"{modes} modes cannot be used ({exc}); the sequence ends at {models[-1].modes}")
+            if isinstance(exc, ModeTrackingError):  # what it means, and what is left
+                notes.append(
+                    "a mode that is not 2 pi-periodic cannot enter the modal reduction, so more modes cannot be "
+                    "checked this way; `fourbar growth --method floquet-nodal` integrates every nodal DOF "
+                    "without it"
+                )
             break
         estimate = _estimate_seconds(periodic, speeds, e)
         if models and spent + estimate > settings.budget_s:
