@@ -135,3 +135,15 @@ def test_bad_choices_are_refused(capsys):
     ):
         rc, _, err = run(argv, capsys)
         assert rc == 2 and expected in err and err.count("\n") == 1, err
+
+
+def test_a_scan_over_its_time_budget_is_refused_before_it_starts(capsys):
+    # The steel linkage, 10 modes over 160-260 rad/s at the default 0.05 % grid: 972 speeds,
+    # estimated at about 8 s from the measured cost of a Magnus step (the whole command takes
+    # about 28 s); a 1 s budget refuses it with the estimate, before any integration.
+    argv = ["critical-speeds", "steel-crank-rocker", "--modes", "10", "--check-modes", "0"]
+    argv += ["--speed-range", "160:260", "--max-seconds", "1"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "max-seconds = 1: the Floquet scan of up to 972 speeds with 10 modes" in err
+    assert "Traceback" not in err

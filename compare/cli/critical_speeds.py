@@ -84,7 +84,8 @@ def register(sub) -> None:
     p.add_argument(
         "--max-seconds",
         type=checked("max-seconds", float, 0.0, strict=True),
-        help="time budget of the model sequence (s; default 120): a model that would exceed it ends the sequence",
+        help="time budget of the model sequence (s; default 120): a model that would exceed it ends the sequence; "
+        "also the Floquet scan's: one estimated to take longer is refused before it starts",
     )
     add_json_csv(p)
     p.set_defaults(func=cmd_critical_speeds)
@@ -220,6 +221,48 @@ def _resolved(choice: ModelChoice, window):
     return floor, window[1]
 
 
+#: A scan estimated to take longer than this (s) says so before it starts.
+SCAN_NOTE_SECONDS = 20.0
+
+
+def _modal(args, system):
+    from fem_core.modal import modal_model
+
+    return modal_model(
+        system,
+        args.modes,
+        args.nfft,
+        args.derivative,
+        args.axial_force_scale,
+        force_analysis_scale=args.force_analysis_scale,
+    )
+
+
+def _check_scan_cost(args, modal, window) -> None:
+    """The Floquet scan's estimated time over ``window`` at --scan-resolution (its grid; the
+    bisection of the edges adds to it): a note when it is long, a refusal beyond --max-seconds."""
+    from fem_core.stability import PeriodicSystem
+    from fem_core.stability.modal_convergence import estimate_seconds
+    from fem_core.stability.scan import grid
+
+    if window is None:  # the default window follows from harmonic balance, inside the analysis
+        return
+    speeds = grid(window[0], window[1], args.scan_resolution / 100.0)
+    seconds = estimate_seconds(PeriodicSystem.from_modal(modal, args.coef_harmonics), speeds)
+    budget = given(args, "max_seconds", None)
+    if budget is not None and seconds > budget:
+        raise FourbarInputError(
+            f"max-seconds = {budget:g}: the Floquet scan of up to {speeds.size} speeds with {args.modes} modes would "
+            f"take about {seconds:.3g} s for its grid alone; raise --max-seconds, coarsen --scan-resolution or "
+            "narrow --speed-range"
+        )
+    if seconds > SCAN_NOTE_SECONDS:
+        note(
+            f"the Floquet scan of up to {speeds.size} speeds with {args.modes} modes: about {seconds:.3g} s for its "
+            "grid, and the bisection of its edges adds to it"
+        )
+
+
 def critical_speeds_result(args, mech, system):
     """The stability analysis of ``critical-speeds``, its JSON object and the model choice."""
     from compare import paper
@@ -234,6 +277,8 @@ def critical_speeds_result(args, mech, system):
     choice = choose_model(args, system, mech.name, window=window)
     if choice.kind == "converged":
         window = _resolved(choice, window)
+    modal = choice.modal or _modal(args, system)
+    _check_scan_cost(args, modal, window)
     with Progress(f"{mech.name}: Floquet scan") as bar:
         analysis = stability_analysis(
             system,
@@ -247,7 +292,7 @@ def critical_speeds_result(args, mech, system):
             force_analysis_scale=args.force_analysis_scale,
             scan=ScanSettings(resolution=args.scan_resolution / 100.0),
             progress=bar.start,
-            modal=choice.modal,
+            modal=modal,
         )
 
     def inside(w):

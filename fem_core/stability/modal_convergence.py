@@ -378,7 +378,7 @@ def converge_modes(family: ModelFamily, window=None, settings=None, e: float = 1
                     "without it"
                 )
             break
-        estimate = _estimate_seconds(periodic, speeds, e)
+        estimate = estimate_seconds(periodic, speeds, e)
         if models and spent + estimate > settings.budget_s:
             notes.append(
                 f"{modes} modes would take about {estimate:.3g} s more, over the {settings.budget_s:g} s budget; "
@@ -442,7 +442,9 @@ def _check_coef_harmonics(family, chosen, built, speeds, settings, e, progress):
     return finer, change
 
 
-def _estimate_seconds(periodic: PeriodicSystem, speeds: np.ndarray, e: float) -> float:
+def estimate_seconds(periodic: PeriodicSystem, speeds: np.ndarray, e: float = 1.0) -> float:
+    """About how long fixed-step Floquet takes at ``speeds`` on this machine (the measured cost
+    per Magnus step at 10 modes, :data:`STEP_SECONDS_10_MODES`, scaled by (n / 10)^3)."""
     floquet = Floquet()
     judged = speeds[speeds >= floquet.min_speed(periodic, e)]
     if not judged.size:
