@@ -347,6 +347,43 @@ class MapModel:
         done = [d for d in self.designs if d.convergence is not None]
         return bool(done) and all(d.converged for d in done)
 
+    def describe(self, units: str = "rad/s", scale: float = 1.0) -> str:
+        """One sentence: the map's model and whether the sampled designs' sequences converged."""
+        done = [d for d in self.designs if d.convergence is not None]
+        head = f"{self.modes} modes, N1 = {self.coef_harmonics}, from the model sequence at {len(self.designs)} designs"
+        if self.converged:
+            return head + ": converged at every one"
+        short = [d for d in done if not d.converged]
+        why = "; ".join(f"{d.label()}: {self._why(d, units, scale)}" for d in short[:2]) or "no design analysed"
+        return head + f": NOT converged at {len(short)} of {len(done)} ({why})"
+
+    @staticmethod
+    def _why(design, units: str, scale: float) -> str:
+        """Why one design's sequence did not settle the map's model: the map's note, else the
+        sequence's own notes (where it ended), else its last change."""
+        convergence = design.convergence
+        reasons = [design.note(scale, units)] + list(convergence.notes)
+        text = "; ".join(r for r in reasons if r)
+        return text or (convergence.changes[-1].describe(units, scale) if convergence.changes else "one model only")
+
+    def as_dict(self) -> dict:
+        return {
+            "modes": self.modes,
+            "coef_harmonics": self.coef_harmonics,
+            "converged": self.converged,
+            "designs": [
+                {
+                    "design": {name: value for name, value in d.changes},
+                    "error": d.error,
+                    "map_modes": None if d.model is None else d.model.modes,
+                    "converged": d.converged,
+                    "note": d.note(),
+                    "sequence": None if d.convergence is None else d.convergence.as_dict(),
+                }
+                for d in self.designs
+            ],
+        }
+
 
 def sampled_designs(vary: list) -> list[tuple]:
     """The designs a map's model sequence runs at: the first, middle and last value of the first

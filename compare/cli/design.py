@@ -27,7 +27,7 @@ from .args import (
     to_rad_s,
 )
 from .damping import add_damping_ratio
-from .modal_check import add_model_choice, map_convergence_json, map_model, model_json, print_map_model
+from .modal_check import add_model_choice, map_model, model_json, print_map_model
 from .output import note, print_json, write_csv
 
 #: Map columns are cheap (about 1 s per design at 400 speeds, 2 modes): a bound on the work.
@@ -154,7 +154,7 @@ def cmd_design_map(args) -> int:
         "settings": settings.as_dict(),
         "speed_units_in_files": "rad/s",
         **model_json(choice),
-        "modal_convergence": None if map_model_result is None else map_convergence_json(map_model_result),
+        "modal_convergence": None if map_model_result is None else map_model_result.as_dict(),
         "maps": [m.to_json() for m in maps],
         "files": files,
         "checked": "each design: Floquet multipliers at every map speed (fixed steps, symplectic), "

@@ -256,25 +256,6 @@ def map_model(args, mech, vary, speeds):
     return choice, result
 
 
-def map_convergence_json(result) -> dict:
-    return {
-        "modes": result.modes,
-        "coef_harmonics": result.coef_harmonics,
-        "converged": result.converged,
-        "designs": [
-            {
-                "design": {name: value for name, value in d.changes},
-                "error": d.error,
-                "map_modes": None if d.model is None else d.model.modes,
-                "converged": d.converged,
-                "note": d.note(),
-                "sequence": None if d.convergence is None else d.convergence.as_dict(),
-            }
-            for d in result.designs
-        ],
-    }
-
-
 def print_map_model(choice: ModelChoice, result, units: str, scale: float, text: bool = True) -> None:
     """The map's model line, each sampled design's sequence (``text``), and a warning on stderr
     where the map's model is not converged or (``--modes`` / ``--paper``) has fewer modes than a

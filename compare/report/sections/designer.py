@@ -123,20 +123,18 @@ def _safe_limit(row: np.ndarray, grid: np.ndarray) -> float | None:
 
 def design_map(report) -> None:
     from compare.design_map import design_maps
-    from fem_core.design import MapSettings
+    from fem_core.design import MapSettings, converge_map_modes
     from fem_core.mechanism import load_mechanism
 
     mech = load_mechanism(STEEL)
     values, speeds = report.profile.designer_map
     lo, hi = speeds
     grid = np.linspace(lo, hi, report.profile.designer_map_speeds)
+    vary = [("coupler.thickness", np.linspace(values[0], values[1], report.profile.designer_map_values))]
+    model = converge_map_modes(mech, vary, grid, damping_ratio=MAP_DAMPING_RATIO)  # as `fourbar design-map`
+    settings = MapSettings(n_modes=model.modes, n_coef_harmonics=model.coef_harmonics, damping_ratio=MAP_DAMPING_RATIO)
     (dmap,), _ = design_maps(
-        mech,
-        [("coupler.thickness", np.linspace(values[0], values[1], report.profile.designer_map_values))],
-        grid,
-        MapSettings(damping_ratio=MAP_DAMPING_RATIO),
-        report.executor,
-        report.writer.results_file("design_map.jsonl"),
+        mech, vary, grid, settings, report.executor, report.writer.results_file("design_map.jsonl")
     )
     png = plots.design_map(
         dmap,
@@ -150,6 +148,7 @@ def design_map(report) -> None:
         "coupler_thickness_m": dmap.values.tolist(),
         "safe_up_to_rad_s": limits,
         "damping_ratio": MAP_DAMPING_RATIO,
+        "model": model.as_dict(),
     }
     candidates = [(v, lim) for v, lim in zip(dmap.values, limits, strict=True) if lim is not None]
     best = max(candidates, key=lambda t: t[1], default=None)
@@ -160,6 +159,7 @@ def design_map(report) -> None:
         + ("" if best is None else f"; safe from {lo:g} up to {best[1]:.0f} rad/s at {1e3 * best[0]:.2f} mm"),
         NUMBER,
     )
+    report.info("Design map's modal model (the model sequence, as `fourbar design-map`)", "-", model.describe(), NUMBER)
     strengths = sorted({link.yield_strength for link in mech.links if getattr(link, "yield_strength", None)})
     yield_text = " / ".join(f"{y / 1e6:g} MPa" for y in strengths) or "(no)"
     md = [
@@ -172,6 +172,7 @@ def design_map(report) -> None:
         f"{1e3 * values[1]:g} mm, {dmap.values.size} designs), each design analysed anew "
         f"(`fourbar design-map {STEEL} --vary coupler.thickness={values[0]:g}:{values[1]:g}:"
         f"{dmap.values.size} --speed-range {lo:g}:{hi:g}:{grid.size} --damping-ratio {MAP_DAMPING_RATIO:g}`). "
+        f"Its model: {model.describe()}. "
         f"{int((~judged).sum())} cells have no verdict. The highest speed up to which each design stays safe "
         f"(stable, peak stress below the {yield_text} yield strength, deflection below 1 % of every link's "
         "length) is in `design_map_steel.json`.",
