@@ -169,15 +169,15 @@ def converged_benchmarks() -> dict[str, float]:
     """Once each (tens of seconds): the converged-default ``critical-speeds`` of case 1 over
     100-200 rad/s (model sequence, then harmonic balance and the scan with the chosen model),
     and the 10-mode, N1 = 64 analysis of the steel crank-rocker over 160-260 rad/s."""
-    import contextlib
-    import io
-
-    from compare.cli import main
+    import subprocess
+    import sys
 
     steel = ReducedSystem(load_mechanism("steel-crank-rocker"))
     t0 = time.perf_counter()
-    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
-        main(["critical-speeds", "case1", "--speed-range", "100:200", "--json"])
+    # the command as a user runs it (interpreter start included, about 1 s), in its own process
+    # so that this module does not import the CLI that imports it
+    command = [sys.executable, "-m", "compare.cli", "critical-speeds", "case1", "--speed-range", "100:200", "--json"]
+    subprocess.run(command, check=True, capture_output=True)
     t1 = time.perf_counter()
     stability_analysis(steel, 10, 1024, 33, 64, speed_range=(160.0, 260.0))
     t2 = time.perf_counter()

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import exudyn
 import exudyn.itemInterface as ii
@@ -16,8 +16,16 @@ from fem_core.mechanism import LINK_NAMES
 from .model import FourBarModel
 from .rigid import axial_force, rigid_state
 
-if TYPE_CHECKING:
-    from .benettin import GrowthRun
+
+class RunPeaks(Protocol):
+    """What a run keeps of the peaks (benettin.GrowthRun; a protocol, so that this module does
+    not import the one that imports it)."""
+
+    peak_deflection: float
+    peak_deflection_ratio: float
+    peak_compression_ratio: float
+    axial_force_deviation: float
+    linear_stability: bool
 
 
 @dataclass
@@ -30,7 +38,7 @@ class Peaks:
     axial_force_deviation: float = 0.0
     deflection_by_link: dict = field(default_factory=dict)  # m, each flexible link's own peak (not folded)
 
-    def fold_into(self, run: GrowthRun) -> None:
+    def fold_into(self, run: RunPeaks) -> None:
         run.peak_deflection = max(run.peak_deflection, self.deflection)
         run.peak_deflection_ratio = max(run.peak_deflection_ratio, self.deflection_ratio)
         run.peak_compression_ratio = max(run.peak_compression_ratio, self.compression_ratio)
@@ -123,7 +131,7 @@ class Recorder:
         return peaks
 
 
-def measure_quietly(recorder: Recorder, run: GrowthRun) -> None:
+def measure_quietly(recorder: Recorder, run: RunPeaks) -> None:
     """The peaks up to a solver failure, if the sensors recorded any."""
     try:
         recorder.measure(run.linear_stability).fold_into(run)

@@ -126,6 +126,38 @@ def eigen_sweep(
     weighted = np.swapaxes(psi, 1, 2) @ system.full_matrix("mass")  # psi^T M (M symmetric)
     overlap = np.matmul(weighted, np.roll(psi, 1, axis=0))
     labels = np.arange(n_solve)
+    raw, sign, step_order, min_overlap = _track(overlap, n_modes)
+    rows = np.arange(n_fft)[:, None]
+    closing_raw = step_order[0][raw[-1]]
+    if np.any(closing_raw[:n_modes] != labels[:n_modes]):
+        raise ModeTrackingError(
+            f"modes = {n_modes}: mode tracking does not close after one crank turn, modes swap labels "
+            "(increase nfft, or use fewer modes)"
+        )
+    closing = overlap[0][labels, raw[-1]] * sign[-1]
+    flipped = np.nonzero(closing[:n_modes] < 0.0)[0]
+    if flipped.size:
+        raise ModeTrackingError(
+            f"modes = {n_modes}: tracked mode {int(flipped[0]) + 1} returns with its sign flipped after one "
+            "crank turn (it is 4 pi-periodic, veering with a neighbour); the 2 pi modal reduction needs "
+            "fewer modes"
+        )
+    min_overlap = min(min_overlap, float(np.min(np.abs(closing[:n_modes]))))
+    kept = raw[:, :n_modes]  # the spare modes were only there to be tracked through crossings
+    if method == "substructure":
+        _polish_spare(system, omega, psi, kept, n_modes)
+    omega = omega[rows, kept]
+    modes = np.take_along_axis(modes, kept[:, None, :], axis=2)
+    modes *= sign[:, None, :n_modes]
+    return EigenSweep(phi2=phi2, omega=omega, modes=modes, min_overlap=min_overlap, system=system)
+
+
+def _track(overlap: np.ndarray, n_modes: int):
+    """Labels through the cycle from the overlaps of neighbouring configurations: (raw index of
+    each tracked mode at every configuration (N, m), its sign (N, m), the raw step order (N, m),
+    the smallest overlap of a tracked mode with itself among the first ``n_modes``)."""
+    n_fft, n_solve = overlap.shape[0], overlap.shape[1]
+    labels = np.arange(n_solve)
     # Step k: for each raw (frequency-ordered) mode at k-1, the raw mode at k it continues as.
     # Almost everywhere that is the identity; the assignment problem is solved only elsewhere.
     magnitude = np.abs(overlap)
@@ -150,28 +182,7 @@ def eigen_sweep(
     sign = np.ones((n_fft, n_solve))
     sign[1:] = np.cumprod(np.where(link < 0.0, -1.0, 1.0), axis=0)
     min_overlap = float(np.min(np.abs(link[:, :n_modes]))) if n_fft > 1 else 1.0
-    closing_raw = step_order[0][raw[-1]]
-    if np.any(closing_raw[:n_modes] != labels[:n_modes]):
-        raise ModeTrackingError(
-            f"modes = {n_modes}: mode tracking does not close after one crank turn, modes swap labels "
-            "(increase nfft, or use fewer modes)"
-        )
-    closing = overlap[0][labels, raw[-1]] * sign[-1]
-    flipped = np.nonzero(closing[:n_modes] < 0.0)[0]
-    if flipped.size:
-        raise ModeTrackingError(
-            f"modes = {n_modes}: tracked mode {int(flipped[0]) + 1} returns with its sign flipped after one "
-            "crank turn (it is 4 pi-periodic, veering with a neighbour); the 2 pi modal reduction needs "
-            "fewer modes"
-        )
-    min_overlap = min(min_overlap, float(np.min(np.abs(closing[:n_modes]))))
-    kept = raw[:, :n_modes]  # the spare modes were only there to be tracked through crossings
-    if method == "substructure":
-        _polish_spare(system, omega, psi, kept, n_modes)
-    omega = omega[rows, kept]
-    modes = np.take_along_axis(modes, kept[:, None, :], axis=2)
-    modes *= sign[:, None, :n_modes]
-    return EigenSweep(phi2=phi2, omega=omega, modes=modes, min_overlap=min_overlap, system=system)
+    return raw, sign, step_order, min_overlap
 
 
 def _polish_spare(system, omega, psi, kept, n_polished: int) -> None:

@@ -185,6 +185,26 @@ def enforce_lagrangian(c: np.ndarray, p: np.ndarray):
     return skew_c, sym_p + 0.5 * dc
 
 
+def _link_shapes(system: ReducedSystem, modes: np.ndarray, phi2: np.ndarray, derivative: str):
+    """psi = T(phi2) X and its first two phi2-derivatives in link coordinates, (N, n_full, m)
+    each, from the independent-coordinate modes X (eq. 27 for the derivatives of X)."""
+    d1 = fourier.derivative(modes, 1, derivative)
+    d2 = fourier.derivative(modes, 2, derivative)
+    s, s1, s2 = system.dependent_map(phi2, 2)
+
+    def to_full(q_r, s_map, with_identity):
+        out = np.zeros((q_r.shape[0], system.n_full, q_r.shape[2]))
+        if with_identity:
+            out[:, system.independent] = q_r
+        out[:, system.dependent] += s_map @ q_r
+        return out
+
+    psi = to_full(modes, s, True)
+    psi1 = to_full(d1, s, True) + to_full(modes, s1, False)
+    psi2 = to_full(d2, s, True) + 2.0 * to_full(d1, s1, False) + to_full(modes, s2, False)
+    return psi, psi1, psi2
+
+
 @single_threaded_blas
 def modal_model(
     system: ReducedSystem,
@@ -216,21 +236,7 @@ def modal_model(
     if sweep is None:
         sweep = eigen_sweep(system, n_fft, n_modes, memory_limit=memory_limit)
     phi2 = sweep.phi2
-    modes = sweep.modes[:, :, :n_modes]
-    d1 = fourier.derivative(modes, 1, derivative)
-    d2 = fourier.derivative(modes, 2, derivative)
-    s, s1, s2 = system.dependent_map(phi2, 2)
-
-    def to_full(q_r, s_map, with_identity):
-        out = np.zeros((q_r.shape[0], system.n_full, q_r.shape[2]))
-        if with_identity:
-            out[:, system.independent] = q_r
-        out[:, system.dependent] += s_map @ q_r
-        return out
-
-    psi = to_full(modes, s, True)
-    psi1 = to_full(d1, s, True) + to_full(modes, s1, False)
-    psi2 = to_full(d2, s, True) + 2.0 * to_full(d1, s1, False) + to_full(modes, s2, False)
+    psi, psi1, psi2 = _link_shapes(system, sweep.modes[:, :, :n_modes], phi2, derivative)
     motion = link_motion(system, phi2)
     n = phi2.size
     c = np.zeros((n, n_modes, n_modes))

@@ -1,6 +1,8 @@
-"""The code's structure (issue 10, section 2): numerics load neither matplotlib nor Exudyn,
-every module is importable by its dotted name, fem_core's modules import each other without a
-circle, and the stability methods are interchangeable behind one interface."""
+"""The code's structure (issue 10, section 2; issue 19): numerics load neither matplotlib nor
+Exudyn, every module is importable by its dotted name, no package's modules import each other in
+a circle (function-local imports included), no module is over 500 lines and no function over 80
+(except the listed ones, which may only leave the list), and the stability methods are
+interchangeable behind one interface."""
 
 import ast
 import importlib
@@ -41,8 +43,9 @@ def test_every_module_is_importable_by_its_dotted_name(package):
             assert getattr(importlib.import_module(parent), child) is module, name
 
 
-def _fem_core_imports(path: Path, name: str) -> set[str]:
-    """fem_core modules that ``name`` imports anywhere in its file (function-local included)."""
+def _project_imports(path: Path, name: str) -> set[str]:
+    """The project's modules that ``name`` imports anywhere in its file (function-local and
+    TYPE_CHECKING imports included)."""
     tree = ast.parse(path.read_text())
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     out = set()
@@ -57,7 +60,7 @@ def _fem_core_imports(path: Path, name: str) -> set[str]:
                 out.add(candidate if importlib.util.find_spec(base) and _is_module(candidate) else base)
         elif isinstance(node, ast.Import):
             out.update(alias.name for alias in node.names)
-    return {m for m in out if m.startswith("fem_core") and m != name}
+    return {m for m in out if m.split(".")[0] in PACKAGES and m != name}
 
 
 def _is_module(name: str) -> bool:
@@ -67,11 +70,12 @@ def _is_module(name: str) -> bool:
         return False
 
 
-def test_fem_core_has_no_import_circle():
+def test_no_package_has_an_import_circle():
     graph = {}
-    for name in modules("fem_core"):
-        spec = importlib.util.find_spec(name)
-        graph[name] = _fem_core_imports(Path(spec.origin), name)
+    for package in PACKAGES:
+        for name in modules(package):
+            spec = importlib.util.find_spec(name)
+            graph[name] = _project_imports(Path(spec.origin), name)
     state = {}
 
     def visit(node, path):
@@ -86,6 +90,34 @@ def test_fem_core_has_no_import_circle():
     for node in graph:
         if node not in state:
             visit(node, [])
+
+
+#: Over the limits when the rule came to every package (issue 19 shrinks these lists): a new
+#: entry fails, and an entry back within the limits must leave the list.
+LONG_MODULES = {
+    "fem_core/assembly.py",
+    "fem_core/response.py",
+    "fem_core/stability/floquet.py",
+    "fem_core/substructure.py",
+    "exudyn_models/multipliers.py",
+    "compare/paper_fit.py",
+}
+LONG_FUNCTIONS = {"fem_core/substructure.py:solve"}
+
+
+def test_no_module_over_500_lines_and_no_function_over_80_in_any_package():
+    long_modules, long_functions = set(), set()
+    for package in PACKAGES:
+        for path in sorted((ROOT / package).rglob("*.py")):
+            text = path.read_text()
+            name = path.relative_to(ROOT).as_posix()
+            if text.count("\n") > 500:
+                long_modules.add(name)
+            for node in ast.walk(ast.parse(text)):
+                if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and node.end_lineno - node.lineno + 1 > 80:
+                    long_functions.add(f"{name}:{node.name}")
+    assert long_modules == LONG_MODULES
+    assert long_functions == LONG_FUNCTIONS
 
 
 def test_stability_methods_are_interchangeable():

@@ -99,12 +99,9 @@ def cmd_growth(args) -> int:
 
         return growth_exudyn(args)
     if args.method == "exudyn-multipliers":
-        from .exudyn import multipliers_exudyn
+        from .exudyn_multipliers import multipliers_exudyn
 
         return multipliers_exudyn(args)
-    from fem_core.stability import Floquet, PeriodicSystem
-    from fem_core.stability.nodal import NodalFloquet
-
     refuse_unused(args, EXUDYN_ONLY, f"by --method {args.method} (Exudyn options)")
     if args.method == "floquet-modal":
         refuse_unused(args, ["--max-seconds"], "by --method floquet-modal (the nodal route's budget)")
@@ -114,76 +111,92 @@ def cmd_growth(args) -> int:
     writable_file(args.csv, "csv")
     speeds = sampled_speeds(args, default_count=11)
     zeta = damping_ratio(args)
-    equivalent = None
-    check = None
-    choice = None
     if args.method == "floquet-modal":
-        choice = choose_model(args, system, mech.name, speeds=speeds, pointwise=True)
-        modal = choice.modal or modal_from_args(args, system)
-        if choice.modal is not None:
-            resolution_warning(modal, args.coef_harmonics)
-        periodic = choice.periodic or PeriodicSystem.from_modal(modal, args.coef_harmonics)
-        result = Floquet().stability(periodic, speeds, damping=args.damping, damping_ratio=zeta)
-        check = growth_check(args, system, speeds, result, choice)
+        result, choice, check, equivalent = _modal_growth(args, mech, system, speeds, zeta)
     else:
-        nodal = NodalFloquet(
-            system,
-            args.axial_force_scale,
-            damping=args.damping,
-            force_analysis_scale=args.force_analysis_scale,
-            max_seconds=given(args, "max_seconds", 600.0),
-            progress=True,  # its own bar over the steps of all speeds, on a terminal only
-            damping_ratio=zeta,
-        )
-        if zeta:
-            equivalent = {"beta_s": nodal.equivalent_beta, "reference_frequency_rad_s": nodal.reference_frequency}
-            note(describe_equivalent(zeta, nodal.equivalent_beta, nodal.reference_frequency, args.units))
-        result = _nodal_stability(nodal, speeds)
+        (result, equivalent), choice, check = _nodal_growth(args, system, speeds, zeta), None, None
     u = UNITS[args.units]
+    key = f"speed_{args.units.replace('/', '_')}"
+    r = result
+    columns = zip(speeds, r.growth_rate_per_s, r.growth_per_revolution, r.max_multiplier, r.stable, strict=True)
     rows = [
         {
-            f"speed_{args.units.replace('/', '_')}": float(w * u),
+            key: float(w * u),
             "growth_rate_per_s": float(g),
             "growth_per_revolution": float(r),
             "max_multiplier": float(m),
             "verdict": "stable" if st else "unstable",
         }
-        for w, g, r, m, st in zip(
-            speeds,
-            result.growth_rate_per_s,
-            result.growth_per_revolution,
-            result.max_multiplier,
-            result.stable,
-            strict=True,
-        )
+        for w, g, r, m, st in columns
     ]
     write_csv(args.csv, rows)
     if args.json:
-        print_json(
-            {
-                "case": mech.name,
-                "method": args.method,
-                "axial_force_scale": args.axial_force_scale,
-                "force_analysis_scale": args.force_analysis_scale,
-                "damping_s": args.damping,
-                "damping_ratio": zeta,
-                "damping_ratio_equivalent": equivalent,
-                "speeds_rad_s": speeds.tolist(),
-                "growth_rate_per_s": result.growth_rate_per_s.tolist(),
-                "growth_per_revolution": result.growth_per_revolution.tolist(),
-                "max_multiplier": result.max_multiplier.tolist(),
-                "stable": result.stable.tolist(),
-                # every multiplier as [re, im], largest modulus first (as --method exudyn-multipliers)
-                "multipliers": [
-                    [[float(m.real), float(m.imag)] for m in sorted(row, key=abs, reverse=True)]
-                    for row in result.multipliers
-                ],
-                **({"modal_check": check} if check is not None else {}),
-                **model_json(choice),
-            }
-        )
-        warn_where_doubtful(mech, speeds, args.units)
-        return 0
+        print_json(_growth_json(args, mech, speeds, result, zeta, equivalent, check, choice))
+    else:
+        _print_growth(args, system, rows, result, zeta, check, choice, speeds)
+    warn_where_doubtful(mech, speeds, args.units)
+    return 0
+
+
+def _modal_growth(args, mech, system, speeds, zeta):
+    """(StabilityResult, ModelChoice, modal check, None) of --method floquet-modal."""
+    from fem_core.stability import Floquet, PeriodicSystem
+
+    choice = choose_model(args, system, mech.name, speeds=speeds, pointwise=True)
+    modal = choice.modal or modal_from_args(args, system)
+    if choice.modal is not None:
+        resolution_warning(modal, args.coef_harmonics)
+    periodic = choice.periodic or PeriodicSystem.from_modal(modal, args.coef_harmonics)
+    result = Floquet().stability(periodic, speeds, damping=args.damping, damping_ratio=zeta)
+    return result, choice, growth_check(args, system, speeds, result, choice), None
+
+
+def _nodal_growth(args, system, speeds, zeta):
+    """(StabilityResult, the damping ratio's stiffness-proportional equivalent or None) of
+    --method floquet-nodal."""
+    from fem_core.stability.nodal import NodalFloquet
+
+    nodal = NodalFloquet(
+        system,
+        args.axial_force_scale,
+        damping=args.damping,
+        force_analysis_scale=args.force_analysis_scale,
+        max_seconds=given(args, "max_seconds", 600.0),
+        progress=True,  # its own bar over the steps of all speeds, on a terminal only
+        damping_ratio=zeta,
+    )
+    equivalent = None
+    if zeta:
+        equivalent = {"beta_s": nodal.equivalent_beta, "reference_frequency_rad_s": nodal.reference_frequency}
+        note(describe_equivalent(zeta, nodal.equivalent_beta, nodal.reference_frequency, args.units))
+    return _nodal_stability(nodal, speeds), equivalent
+
+
+def _growth_json(args, mech, speeds, result, zeta, equivalent, check, choice) -> dict:
+    return {
+        "case": mech.name,
+        "method": args.method,
+        "axial_force_scale": args.axial_force_scale,
+        "force_analysis_scale": args.force_analysis_scale,
+        "damping_s": args.damping,
+        "damping_ratio": zeta,
+        "damping_ratio_equivalent": equivalent,
+        "speeds_rad_s": speeds.tolist(),
+        "growth_rate_per_s": result.growth_rate_per_s.tolist(),
+        "growth_per_revolution": result.growth_per_revolution.tolist(),
+        "max_multiplier": result.max_multiplier.tolist(),
+        "stable": result.stable.tolist(),
+        # every multiplier as [re, im], largest modulus first (as --method exudyn-multipliers)
+        "multipliers": [
+            [[float(m.real), float(m.imag)] for m in sorted(row, key=abs, reverse=True)] for row in result.multipliers
+        ],
+        **({"modal_check": check} if check is not None else {}),
+        **model_json(choice),
+    }
+
+
+def _print_growth(args, system, rows, result, zeta, check, choice, speeds) -> None:
+    u = UNITS[args.units]
     damped = (
         f"; modal damping ratio {zeta:g}" if zeta else (f"; damping D = {args.damping:g} s x K" if args.damping else "")
     )
@@ -203,8 +216,6 @@ def cmd_growth(args) -> int:
         rows,
     )
     print_growth_check(args, check, speeds, u)
-    warn_where_doubtful(mech, speeds, args.units)
-    return 0
 
 
 def _nodal_stability(nodal, speeds):
