@@ -98,6 +98,11 @@ class DesignMap:
             ok &= np.nan_to_num(self.deflection_ratio, nan=np.inf) < self.deflection_limit
         return ok
 
+    def safe_limits(self) -> list:
+        """Per design, the highest map speed up to which it is safe from the map's lowest (None:
+        not safe even there)."""
+        return [safe_limit(row, self.speeds) for row in self.safe]
+
     @property
     def unstable(self) -> np.ndarray:
         """(P, S) True where Floquet finds growth (max|mu| > 1 + tolerance); False where stable
@@ -118,6 +123,7 @@ class DesignMap:
             "max_multiplier": self.max_multiplier.tolist(),
             "stable_fraction": float(np.mean(~self.unstable[self.resolved])) if self.resolved.any() else None,
             "safe": self.safe.tolist(),
+            "safe_up_to_rad_s": self.safe_limits(),
             "deflection_ratio": None if self.deflection_ratio is None else self.deflection_ratio.tolist(),
             "stress_ratio": None if self.stress_ratio is None else self.stress_ratio.tolist(),
             "deflection_limit": self.deflection_limit,
@@ -137,9 +143,9 @@ class DesignMap:
             for j, w in enumerate(self.speeds):
                 mu = self.max_multiplier[i, j]
                 state = "" if not np.isfinite(mu) else ("unstable" if mu > 1.0 + self.tolerance else "stable")
-                row = {self.parameter: float(v)}
+                row = {_column(self.parameter): float(v)}
                 if self.fixed is not None:
-                    row[self.fixed[0]] = self.fixed[1]
+                    row[_column(self.fixed[0])] = self.fixed[1]
                 row.update(
                     {
                         "speed_rad_s": float(w),
@@ -152,6 +158,21 @@ class DesignMap:
                 )
                 out.append(row)
         return out
+
+
+def _column(parameter: str) -> str:
+    """A parameter's CSV column: its name with its SI unit (``coupler.thickness_m``)."""
+    unit = DesignParameter.parse(parameter).unit.replace("^", "").replace("/", "_per_")
+    return f"{parameter}_{unit}"
+
+
+def safe_limit(row: np.ndarray, speeds: np.ndarray) -> float | None:
+    """The highest map speed up to which a design is safe at every sampled speed from the map's
+    lowest (None if it is not safe even there)."""
+    if not row[0]:
+        return None
+    bad = np.flatnonzero(~row)
+    return float(speeds[-1]) if bad.size == 0 else float(speeds[bad[0] - 1])
 
 
 def _assemble(parameter: str, values, speeds, records: list[dict], fixed) -> DesignMap:

@@ -33,6 +33,15 @@ from .stability.scan import fixed_step_multipliers
 from .threads import single_threaded_blas
 
 _TOP_LEVEL = ("ground_length",)
+_UNITS = {
+    "ground_length": "m",
+    "length": "m",
+    "thickness": "m",
+    "width": "m",
+    "youngs_modulus": "Pa",
+    "yield_strength": "Pa",
+    "density": "kg/m^3",
+}
 #: The fewest modes a design falls back to where the map's modes do not track (the paper's).
 MIN_MAP_MODES = 2
 
@@ -51,6 +60,13 @@ class DesignParameter:
     @property
     def name(self) -> str:
         return self.field if self.group is None else f"{self.group}.{self.field}"
+
+    @property
+    def unit(self) -> str:
+        """The field's SI unit, as in the TOML."""
+        if self.group == "pin_masses":
+            return "kg"
+        return _UNITS[self.field]
 
     @classmethod
     def parse(cls, text: str) -> DesignParameter:

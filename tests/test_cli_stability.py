@@ -107,3 +107,19 @@ def test_chart_writes_files(tmp_path, capsys):
 def test_bad_speed_ranges_exit_2(argv, expected, capsys):
     rc, _, err = run(argv, capsys)
     assert rc == 2 and expected in err and "Traceback" not in err
+
+
+def test_critical_speeds_text_lists_the_stable_gaps_widest_first(capsys):
+    # issue 20, item 1: the text names the gaps (the CSV and JSON always had them), not only
+    # their number; the same gaps as the JSON's, widest first, in the units asked for.
+    argv = ["critical-speeds", "case3", "--speed-range", "300:600", "--units", "rpm", "--paper", "--check-modes", "0"]
+    rc, text, _ = run(argv, capsys)
+    rc_json, out, _ = run(argv + ["--json"], capsys)
+    assert rc == rc_json == 0
+    gaps = json.loads(out)["stable_gaps"]
+    rpm = 60 / (2 * 3.141592653589793)
+    widths = sorted(((g["upper_rad_s"] - g["lower_rad_s"]) * rpm for g in gaps), reverse=True)
+    table = text.split("Stable gaps (rpm), widest first:\n")[1].split("\n\n")[0].splitlines()[1:]
+    assert len(table) == len(gaps) >= 2
+    printed = [float(line.split()[2]) for line in table]
+    assert printed == pytest.approx(widths, rel=1e-3)  # printed to 4 significant digits

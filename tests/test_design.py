@@ -132,7 +132,22 @@ def test_design_map_command(tmp_path, capsys):
     (m,) = summary["maps"]
     assert m["values"] == pytest.approx([3e-3, 4e-3, 5e-3]) and len(m["growth_per_revolution"][0]) == 12
     assert (tmp_path / "design_map.png").stat().st_size > 10_000
-    assert (tmp_path / "design_map.csv").read_text().startswith("coupler.thickness,speed_rad_s")
+    assert (tmp_path / "design_map.csv").read_text().startswith("coupler.thickness_m,speed_rad_s")
+    # issue 20, item 4: the safe limit per design, from the safe cells (the first unsafe speed's
+    # predecessor), in the JSON and in the text a designer reads
+    speeds = np.linspace(100.0, 400.0, 12)
+    expected = []
+    for row in m["safe"]:
+        bad = [k for k, ok in enumerate(row) if not ok]
+        expected.append(None if row[0] is False else (speeds[-1] if not bad else speeds[bad[0] - 1]))
+    assert m["safe_up_to_rad_s"] == pytest.approx(expected)
+    argv = ["design-map", STEEL, "--vary", "coupler.thickness=3e-3:5e-3:3", "--speed-range", "100:400:12"]
+    rc, out, err = run(argv + ["--out", str(tmp_path), "--workers", "1", "--modes", "2", "--check-modes", "0"], capsys)
+    assert rc == 0, err
+    line = next(x for x in out.splitlines() if "safe from 100 rad/s" in x)
+    for value, limit in zip(m["values"], expected, strict=True):
+        said = "not safe at the lowest speed" if limit is None else f"up to {limit:.4g}"
+        assert f"{value:.6g} m: {said}" in line
 
 
 def test_design_map_converges_where_the_papers_two_modes_miss_a_band(tmp_path, capsys):

@@ -336,6 +336,22 @@ def critical_speeds_result(args, mech, system):
     return analysis, out, choice
 
 
+def _print_stable_gaps(gaps, units: str, u: float) -> None:
+    """The stable gaps between the unstable ranges, widest first (all of them, as in the CSV
+    and JSON): the speeds a designer can run at."""
+    print(f"\nStable gaps ({units}), widest first:")
+    rows = [
+        {
+            "lower": iv.lower * u,
+            "upper": None if iv.upper is None else iv.upper * u,
+            "width": None if iv.upper is None else (iv.upper - iv.lower) * u,
+            "bounds": f"{iv.lower_period} / {iv.upper_period or '-'}",
+        }
+        for iv in sorted(gaps, key=lambda iv: -(np.inf if iv.upper is None else iv.upper - iv.lower))
+    ]
+    print_table([("lower", ".4f", 11), ("upper", ".4f", 11), ("width", ".4g", 10), ("bounds", "s", 25)], rows)
+
+
 def _print_critical_speeds(args, system, analysis, out, thresholds=None, check=None, choice=None) -> None:
     u = UNITS[args.units]
     ranges = analysis.unstable_ranges
@@ -387,6 +403,7 @@ def _print_critical_speeds(args, system, analysis, out, thresholds=None, check=N
         for row, th in zip(rows, thresholds, strict=True):
             row["zeta supp. %"] = threshold_text(th)
     print_table(columns, rows)
+    _print_stable_gaps(analysis.stable_gaps, args.units, u)
     if "paper_table5" in out:
         _print_table5(out["paper_table5"])
     if "paper_table7" in out:

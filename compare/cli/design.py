@@ -190,6 +190,7 @@ def _print_maps(args, mech, maps, settings, choice, map_model_result, checked_te
             f"  {head}: {100 * stable:.1f} % of the judged cells stable, {100 * np.mean(dmap.safe):.1f} % safe; "
             f"{int((~resolved).sum())} cells without a verdict (below the lowest resolved speed or a failed design)"
         )
+        _print_safe_limits(dmap, args.units, u)
         for value, reason in dmap.failures:
             print(f"    {dmap.parameter} = {value:.6g}: failed: {reason}")
         fewer = [(v, m) for v, m in zip(dmap.values, dmap.modes, strict=True) if 0 < m < choice.modes]
@@ -199,3 +200,18 @@ def _print_maps(args, mech, maps, settings, choice, map_model_result, checked_te
                 f"    fewer modes where the map's {choice.modes} do not track around the cycle or do not judge "
                 f"its lowest speed: {shown}"
             )
+
+
+def _print_safe_limits(dmap, units: str, u: float) -> None:
+    """Per design, the speed up to which it is safe (stable, and within the stress and deflection
+    limits) from the map's lowest speed: the designer's question."""
+    from fem_core.design import DesignParameter
+
+    unit = DesignParameter.parse(dmap.parameter).unit
+    limits = dmap.safe_limits()
+    lowest = dmap.speeds[0] * u
+    parts = [
+        f"{v:.6g} {unit}: " + ("not safe at the lowest speed" if lim is None else f"up to {lim * u:.4g}")
+        for v, lim in zip(dmap.values, limits, strict=True)
+    ]
+    print(f"    safe from {lowest:.4g} {units} ({units}): " + "; ".join(parts))

@@ -112,17 +112,8 @@ def forced_response_check(report) -> None:
     report.writer.add(TITLE, "\n".join(_response_markdown(rows)))
 
 
-def _safe_limit(row: np.ndarray, grid: np.ndarray) -> float | None:
-    """The highest map speed up to which a design is safe at every sampled speed from the map's
-    lowest (None if it is not safe even there)."""
-    if not row[0]:
-        return None
-    bad = np.flatnonzero(~row)
-    return float(grid[-1]) if bad.size == 0 else float(grid[bad[0] - 1])
-
-
 def design_map(report) -> None:
-    from compare.design_map import design_maps
+    from compare.design_map import design_maps, safe_limit
     from fem_core.design import MapSettings, converge_map_modes
     from fem_core.mechanism import load_mechanism
 
@@ -143,7 +134,7 @@ def design_map(report) -> None:
     )
     report.writer.write_json("design_map_steel.json", dmap.to_json())
     judged = dmap.resolved
-    limits = [_safe_limit(row, grid) for row in dmap.safe]
+    limits = [safe_limit(row, grid) for row in dmap.safe]
     report.data["design_map_steel"] = {
         "coupler_thickness_m": dmap.values.tolist(),
         "safe_up_to_rad_s": limits,
