@@ -316,3 +316,20 @@ def join_negative_values(argv: list[str]) -> list[str]:
         out.append(token)
         i += 1
     return out
+
+
+def add_figure_format(p) -> None:
+    p.add_argument(
+        "--figure-format",
+        default="png",
+        metavar="FORMATS",
+        help="figure formats, comma-separated: png, pdf (fonts embedded), svg (default png); each figure's data "
+        "is written beside it as NAME_data.csv",
+    )
+
+
+def figure_formats(args):
+    """The --figure-format of the command line as a FigureFormats, checked."""
+    from compare.figures import FigureFormats
+
+    return FigureFormats.parse(args.figure_format)

@@ -13,9 +13,11 @@ from .args import (
     UNITS,
     add_case,
     add_command,
+    add_figure_format,
     add_units,
     case_output_dir,
     checked,
+    figure_formats,
     model_inputs,
     speed_window,
 )
@@ -46,6 +48,7 @@ def register(sub) -> None:
     add_units(p)
     p.add_argument("--harmonics", type=checked("harmonics", int, 1), default=33, help="N2, harmonics in the solution")
     p.add_argument("--out", type=Path, metavar="DIR", help="output folder (default results/NAME)")
+    add_figure_format(p)
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     p.set_defaults(func=cmd_chart)
 
@@ -56,6 +59,7 @@ def cmd_chart(args) -> int:
     from fem_core.stability.chart import default_window, stability_chart
 
     mech, system = model_inputs(args)
+    formats = figure_formats(args)
     out_dir = case_output_dir(args, mech)
     modal = modal_from_args(args, system)
     periodic = PeriodicSystem.from_modal(modal, args.coef_harmonics)
@@ -84,7 +88,9 @@ def cmd_chart(args) -> int:
             for e, lo, hi, m, st in chart.rows_intervals()
         ],
     )
-    png = plots.stability_chart(chart, out_dir / "chart.png", f"{mech.name}: stability chart ({args.modes} modes)")
+    png = plots.stability_chart(
+        chart, out_dir / "chart.png", f"{mech.name}: stability chart ({args.modes} modes)", args.units, formats
+    )
     summary = {
         "case": mech.name,
         "axial_force_scale": args.axial_force_scale,
@@ -93,7 +99,12 @@ def cmd_chart(args) -> int:
         "speed_range_rad_s": list(window),
         "checked": "each interval at e judged by the Floquet multiplier at its midpoint (a chart, not a scan: "
         "use critical-speeds for the scanned ranges at e = 1)",
-        "files": {"critical_csv": str(crit_csv), "intervals_csv": str(iv_csv), "figure_png": str(png)},
+        "files": {
+            "critical_csv": str(crit_csv),
+            "intervals_csv": str(iv_csv),
+            "figure_png": str(png),
+            "figures": [str(f) for f in formats.paths(png)],
+        },
     }
     if args.json:
         print_json(summary)
@@ -104,5 +115,5 @@ def cmd_chart(args) -> int:
         f"{args.units}{knobs_text(args)}"
     )
     print(f"checked: {summary['checked']}")
-    print(f"wrote {crit_csv}, {iv_csv}, {png}")
+    print(f"wrote {', '.join(map(str, [crit_csv, iv_csv, *formats.paths(png)]))}")
     return 0

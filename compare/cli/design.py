@@ -17,10 +17,12 @@ from .args import (
     add_case,
     add_command,
     add_executor,
+    add_figure_format,
     add_model,
     add_units,
     case_output_dir,
     checked,
+    figure_formats,
     load_case,
     parse_range,
     results_file,
@@ -74,6 +76,7 @@ def register(sub) -> None:
     )
     add_damping_ratio(p, "the map's growth and its safe region include it (the drawn critical speeds stay undamped)")
     p.add_argument("--out", type=Path, metavar="DIR", help="output folder (default results/NAME)")
+    add_figure_format(p)
     p.add_argument(
         "--results", type=Path, metavar="FILE", help="JSON lines of the map columns: reused on a rerun when identical"
     )
@@ -120,6 +123,7 @@ def cmd_design_map(args) -> int:
         raise FourbarInputError(f"vary: {designs} designs, at most {MAX_DESIGNS}")
     speeds = to_rad_s(np.linspace(lo, hi, n), args.units, "speed-range")
     out_dir = case_output_dir(args, mech)
+    formats = figure_formats(args)
     results = results_file(args.results)
     choice, map_model_result = map_model(args, mech, vary, speeds)
     settings = MapSettings(
@@ -146,9 +150,9 @@ def cmd_design_map(args) -> int:
         title = f"{mech.name}: Floquet growth ({args.modes} modes{zeta})" + (
             "" if dmap.fixed is None else f", {dmap.fixed[0]} = {dmap.fixed[1]:.6g}"
         )
-        png = plots.design_map(dmap, out_dir / f"design_map{suffix}.png", title, args.units, u)
+        png = plots.design_map(dmap, out_dir / f"design_map{suffix}.png", title, args.units, u, formats)
         csv_path = write_csv(out_dir / f"design_map{suffix}.csv", dmap.rows())
-        files += [str(png), str(csv_path)]
+        files += [str(f) for f in formats.paths(png)] + [str(csv_path)]
     summary = {
         "case": mech.name,
         "settings": settings.as_dict(),

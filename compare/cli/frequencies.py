@@ -11,10 +11,12 @@ from fem_core.elements import DEFAULT_ELEMENT
 from .args import (
     add_case,
     add_command,
+    add_figure_format,
     add_json_csv,
     add_model,
     case_output_dir,
     checked,
+    figure_formats,
     given,
     load_case,
     model_inputs,
@@ -58,6 +60,7 @@ def register(sub) -> None:
     add_model(p)
     p.add_argument("--orders", type=checked("orders", int, 1), default=33, help="harmonic orders to write")
     p.add_argument("--out", type=Path, metavar="DIR", help="output folder (default results/NAME)")
+    add_figure_format(p)
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     p.set_defaults(func=cmd_sweep)
 
@@ -72,6 +75,7 @@ def register(sub) -> None:
     p.add_argument("--modes", type=checked("modes", int, 1, maximum=12), default=4, help="number of modes drawn")
     add_model(p)
     p.add_argument("--out", type=Path, metavar="DIR", help="output folder (default results/NAME)")
+    add_figure_format(p)
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     p.set_defaults(func=cmd_modes)
 
@@ -122,6 +126,7 @@ def cmd_sweep(args) -> int:
 
     mech, system = model_inputs(args)
     element = system.element_name
+    formats = figure_formats(args)
     out = case_output_dir(args, mech)
     sweep = eigen_sweep(system, args.nfft, args.modes)
     freqs = sweep.frequencies_hz
@@ -149,6 +154,7 @@ def cmd_sweep(args) -> int:
         out / "frequencies.png",
         f"{mech.name}: first natural frequencies over the cycle ({element}, mesh "
         f"{'/'.join(map(str, mech.mesh))}, N_FFT = {args.nfft})",
+        formats=formats,
     )
     summary = {
         "case": mech.name,
@@ -160,7 +166,12 @@ def cmd_sweep(args) -> int:
         "min_hz": freqs.min(axis=0).tolist(),
         "max_hz": freqs.max(axis=0).tolist(),
         "tracking_min_overlap": sweep.min_overlap,
-        "files": {"frequencies_csv": str(freq_csv), "harmonics_csv": str(harm_csv), "figure_png": str(png)},
+        "files": {
+            "frequencies_csv": str(freq_csv),
+            "harmonics_csv": str(harm_csv),
+            "figure_png": str(png),
+            "figures": [str(f) for f in formats.paths(png)],
+        },
     }
     if args.json:
         print_json(summary)
@@ -169,7 +180,7 @@ def cmd_sweep(args) -> int:
     print("mode   mean (Hz)    min (Hz)    max (Hz)")
     for j in range(freqs.shape[1]):
         print(f"{j + 1:4d} {cos[0, j]:11.3f} {freqs[:, j].min():11.3f} {freqs[:, j].max():11.3f}")
-    print(f"wrote {freq_csv}, {harm_csv}, {png}")
+    print(f"wrote {', '.join(map(str, [freq_csv, harm_csv, *formats.paths(png)]))}")
     return 0
 
 
@@ -179,6 +190,7 @@ def cmd_modes(args) -> int:
     from fem_core.shapes import mode_shape_geometry
 
     mech, system = model_inputs(args)
+    formats = figure_formats(args)
     out = case_output_dir(args, mech)
     phi2 = float(np.radians(args.phi2))
     omega, modes = natural_frequencies(system, [phi2], args.modes)
@@ -208,13 +220,14 @@ def cmd_modes(args) -> int:
         freqs,
         out / f"modes_phi2_{args.phi2:g}.png",
         f"{mech.name}, phi2 = {args.phi2:g} deg: first {freqs.size} mode shapes (dashed: undeformed)",
+        formats=formats,
     )
     summary = {
         "case": mech.name,
         "phi2_deg": args.phi2,
         "frequencies_hz": freqs.tolist(),
         "drawing_scale_m": scale,
-        "files": {"csv": str(csv_path), "figure_png": str(png)},
+        "files": {"csv": str(csv_path), "figure_png": str(png), "figures": [str(f) for f in formats.paths(png)]},
     }
     if args.json:
         print_json(summary)
@@ -222,5 +235,6 @@ def cmd_modes(args) -> int:
     print(f"{system.describe()}; phi2 = {args.phi2:g} deg")
     for k, f in enumerate(freqs):
         print(f"mode {k + 1}: {f:.3f} Hz")
-    print(f"wrote {csv_path}, {png} (largest lateral displacement drawn as {1e3 * scale:.0f} mm)")
+    shown = ", ".join(map(str, [csv_path, *formats.paths(png)]))
+    print(f"wrote {shown} (largest lateral displacement drawn as {1e3 * scale:.0f} mm)")
     return 0

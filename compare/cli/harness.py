@@ -9,7 +9,7 @@ from fem_core.elements import DEFAULT_ELEMENT, element_names, get_element
 from fem_core.errors import FourbarInputError
 from fem_core.mechanism import BUILTIN_CASES
 
-from .args import Formatter, add_command, add_executor, checked, writable_dir
+from .args import Formatter, add_command, add_executor, add_figure_format, checked, figure_formats, writable_dir
 from .output import print_json
 
 
@@ -22,9 +22,10 @@ def register(sub) -> None:
         exit_status="0 every check passes, 1 a check fails, 2 bad input, 130 interrupted",
     )
     p.add_argument("--out", type=Path, metavar="DIR", default=Path("results"), help="output folder")
+    add_figure_format(p)
     group = p.add_mutually_exclusive_group()
     group.add_argument("--quick", action="store_true", help="coarser sweeps, fewer Exudyn speeds (minutes)")
-    group.add_argument("--full", action="store_true", help="publication-quality figures (longer)")
+    group.add_argument("--full", action="store_true", help="denser curves and more speeds (longer)")
     p.add_argument("--cases", default=",".join(BUILTIN_CASES), help="comma-separated paper cases")
     add_executor(p)
     p.add_argument("--fresh", action="store_true", help="recompute everything, ignoring an earlier run in --out")
@@ -87,10 +88,11 @@ def cmd_report(args) -> int:
     if unknown or not cases:
         raise FourbarInputError(f"cases = {args.cases!r}: choose from {', '.join(BUILTIN_CASES)}")
     writable_dir(args.out)
+    formats = figure_formats(args)
     profile = "quick" if args.quick else "full" if args.full else "default"
     executor = make_executor(args.workers, args.scheduler)
     try:
-        report = run_report(args.out, profile, cases, executor, fresh=args.fresh)
+        report = run_report(args.out, profile, cases, executor, fresh=args.fresh, figure_formats=formats)
     except KeyboardInterrupt:
         executor.terminate()
         raise

@@ -14,10 +14,12 @@ from .args import (
     UNITS,
     add_case,
     add_command,
+    add_figure_format,
     add_json_csv,
     add_speeds,
     add_units,
     checked,
+    figure_formats,
     given,
     model_inputs,
     refuse_unused,
@@ -90,6 +92,7 @@ def register(sub) -> None:
         help="stiffness-proportional material damping D = BETA K, seconds (also in the Exudyn runs)",
     )
     p.add_argument("--out", type=Path, metavar="DIR", help="write response.png and response.csv to this folder")
+    add_figure_format(p)
     p.add_argument(
         "--exudyn",
         action="store_true",
@@ -116,6 +119,7 @@ def cmd_response(args) -> int:
     mech, system = model_inputs(args)
     writable_file(args.csv, "csv")
     out_dir = writable_dir(args.out) if args.out is not None else None
+    formats = figure_formats(args)
     if args.exudyn:
         results_file(args.results)
     speeds = sampled_speeds(args, default_count=50)
@@ -136,11 +140,11 @@ def cmd_response(args) -> int:
         from compare import plots
 
         files["csv"] = str(write_csv(out_dir / "response.csv", rows))
-        files["figure_png"] = str(
-            plots.forced_response(
-                response, stability, out_dir / "response.png", f"{mech.name}: forced response", args.units
-            )
+        png = plots.forced_response(
+            response, stability, out_dir / "response.png", f"{mech.name}: forced response", args.units, formats
         )
+        files["figure_png"] = str(png)
+        files["figures"] = [str(f) for f in formats.paths(png)]
     failed = comparison is not None and any(c.status != "ok" for c in comparison)
     if args.json:
         print_json({**_json(mech, response, stability, comparison, files), **_model_json(choice, peaks)})
@@ -348,7 +352,7 @@ def _print(system, response, stability, rows, comparison, units, files) -> None:
             ],
         )
     if files:
-        print(f"wrote {', '.join(files.values())}")
+        print(f"wrote {', '.join([files['csv'], *files['figures']])}")
 
 
 def _warn(response, stability, speeds, units: str) -> None:

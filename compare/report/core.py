@@ -16,6 +16,7 @@ from fem_core.mechanism import BUILTIN_CASES, load_mechanism
 from fem_core.stability.analysis import stability_analysis
 from fem_core.stability.presets import PAPER
 
+from ..figures import PNG, FigureFormats
 from ..reference import paper_tables
 from ..sweep import Executor, SerialExecutor
 from ..versions import installed_version
@@ -46,11 +47,13 @@ class Report:
     cases: tuple
     executor: Executor
     fresh: bool = False
+    figure_formats: FigureFormats = PNG  # besides PNG, which the Markdown shows
     checks: list = field(default_factory=list)
     data: dict = field(default_factory=dict)
 
     def __post_init__(self):
         self.writer = ReportWriter(self.out, SECTION_TITLES, self.fresh)
+        self.writer.figure_formats = self.figure_formats.with_png()
         self.mechs = {name: load_mechanism(name) for name in self.cases}
         self.analyses = {}
 
@@ -183,6 +186,7 @@ def run_report(
     executor: Executor | None = None,
     fresh: bool = False,
     progress: bool = True,
+    figure_formats: FigureFormats = PNG,
 ) -> Report:
     """Compute everything and write ``out/report.md``; returns the report (its ``checks``)."""
     from tqdm import tqdm
@@ -190,7 +194,7 @@ def run_report(
     t0 = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    report = Report(out, PROFILES[profile], tuple(cases), executor or SerialExecutor(), fresh)
+    report = Report(out, PROFILES[profile], tuple(cases), executor or SerialExecutor(), fresh, figure_formats)
     timings = report.data.setdefault("timings_s", {})
     with tqdm(
         total=len(report.cases) + 8, desc="fem_core: paper tables and figures", disable=not progress, leave=False

@@ -11,6 +11,7 @@ import csv
 import json
 from pathlib import Path
 
+from ..figures import PNG
 from ..sweep import jsonable
 from .rows import Row
 
@@ -22,6 +23,7 @@ class ReportWriter:
         self.out = Path(out)
         self.fresh = fresh
         self.files: list[str] = []
+        self.figure_formats = PNG  # the report sets what --figure-format asked for, with PNG
         self.section_titles = tuple(section_titles)
         if len(set(self.section_titles)) != len(self.section_titles):
             raise ValueError(f"section titles repeat: {self.section_titles}")
@@ -37,6 +39,15 @@ class ReportWriter:
             raise ValueError(f"{name!r} is written twice")
         self.files.append(name)
         return self.out / name
+
+    def figure(self, name: str) -> Path:
+        """The path of a figure (``name.png``) the report lists, with its other formats and its
+        data CSV (:attr:`figure_formats`; PNG always, for the Markdown)."""
+        path = self.path(name)
+        for other in self.figure_formats.paths(path):
+            if other.name != name:
+                self.path(other.name)
+        return path
 
     def results_file(self, name: str) -> Path:
         """A results file the report reads and appends to (not listed); with ``fresh`` the

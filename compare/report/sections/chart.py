@@ -18,8 +18,9 @@ def fig6(report) -> None:
     chart = stability_chart(system, default_window(system.lam), e)
     png = plots.stability_chart(
         chart,
-        report.writer.path("fig6_case2_chart.png"),
+        report.writer.figure("fig6_case2_chart.png"),
         "case 2: critical speeds against e (shaded: Floquet-unstable)",
+        formats=report.writer.figure_formats,
     )
     md = ["### Fig. 6 analogue: stability chart of case 2", "", f"![chart]({png.name})", ""]
     report.writer.add(TITLE, "\n".join(md))

@@ -129,8 +129,9 @@ def design_map(report) -> None:
     )
     png = plots.design_map(
         dmap,
-        report.writer.path("design_map_steel.png"),
+        report.writer.figure("design_map_steel.png"),
         f"{STEEL}: growth with {100 * MAP_DAMPING_RATIO:g} % modal damping, coupler thickness 2-8 mm",
+        formats=report.writer.figure_formats,
     )
     report.writer.write_json("design_map_steel.json", dmap.to_json())
     judged = dmap.resolved

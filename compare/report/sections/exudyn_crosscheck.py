@@ -296,8 +296,9 @@ def _growth_figure(report, name, curves, points, vrows):
             "reference_label": f"fem_core Floquet, {crosscheck.REFERENCE_MODES} modes, "
             f"N1 = {crosscheck.REFERENCE_COEF_HARMONICS}",
         },
-        report.writer.path(f"growth_{name}.png"),
+        report.writer.figure(f"growth_{name}.png"),
         f"{name}: growth of small disturbances, fem_core and Exudyn",
+        formats=report.writer.figure_formats,
     )
 
 

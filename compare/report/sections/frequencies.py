@@ -184,9 +184,10 @@ def fig5(report) -> None:
         png = plots.frequencies_over_cycle(
             np.array(curves["phi2_deg"]),
             np.array(curves["fem_core_hz"]),
-            report.writer.path(f"fig5_{name}.png"),
+            report.writer.figure(f"fig5_{name}.png"),
             f"{name}: fem_core (lines, 8 elements per link) and Exudyn (markers, 8 ANCF per link)",
             markers=(np.array(curves["exudyn_phi2_deg"]), np.array(curves["exudyn_hz"]), "Exudyn"),
+            formats=report.writer.figure_formats,
         )
         report.data.setdefault("frequency_curves", {})[name] = curves
         md.append(f"![{name}]({png.name})")

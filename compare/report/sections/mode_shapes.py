@@ -23,8 +23,9 @@ def fig7(report) -> None:
     png = plots.mode_shapes(
         shapes,
         omega[0] / (2 * np.pi),
-        report.writer.path("fig7_case3_modes.png"),
+        report.writer.figure("fig7_case3_modes.png"),
         "case 3, phi2 = 0: first four mode shapes (dashed: undeformed)",
+        formats=report.writer.figure_formats,
     )
     md = ["### Fig. 7 analogue: mode shapes of case 3 at phi2 = 0", "", f"![mode shapes]({png.name})", ""]
     report.writer.add(TITLE, "\n".join(md))
