@@ -357,6 +357,8 @@ def load_mechanism(spec: str | Path) -> Mechanism:
         source = spec_text
     else:
         path = Path(spec_text)
+        if path.is_dir():
+            raise MechanismError(f"case = {spec_text!r}: is a folder; give a TOML file or a built-in case name")
         if not path.is_file():
             raise MechanismError(
                 f"case = {spec_text!r}: unknown case name and no such file (built-in cases: {', '.join(SHIPPED_CASES)})"
@@ -365,6 +367,8 @@ def load_mechanism(spec: str | Path) -> Mechanism:
             text = path.read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError) as exc:
             raise MechanismError(f"case = {spec_text!r}: cannot read file ({exc})") from None
+        if not text.strip():
+            raise MechanismError(f"case = {spec_text!r}: the file is empty (expected a mechanism TOML)")
         source = str(path)
     try:
         data = tomllib.loads(text)

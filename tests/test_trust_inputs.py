@@ -112,3 +112,27 @@ def test_a_missing_baseline_names_each_file_once(tmp_path, capsys):
     assert run_cli(["regress", "--baseline", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err.count("yu-cleghorn-3node.json") == 1
+
+
+@pytest.mark.parametrize(
+    "argv, expected",
+    [
+        # issue 20, item 7: the messages say what is wrong, with the command's name
+        (["frequencies", "EMPTY"], "the file is empty (expected a mechanism TOML)"),
+        (["frequencies", "FOLDER"], "is a folder; give a TOML file or a built-in case name"),
+        (["frequencies", "case1", "case2"], "fourbar frequencies: error: unrecognized arguments: case2"),
+    ],
+)
+def test_a_bad_case_argument_says_what_is_wrong(argv, expected, tmp_path, capsys):
+    (tmp_path / "empty.toml").write_text("\n")
+    argv = [str(tmp_path / "empty.toml") if a == "EMPTY" else str(tmp_path) if a == "FOLDER" else a for a in argv]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert expected in err and "Traceback" not in err and err.count("\n") == 1
+
+
+def test_a_missing_output_folder_is_created_with_its_parents_before_computing(tmp_path, capsys):
+    # the README's one rule for --out, --csv and --results: mkdir -p, then it must be writable
+    target = tmp_path / "a" / "b" / "ranges.csv"
+    assert main(["growth", "case2", "--speeds", "50", "--paper", "--check-modes", "0", "--csv", str(target)]) == 0
+    assert target.read_text().startswith("speed_rad_s,")

@@ -51,9 +51,12 @@ def build_parser() -> Parser:
 def main(argv=None) -> int:
     argv = join_negative_values(list(sys.argv[1:] if argv is None else argv))
     parser = build_parser()
-    args = parser.parse_args(argv)
-    args.given_options = given_options(argv)
+    args, extra = parser.parse_known_args(argv)
     prog = f"fourbar {args.command}"
+    if extra:  # argparse would name only "fourbar"; the command's usage says what it takes
+        print(f"{prog}: error: unrecognized arguments: {' '.join(extra)} (see `{prog} --help`)", file=sys.stderr)
+        return 2
+    args.given_options = given_options(argv)
     try:
         return int(args.func(args) or 0)
     except FourbarInputError as exc:
