@@ -240,3 +240,23 @@ def test_a_full_model_run_of_this_very_mechanism_warns_where_it_deflected(tmp_pa
     assert rc == 0 and "warning: at 40 rad/s the full Exudyn model of this mechanism deflected by 2.1 %" in err
     rc, _, err = run(["growth", steel_path, "--speeds", "30", "--json"], capsys)
     assert rc == 0 and "full Exudyn model" not in err  # below every record of this design; the other is ignored
+
+
+def test_every_flexible_links_euler_load_is_in_the_diagnostics_and_chart_warns(tmp_path, capsys):
+    # issue 20, item 5: a thin rocker buckles first (its Euler load pi^2 E I / L^2, below; at
+    # 166.6 rad/s); the diagnostics name every flexible link, not only the coupler, and chart
+    # warns like the other commands
+    from fem_core.mechanism import load_mechanism
+    from fem_core.stability.diagnostics import axial_force_margin
+
+    thin = _variant(tmp_path, "thin-rocker", rocker__thickness="2.5e-3")
+    rc, out, _ = run(
+        ["critical-speeds", thin, "--speed-range", "100:150", "--paper", "--check-modes", "0", "--json"], capsys
+    )
+    links = json.loads(out)["diagnostics"]["links"]
+    rocker = axial_force_margin(load_mechanism(thin), "rocker")
+    assert rc == 0 and set(links) == {"crank", "coupler", "rocker"}
+    assert links["rocker"]["euler_speed_rad_s"] == pytest.approx(rocker.euler_speed, rel=1e-12)
+    assert links["rocker"]["euler_load_N"] == pytest.approx(math.pi**2 * 200e9 * 0.02 * 2.5e-3**3 / 12 / 0.30**2)
+    rc, _, err = run(["chart", thin, "--e-steps", "2", "--speed-range", "100:200", "--out", str(tmp_path)], capsys)
+    assert rc == 0 and f"warning: above {rocker.euler_speed:.4g} rad/s the rocker's" in err

@@ -21,6 +21,7 @@ from .args import (
     model_inputs,
     speed_window,
 )
+from .caveats import euler_warning
 from .model_options import (
     add_stability_model,
     knobs_text,
@@ -106,6 +107,7 @@ def cmd_chart(args) -> int:
             "figures": [str(f) for f in formats.paths(png)],
         },
     }
+    euler_warning(mech, np.array(window), args.units)  # the chart's speeds beyond a link's Euler load
     if args.json:
         print_json(summary)
         return 0

@@ -266,6 +266,7 @@ def _check_scan_cost(args, modal, window) -> None:
 def critical_speeds_result(args, mech, system):
     """The stability analysis of ``critical-speeds``, its JSON object and the model choice."""
     from compare import paper
+    from fem_core.mechanism import LINK_NAMES
     from fem_core.stability.analysis import stability_analysis
     from fem_core.stability.diagnostics import axial_force_margin, mathieu_parameters
     from fem_core.stability.scan import ScanSettings
@@ -323,6 +324,15 @@ def critical_speeds_result(args, mech, system):
             "coupler_peak_compression_per_w2_N_s2": margin.peak_compression_per_w2,
             "coupler_euler_load_N": margin.euler_load,
             "coupler_euler_speed_rad_s": margin.euler_speed,
+            # every flexible link (a thin rocker can buckle first), the coupler's keys kept above
+            "links": {
+                m.link: {
+                    "peak_compression_per_w2_N_s2": m.peak_compression_per_w2,
+                    "euler_load_N": m.euler_load,
+                    "euler_speed_rad_s": m.euler_speed,
+                }
+                for m in (axial_force_margin(mech, name) for name in LINK_NAMES if not getattr(mech, name).rigid)
+            },
             "mathieu_mode1": [
                 {"speed_rad_s": float(w), "a": float(ai), "q": float(qi)} for w, ai, qi in zip(probe, a, q, strict=True)
             ],
@@ -409,11 +419,17 @@ def _print_critical_speeds(args, system, analysis, out, thresholds=None, check=N
     if "paper_table7" in out:
         _print_table7(out["paper_table7"])
     d = out["diagnostics"]
-    print(
-        f"\nCoupler: peak rigid-body compression {d['coupler_peak_compression_per_w2_N_s2']:.5g} N s^2 x w2^2, "
-        f"Euler load {d['coupler_euler_load_N']:.4g} N, reached at w2 = {d['coupler_euler_speed_rad_s'] * u:.1f} "
-        f"{args.units}"
-    )
+    print()
+    for name, m in sorted(d["links"].items(), key=lambda item: item[1]["euler_speed_rad_s"]):
+        reached = (
+            f"reached at w2 = {m['euler_speed_rad_s'] * u:.1f} {args.units}"
+            if np.isfinite(m["euler_speed_rad_s"])
+            else "never reached (no compression)"
+        )
+        print(
+            f"{name.capitalize()}: peak rigid-body compression {m['peak_compression_per_w2_N_s2']:.5g} N s^2 x w2^2, "
+            f"Euler load {m['euler_load_N']:.4g} N, {reached}"
+        )
     print("one-mode Mathieu parameters (first tongue near a = 1; a < 0 means buckled):")
     print(
         "  " + ", ".join(f"w2 = {m['speed_rad_s']:g}: a = {m['a']:.3g}, q = {m['q']:.3g}" for m in d["mathieu_mode1"])
