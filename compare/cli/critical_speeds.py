@@ -40,7 +40,8 @@ from .model_options import (
     add_stability_model,
     knobs_text,
 )
-from .output import Progress, fmt, note, print_json, print_table, write_csv
+from .output import Progress, note, print_json, print_table, write_csv
+from .paper import is_paper_case, print_table5, print_table7
 
 
 def register(sub) -> None:
@@ -266,9 +267,7 @@ def _check_scan_cost(args, modal, window) -> None:
 def critical_speeds_result(args, mech, system):
     """The stability analysis of ``critical-speeds``, its JSON object and the model choice."""
     from compare import paper
-    from fem_core.mechanism import LINK_NAMES
     from fem_core.stability.analysis import stability_analysis
-    from fem_core.stability.diagnostics import axial_force_margin, mathieu_parameters
     from fem_core.stability.scan import ScanSettings
 
     window = speed_window(args)
@@ -301,9 +300,6 @@ def critical_speeds_result(args, mech, system):
 
     crit = analysis.critical
     resolution = resolution_warning(analysis.modal, args.coef_harmonics)
-    margin = axial_force_margin(mech)
-    probe = np.array([40.0, 60.0, 90.0, 120.0, 200.0, 465.0])
-    a, q = mathieu_parameters(analysis.modal, probe)
     out = {
         "case": mech.name,
         "settings": {
@@ -320,30 +316,42 @@ def critical_speeds_result(args, mech, system):
         },
         "unstable_ranges": [iv.as_dict() for iv in analysis.unstable_ranges],
         "stable_gaps": [iv.as_dict() for iv in analysis.stable_gaps],
-        "diagnostics": {
-            "coupler_peak_compression_per_w2_N_s2": margin.peak_compression_per_w2,
-            "coupler_euler_load_N": margin.euler_load,
-            "coupler_euler_speed_rad_s": margin.euler_speed,
-            # every flexible link (a thin rocker can buckle first), the coupler's keys kept above
-            "links": {
-                m.link: {
-                    "peak_compression_per_w2_N_s2": m.peak_compression_per_w2,
-                    "euler_load_N": m.euler_load,
-                    "euler_speed_rad_s": m.euler_speed,
-                }
-                for m in (axial_force_margin(mech, name) for name in LINK_NAMES if not getattr(mech, name).rigid)
-            },
-            "mathieu_mode1": [
-                {"speed_rad_s": float(w), "a": float(ai), "q": float(qi)} for w, ai, qi in zip(probe, a, q, strict=True)
-            ],
-        },
+        "diagnostics": _diagnostics(mech, analysis),
     }
     # the paper's tables, for the paper's own mechanisms (any mesh) in the paper's setting
-    if args.paper and window is None and _is_paper_case(mech, "case2"):
+    if args.paper and window is None and is_paper_case(mech, "case2"):
         out["paper_table5"] = paper.table5_comparison(analysis)
-    if args.paper and window is None and _is_paper_case(mech, "case4"):
+    if args.paper and window is None and is_paper_case(mech, "case4"):
         out["paper_table7"] = paper.table7_comparison(analysis)
     return analysis, out, choice
+
+
+def _diagnostics(mech, analysis) -> dict:
+    """The axial-force margins of every flexible link (the coupler's keys kept at the top) and
+    the first mode's Mathieu parameters at a few speeds."""
+    from fem_core.mechanism import LINK_NAMES
+    from fem_core.stability.diagnostics import axial_force_margin, mathieu_parameters
+
+    margin = axial_force_margin(mech)
+    probe = np.array([40.0, 60.0, 90.0, 120.0, 200.0, 465.0])
+    a, q = mathieu_parameters(analysis.modal, probe)
+    return {
+        "coupler_peak_compression_per_w2_N_s2": margin.peak_compression_per_w2,
+        "coupler_euler_load_N": margin.euler_load,
+        "coupler_euler_speed_rad_s": margin.euler_speed,
+        # every flexible link (a thin rocker can buckle first)
+        "links": {
+            m.link: {
+                "peak_compression_per_w2_N_s2": m.peak_compression_per_w2,
+                "euler_load_N": m.euler_load,
+                "euler_speed_rad_s": m.euler_speed,
+            }
+            for m in (axial_force_margin(mech, name) for name in LINK_NAMES if not getattr(mech, name).rigid)
+        },
+        "mathieu_mode1": [
+            {"speed_rad_s": float(w), "a": float(ai), "q": float(qi)} for w, ai, qi in zip(probe, a, q, strict=True)
+        ],
+    }
 
 
 def _print_stable_gaps(gaps, units: str, u: float) -> None:
@@ -415,9 +423,9 @@ def _print_critical_speeds(args, system, analysis, out, thresholds=None, check=N
     print_table(columns, rows)
     _print_stable_gaps(analysis.stable_gaps, args.units, u)
     if "paper_table5" in out:
-        _print_table5(out["paper_table5"])
+        print_table5(out["paper_table5"])
     if "paper_table7" in out:
-        _print_table7(out["paper_table7"])
+        print_table7(out["paper_table7"])
     d = out["diagnostics"]
     print()
     for name, m in sorted(d["links"].items(), key=lambda item: item[1]["euler_speed_rad_s"]):
@@ -434,13 +442,6 @@ def _print_critical_speeds(args, system, analysis, out, thresholds=None, check=N
     print(
         "  " + ", ".join(f"w2 = {m['speed_rad_s']:g}: a = {m['a']:.3g}, q = {m['q']:.3g}" for m in d["mathieu_mode1"])
     )
-
-
-def _is_paper_case(mech, name: str) -> bool:
-    from fem_core.mechanism import load_mechanism
-
-    case = load_mechanism(name)
-    return mech.with_mesh(case.mesh) == case
 
 
 def _range_row(iv, u: float) -> dict:
@@ -478,40 +479,3 @@ def _band_row(iv, u: float, units: str, thresholds=None, suppression: bool = Fal
         f"scanned_to_{tag}": None if iv.scanned_to is None else iv.scanned_to * u,
         **extra,
     }
-
-
-def _print_table5(t5) -> None:
-    print(
-        f"\nTable 5 (case 2): all 20 values matched within {t5['max_diff_paper_percent']:.2f} % (paper) and "
-        f"{t5['max_diff_cleghorn_percent']:.3f} % (Cleghorn et al.)"
-    )
-    print(f"{'paper':>9} {'Cleghorn':>9} {'ours':>10} {'period':>6} {'order':>5} {'d paper %':>9} {'d Clegh. %':>10}")
-    for r in t5["rows"]:
-        print(
-            f"{r['paper_rad_s']:9.4f} {r['cleghorn_rad_s']:9.4f} {r['ours_rad_s']:10.5f} {r['period']:>6} "
-            f"{r['order']:5d} {r['diff_paper_percent']:9.3f} {r['diff_cleghorn_percent']:10.3f}"
-        )
-    counts = {}
-    for o in t5["others_in_window"]:
-        counts[o["period"]] = counts.get(o["period"], 0) + 1
-    detail = ", ".join(f"{k} of period {p}" for p, k in sorted(counts.items()))
-    print(f"also in that window, not in the table: {len(t5['others_in_window'])} critical speeds ({detail})")
-
-
-def _print_table7(t7) -> None:
-    print("\nTable 7 (case 4), the paper's unstable ranges and our Floquet multiplier at their midpoints:")
-    print(f"{'order':>5} {'paper lower':>11} {'paper upper':>11} {'our max|mu|':>12} {'our nearest bounds':>24}")
-    for r in t7["ranges"]:
-        hi = "unbounded" if r["paper_upper_rad_s"] is None else f"{r['paper_upper_rad_s']:11.3f}"
-        near_hi = fmt(r["our_nearest_to_upper_rad_s"], ".3f")
-        print(
-            f"{r['order']:5d} {r['paper_lower_rad_s']:11.3f} {hi:>11} {r['our_multiplier_at_paper_midpoint']:12.5g} "
-            f"{r['our_nearest_to_lower_rad_s']:11.3f} / {near_hi:>10}"
-        )
-    print("the paper's stable gaps, as our Floquet analysis sees them:")
-    for g in t7["stable_gaps"]:
-        lo, hi = g["paper_stable_gap_rad_s"]
-        print(
-            f"  {lo:8.3f} - {hi:8.3f} rad/s: {100 * g['fraction_unstable_ours']:5.1f} % unstable, "
-            f"max|mu| {g['max_multiplier_ours']:.4g}"
-        )
