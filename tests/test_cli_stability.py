@@ -2,6 +2,7 @@
 
 import json
 
+import numpy as np
 import pytest
 
 from compare.cli import main
@@ -123,3 +124,25 @@ def test_critical_speeds_text_lists_the_stable_gaps_widest_first(capsys):
     assert len(table) == len(gaps) >= 2
     printed = [float(line.split()[2]) for line in table]
     assert printed == pytest.approx(widths, rel=1e-3)  # printed to 4 significant digits
+
+
+def test_min_width_and_min_growth_shorten_the_table_not_the_results(capsys):
+    # issue 20, item 2 (in part): the steel linkage's default window lists 64 ranges, many
+    # narrower than a rad/s with growth near 1e-9 per revolution; --min-width / --min-growth
+    # leave those out of the text table and say how many, while the JSON keeps every range.
+    argv = ["critical-speeds", "steel-crank-rocker", "--paper", "--check-modes", "0", "--speed-range", "150:400"]
+    rc, out, _ = run(argv + ["--json"], capsys)
+    ranges = json.loads(out)["unstable_ranges"]
+    rc_text, text, _ = run(argv + ["--min-width", "1", "--min-growth", "0.01"], capsys)
+    assert rc == rc_text == 0
+    kept = [
+        r
+        for r in ranges
+        if (r["upper_rad_s"] is None or r["upper_rad_s"] - r["lower_rad_s"] >= 1.0)
+        and np.log(r["max_multiplier_scanned"]) >= 0.01
+    ]
+    assert 0 < len(kept) < len(ranges)
+    assert f"({len(ranges) - len(kept)} of {len(ranges)} ranges not listed" in text
+    table = text.split("Unstable ranges (rad/s):\n")[1].split("\n\n")[0].splitlines()
+    rows = [line for line in table if line.strip() and line.split()[0].isdigit()]
+    assert [float(line.split()[1]) for line in rows] == pytest.approx([r["lower_rad_s"] for r in kept], abs=1e-4)

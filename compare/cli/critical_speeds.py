@@ -42,6 +42,7 @@ from .model_options import (
 )
 from .output import Progress, note, print_json, print_table, write_csv
 from .paper import is_paper_case, print_table5, print_table7
+from .sensitivity import print_sensitivities, sensitivities
 
 
 def register(sub) -> None:
@@ -81,6 +82,20 @@ def register(sub) -> None:
     )
     add_suppression(p)
     add_damping_ratio(p, "scan every range again with it and print the parts that survive")
+    p.add_argument(
+        "--min-width",
+        type=checked("min-width", float, 0.0),
+        default=0.0,
+        metavar="W",
+        help="list only unstable ranges at least W wide (in --units) in the text table; the CSV and JSON keep all",
+    )
+    p.add_argument(
+        "--min-growth",
+        type=checked("min-growth", float, 0.0),
+        default=0.0,
+        metavar="G",
+        help="list only unstable ranges whose growth reaches G per revolution (ln max|mu|) in the text table",
+    )
     add_model_choice(p)
     p.add_argument(
         "--max-seconds",
@@ -106,7 +121,7 @@ def cmd_critical_speeds(args) -> int:
         out["modal_check"] = check.as_dict()
     extra = critical_speeds_damping(args, mech, analysis, out)
     if parameters:
-        out["sensitivities"] = _sensitivities(args, mech, analysis, parameters)
+        out["sensitivities"] = sensitivities(args, mech, analysis, parameters)
     u = UNITS[args.units]
     thresholds = dict(zip(map(id, analysis.unstable_ranges), extra["thresholds"] or [], strict=False))
     write_csv(
@@ -120,7 +135,7 @@ def cmd_critical_speeds(args) -> int:
         _print_critical_speeds(args, system, analysis, out, extra["thresholds"], check, choice)
         print_damped(args, extra)
         for name, rows in out.get("sensitivities", {}).items():
-            _print_sensitivities(args, name, rows)
+            print_sensitivities(args, name, rows)
     if check is not None and check.holds is False:
         note(
             f"warning: {args.modes} modes are not enough here: with {check.check_modes} the verdicts change in "
@@ -128,49 +143,6 @@ def cmd_critical_speeds(args) -> int:
         )
     warn_where_doubtful(mech, [analysed_top(analysis)], args.units)
     return 0
-
-
-def _sensitivities(args, mech, analysis, parameters) -> dict:
-    """d(w_c)/d(p) of the analysis' critical speeds (inside its window) for each parameter."""
-    from fem_core.sensitivity import SensitivitySettings, critical_speed_sensitivities
-
-    settings = SensitivitySettings(
-        args.modes, args.nfft, args.harmonics, args.coef_harmonics, args.derivative, given(args, "element", None)
-    )
-    window = analysis.settings.get("speed_range_rad_s")
-    out = {}
-    for parameter in parameters:
-        rows = critical_speed_sensitivities(mech, parameter, settings, window=None if window is None else tuple(window))
-        out[parameter.name] = [
-            {
-                "period": r.period,
-                "speed_rad_s": r.speed,
-                "order": r.order,
-                "derivative_rad_s_per_unit": r.derivative,
-                "elasticity": r.elasticity,
-            }
-            for r in rows
-        ]
-    return out
-
-
-def _print_sensitivities(args, name: str, rows: list[dict]) -> None:
-    u = UNITS[args.units]
-    print(f"\nSensitivity to {name} (eigenvalue derivative of harmonic balance; elasticity = (p / w_c) dw_c/dp):")
-    print_table(
-        [("period", "s", 6), ("order", "d", 5), ("speed", ".4f", 11), ("dw_dp", ".5g", 14), ("elasticity", ".4f", 10)],
-        [
-            {
-                "period": r["period"],
-                "order": r["order"],
-                "speed": r["speed_rad_s"] * u,
-                "dw_dp": r["derivative_rad_s_per_unit"] * u,
-                "elasticity": r["elasticity"],
-            }
-            for r in rows
-        ],
-    )
-    print(f"(speed and dw_dp in {args.units}; dw_dp per SI unit of {name})")
 
 
 def _convergence_lines(choice: ModelChoice, check, units: str, scale: float) -> list[str]:
@@ -354,6 +326,26 @@ def _diagnostics(mech, analysis) -> dict:
     }
 
 
+def _listed(args, ranges, rows) -> list[dict]:
+    """The table's rows without the ranges narrower than --min-width or growing slower than
+    --min-growth (an unbounded range, or one without a scanned growth, is always listed); says
+    how many it leaves out (the CSV and JSON keep every range)."""
+    width, growth = args.min_width / UNITS[args.units], args.min_growth
+    kept = [
+        row
+        for iv, row in zip(ranges, rows, strict=True)
+        if (iv.upper is None or iv.width >= width)
+        and not (np.isfinite(iv.max_multiplier) and np.log(iv.max_multiplier) < growth)
+    ]
+    if len(kept) < len(rows):
+        print(
+            f"  ({len(rows) - len(kept)} of {len(rows)} ranges not listed: narrower than {args.min_width:g} "
+            f"{args.units} (--min-width) or growing by less than {growth:g} per revolution (--min-growth); the CSV "
+            "and JSON have every range)"
+        )
+    return kept
+
+
 def _print_stable_gaps(gaps, units: str, u: float) -> None:
     """The stable gaps between the unstable ranges, widest first (all of them, as in the CSV
     and JSON): the speeds a designer can run at."""
@@ -420,7 +412,7 @@ def _print_critical_speeds(args, system, analysis, out, thresholds=None, check=N
         columns.append(("zeta supp. %", "s", 12))
         for row, th in zip(rows, thresholds, strict=True):
             row["zeta supp. %"] = threshold_text(th)
-    print_table(columns, rows)
+    print_table(columns, _listed(args, ranges, rows))
     _print_stable_gaps(analysis.stable_gaps, args.units, u)
     if "paper_table5" in out:
         print_table5(out["paper_table5"])
