@@ -53,8 +53,8 @@ def test_every_command_has_examples_and_states_its_defaults(name):
             assert "default" in (sub._get_formatter()._get_help_string(action) or ""), (name, action.dest)
 
 
-def test_the_readme_cli_reference_is_the_parser_s():
-    text = (ROOT / "README.md").read_text()
+def test_the_cli_reference_in_the_docs_is_the_parser_s():
+    text = (ROOT / "docs" / "cli.md").read_text()
     block = text.split(START, 1)[1].split(END, 1)[0].strip()
     assert block == reference_text().strip()
 
