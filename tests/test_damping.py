@@ -2,6 +2,7 @@
 (docs/formulation.md section 22): the damped oscillator and the damped Mathieu equation in closed
 form, the thresholds against the damped Floquet scan of the same ranges, the command line."""
 
+import csv
 import json
 from pathlib import Path
 
@@ -108,7 +109,8 @@ def test_thresholds_agree_with_the_damped_scan_of_each_range(steel_window):
     assert not destabilised
 
 
-def test_critical_speeds_suppression_and_damping_ratio_on_the_command_line(capsys):
+def test_critical_speeds_suppression_and_damping_ratio_on_the_command_line(capsys, tmp_path):
+    csv_path = tmp_path / "ranges.csv"
     rc, out, _ = run(
         [
             "critical-speeds",
@@ -122,11 +124,23 @@ def test_critical_speeds_suppression_and_damping_ratio_on_the_command_line(capsy
             "--damping-ratio",
             "0.004",
             "--json",
+            "--csv",
+            str(csv_path),
         ],
         capsys,
     )
     assert rc == 0
     data = json.loads(out)
+    # issue 20, item 1: the CSV has the surviving (damped) parts of each range, as the JSON
+    rows = [r for r in csv.DictReader(line for line in csv_path.open() if not line.startswith("#"))]
+    damped = {e["lower_rad_s"]: e["surviving"] for e in data["damped"]["ranges"]}
+    unstable = [r for r in rows if r["state"] == "unstable"]
+    assert unstable and "surviving_damped_rad_s" in rows[0]
+    for row in unstable:
+        # the CSV writes the range's lower bound to 10 digits: match it to the JSON's
+        expected = next(v for k, v in damped.items() if k == pytest.approx(float(row["lower_rad_s"]), rel=1e-9))
+        text = "; ".join(f"{p['lower_rad_s']:.6g}-{p['upper_rad_s']:.6g}" for p in expected)
+        assert row["surviving_damped_rad_s"] == text
     (band,) = [r for r in data["unstable_ranges"] if r["type"] == "combination"]
     assert band["suppression_damping_ratio"] == pytest.approx(0.005006, rel=2e-3)
     (entry,) = [r for r in data["damped"]["ranges"] if r["lower_rad_s"] == band["lower_rad_s"]]

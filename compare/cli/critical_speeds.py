@@ -124,11 +124,13 @@ def cmd_critical_speeds(args) -> int:
         out["sensitivities"] = sensitivities(args, mech, analysis, parameters)
     u = UNITS[args.units]
     thresholds = dict(zip(map(id, analysis.unstable_ranges), extra["thresholds"] or [], strict=False))
-    write_csv(
-        args.csv,
-        [_band_row(iv, u, args.units, thresholds, args.suppression) for iv in analysis.intervals],
-        comment=[choice.describe(), *_convergence_lines(choice, check, args.units, u)],
-    )
+    rows = [_band_row(iv, u, args.units, thresholds, args.suppression) for iv in analysis.intervals]
+    comment = [choice.describe(), *_convergence_lines(choice, check, args.units, u)]
+    if extra["surviving"] is not None:
+        _add_surviving(rows, analysis.intervals, extra["surviving"], args.units, u)
+        tag = args.units.replace("/", "_")
+        comment.append(f"surviving_damped_{tag}: the parts unstable with modal damping ratio {args.damping_ratio:g}")
+    write_csv(args.csv, rows, comment=comment)
     if args.json:
         print_json(out)
     else:
@@ -449,6 +451,20 @@ def _range_row(iv, u: float) -> dict:
         "max|mu|": iv.max_multiplier,
         "growth/rev": float(np.log(iv.max_multiplier)),
     }
+
+
+def _add_surviving(rows, intervals, surviving, units: str, u: float) -> None:
+    """The CSV's column of the parts of each unstable range that stay unstable with the damping
+    ratio (damped bounds, 'lo-hi; lo-hi' in ``units``; empty where damping suppresses it)."""
+    parts = {id(s.range): s.parts for s in surviving}
+    column = f"surviving_damped_{units.replace('/', '_')}"
+    for row, iv in zip(rows, intervals, strict=True):
+        found = parts.get(id(iv))
+        row[column] = None if found is None else "; ".join(_part_text(b, u) for b in found)
+
+
+def _part_text(band, u: float) -> str:
+    return f"{band.lower * u:.6g}-" + ("unbounded" if band.upper is None else f"{band.upper * u:.6g}")
 
 
 def _band_row(iv, u: float, units: str, thresholds=None, suppression: bool = False) -> dict:
