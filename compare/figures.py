@@ -42,8 +42,9 @@ class FigureFormats:
     @classmethod
     def parse(cls, text: str) -> FigureFormats:
         """``"png,pdf"`` -> FigureFormats(("png", "pdf")), checked (one error naming the value)."""
-        parts = tuple(dict.fromkeys(p.strip().lower() for p in str(text).split(",") if p.strip()))
-        if not parts:
+        raw = [p.strip().lower() for p in str(text).split(",")]
+        parts = tuple(dict.fromkeys(raw))
+        if not all(raw):  # an empty entry ("png,", ",pdf") is a typo, not a choice
             raise FourbarInputError(f"figure-format = {text!r}: one or more of {', '.join(FORMATS)}, comma-separated")
         return cls(parts)
 

@@ -144,7 +144,7 @@ def test_design_map_command(tmp_path, capsys):
     argv = ["design-map", STEEL, "--vary", "coupler.thickness=3e-3:5e-3:3", "--speed-range", "100:400:12"]
     rc, out, err = run(argv + ["--out", str(tmp_path), "--workers", "1", "--modes", "2", "--check-modes", "0"], capsys)
     assert rc == 0, err
-    line = next(x for x in out.splitlines() if "safe from 100 rad/s" in x)
+    line = next(x for x in out.splitlines() if "safe from the lowest speed, 100 rad/s" in x)
     for value, limit in zip(m["values"], expected, strict=True):
         said = "not safe at the lowest speed" if limit is None else f"up to {limit:.4g}"
         assert f"{value:.6g} m: {said}" in line
@@ -169,6 +169,17 @@ def test_design_map_converges_where_the_papers_two_modes_miss_a_band(tmp_path, c
     assert rc == 0, err
     assert max(json.loads(out)["maps"][0]["max_multiplier"][0]) < 1.0 + 1e-9
     assert "2 modes are not enough for this map" in err
+
+
+def test_a_failed_design_is_said_to_have_failed_in_the_safe_line(tmp_path, capsys):
+    # a negative coupler thickness cannot be analysed: its column fails with the reason, and the
+    # safe line says "failed", not "not safe" (no verdict is not an unsafe verdict)
+    argv = ["design-map", STEEL, "--vary", "coupler.thickness=-3e-3:5e-3:2", "--speed-range", "100:200:5"]
+    rc, out, err = run(argv + ["--out", str(tmp_path), "--workers", "1", "--modes", "2", "--check-modes", "0"], capsys)
+    assert rc == 0, err
+    line = next(x for x in out.splitlines() if "safe from the lowest speed" in x)
+    assert "-0.003 m: failed (no verdict, see below)" in line and "0.005 m: " in line
+    assert "coupler.thickness = -0.003: failed:" in out
 
 
 @pytest.mark.parametrize(

@@ -131,3 +131,5 @@ def test_commands_take_the_figure_formats_and_refuse_unknown_ones(tmp_path, caps
     assert main([*argv, "--figure-format", "gif"]) == 2
     err = capsys.readouterr().err
     assert "figure-format = 'gif'" in err and "png, pdf, svg" in err and "Traceback" not in err
+    assert main([*argv, "--figure-format", "png,"]) == 2  # an empty entry is a typo, not a choice
+    assert "figure-format = 'png,'" in capsys.readouterr().err

@@ -212,10 +212,13 @@ def _print_safe_limits(dmap, units: str, u: float) -> None:
     from fem_core.design import DesignParameter
 
     unit = DesignParameter.parse(dmap.parameter).unit
-    limits = dmap.safe_limits()
+    failed = {float(v) for v, _ in dmap.failures}
     lowest = dmap.speeds[0] * u
-    parts = [
-        f"{v:.6g} {unit}: " + ("not safe at the lowest speed" if lim is None else f"up to {lim * u:.4g}")
-        for v, lim in zip(dmap.values, limits, strict=True)
-    ]
-    print(f"    safe from {lowest:.4g} {units} ({units}): " + "; ".join(parts))
+
+    def text(value, limit) -> str:
+        if float(value) in failed:
+            return "failed (no verdict, see below)"
+        return "not safe at the lowest speed" if limit is None else f"up to {limit * u:.4g}"
+
+    parts = [f"{v:.6g} {unit}: {text(v, lim)}" for v, lim in zip(dmap.values, dmap.safe_limits(), strict=True)]
+    print(f"    safe from the lowest speed, {lowest:.4g} {units}: " + "; ".join(parts))
