@@ -162,8 +162,12 @@ class DesignMap:
 
 def _column(parameter: str) -> str:
     """A parameter's CSV column: its name with its SI unit (``coupler.thickness_m``)."""
-    unit = DesignParameter.parse(parameter).unit.replace("^", "").replace("/", "_per_")
-    return f"{parameter}_{unit}"
+    return column_name(parameter, DesignParameter.parse(parameter).unit)
+
+
+def column_name(parameter: str, unit: str) -> str:
+    """A parameter's CSV column in ``unit``: ``coupler.thickness_mm``, ``rocker.density_kg_per_m3``."""
+    return f"{parameter}_{unit.replace('^', '').replace('/', '_per_')}"
 
 
 def safe_limit(row: np.ndarray, speeds: np.ndarray) -> float | None:

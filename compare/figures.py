@@ -18,6 +18,8 @@ from pathlib import Path
 
 from fem_core.errors import FourbarInputError
 
+from .csv_cells import csv_cell
+
 #: Formats a figure can be written in.
 FORMATS = ("png", "pdf", "svg")
 STYLE = Path(__file__).with_name("data") / "fourbar.mplstyle"
@@ -108,13 +110,5 @@ def write_data(path: Path, rows: list[dict]) -> Path:
         writer = csv.writer(f)
         writer.writerow(header)
         for row in rows:
-            writer.writerow([_cell(row.get(k)) for k in header])
+            writer.writerow([csv_cell(row.get(k)) for k in header])
     return target
-
-
-def _cell(value) -> str:
-    if value is None:
-        return ""
-    if isinstance(value, float):
-        return "" if value != value else f"{value:.10g}"  # NaN: empty
-    return str(value)

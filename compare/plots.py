@@ -40,12 +40,17 @@ def _legend_below(ax, ncol: int = 3) -> None:
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=ncol)
 
 
+def parameter_unit(name: str) -> tuple[str, float]:
+    """(unit shown, factor from SI) of a design parameter: ``coupler.thickness`` -> ("mm", 1000)."""
+    from fem_core.design import DesignParameter
+
+    return _AXIS_UNITS[DesignParameter.parse(name).unit]
+
+
 def parameter_axis(name: str) -> tuple[str, float]:
     """(axis label with unit, factor from SI) of a design parameter: ``coupler.thickness`` ->
     ("coupler thickness (mm)", 1000)."""
-    from fem_core.design import DesignParameter
-
-    unit, factor = _AXIS_UNITS[DesignParameter.parse(name).unit]
+    unit, factor = parameter_unit(name)
     return f"{name.replace('.', ' ').replace('_', ' ')} ({unit})", factor
 
 
@@ -296,7 +301,6 @@ def design_map(
     read it in (mm for a length, GPa for a modulus)."""
     fig, ax = plt.subplots(figsize=TWO_COLUMN)
     axis_label, factor = parameter_axis(dmap.parameter)
-    axis_unit = axis_label.rsplit(" (", 1)[-1][:-1]
     x = dmap.speeds * scale
     y = dmap.values * factor
     growth = np.where(dmap.unstable, dmap.growth, np.nan)
@@ -337,13 +341,17 @@ def design_map(
     ax.grid(False)
     _title(ax, title, TWO_COLUMN[0])
     _legend_below(ax)
-    write_data(path, _map_rows(dmap, units, scale, axis_unit, factor))
+    write_data(path, _map_rows(dmap, units, scale))
     return _save(fig, path, formats)
 
 
-def _map_rows(dmap, units: str, scale: float, unit: str, factor: float) -> list[dict]:
-    """What :func:`design_map` draws: every cell (growth, safe) and every critical speed dot."""
-    name, tag = f"{dmap.parameter}_{unit.replace('/', '_per_').replace('^', '')}", units.replace("/", "_")
+def _map_rows(dmap, units: str, scale: float) -> list[dict]:
+    """What :func:`design_map` draws: every cell (growth, safe) and every critical speed dot, the
+    parameter in the unit on the axis."""
+    from .design_map import column_name
+
+    unit, factor = parameter_unit(dmap.parameter)
+    name, tag = column_name(dmap.parameter, unit), units.replace("/", "_")
     rows = []
     for i, v in enumerate(dmap.values):
         for j, w in enumerate(dmap.speeds):

@@ -39,6 +39,7 @@ from .modal_check import (
 from .model_options import (
     add_stability_model,
     knobs_text,
+    modal_of,
 )
 from .output import Progress, note, print_json, print_table, write_csv
 from .paper import is_paper_case, print_table5, print_table7
@@ -200,19 +201,6 @@ def _resolved(choice: ModelChoice, window):
 SCAN_NOTE_SECONDS = 20.0
 
 
-def _modal(args, system):
-    from fem_core.modal import modal_model
-
-    return modal_model(
-        system,
-        args.modes,
-        args.nfft,
-        args.derivative,
-        args.axial_force_scale,
-        force_analysis_scale=args.force_analysis_scale,
-    )
-
-
 def _check_scan_cost(args, modal, window) -> None:
     """The Floquet scan's estimated time over ``window`` at --scan-resolution (its grid; the
     bisection of the edges adds to it): a note when it is long, a refusal beyond --max-seconds."""
@@ -251,7 +239,7 @@ def critical_speeds_result(args, mech, system):
     choice = choose_model(args, system, mech.name, window=window)
     if choice.kind == "converged":
         window = _resolved(choice, window)
-    modal = choice.modal or _modal(args, system)
+    modal = choice.modal or modal_of(args, system)  # its resolution warning comes with the analysis
     _check_scan_cost(args, modal, window)
     with Progress(f"{mech.name}: Floquet scan") as bar:
         analysis = stability_analysis(

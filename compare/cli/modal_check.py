@@ -49,13 +49,14 @@ class ModelChoice:
     periodic: object = None  # its PeriodicSystem likewise
     built: dict | None = None  # {modes: (ModalModel, PeriodicSystem)} of every model the sequence built
 
-    def describe(self) -> str:
+    def describe(self, harmonics: str = "N1 =") -> str:
+        """One line; ``harmonics`` names the coefficient harmonics as the command does."""
         what = {
             "converged": "chosen by modal convergence",
             "given": "as given by --modes",
             "paper": "the paper's setting, --paper",
         }[self.kind]
-        return f"model: {self.modes} modes, N1 = {self.coef_harmonics} ({what})"
+        return f"model: {self.modes} modes, {harmonics} {self.coef_harmonics} ({what})"
 
 
 def add_model_choice(p) -> None:

@@ -91,12 +91,11 @@ def add_exudyn_options(p, revolutions: int, multipliers: bool = False) -> None:
     )
 
 
-def modal_from_args(args, system):
-    """The modal model of the command line's settings (modes, N_FFT, derivative, research knobs),
-    with the warning where its coefficients are not resolved (docs/formulation.md section 7.1)."""
+def modal_of(args, system):
+    """The modal model of the command line's settings (modes, N_FFT, derivative, research knobs)."""
     from fem_core.modal import modal_model
 
-    modal = modal_model(
+    return modal_model(
         system,
         args.modes,
         args.nfft,
@@ -104,6 +103,12 @@ def modal_from_args(args, system):
         args.axial_force_scale,
         force_analysis_scale=args.force_analysis_scale,
     )
+
+
+def modal_from_args(args, system):
+    """:func:`modal_of`, with the warning where its coefficients are not resolved
+    (docs/formulation.md section 7.1)."""
+    modal = modal_of(args, system)
     resolution_warning(modal, args.coef_harmonics)
     return modal
 

@@ -8,6 +8,7 @@ import math
 import sys
 from pathlib import Path
 
+from compare.csv_cells import csv_cell
 from compare.sweep import jsonable
 
 
@@ -47,14 +48,8 @@ def write_csv(
         writer = csv.DictWriter(fh, fieldnames=fields, extrasaction="ignore")
         writer.writeheader()
         for row in rows:
-            writer.writerow({k: _cell(row.get(k)) for k in fields})
+            writer.writerow({k: csv_cell(row.get(k)) for k in fields})
     return path
-
-
-def _cell(value):
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return ""
-    return f"{value:.10g}" if isinstance(value, float) else value
 
 
 def note(text: str) -> None:

@@ -185,7 +185,7 @@ def _model_json(choice: ModelChoice, peaks) -> dict:
 
 
 def _print_model(choice: ModelChoice, peaks, units: str) -> None:
-    print(choice.describe().replace(f"N1 = {choice.coef_harmonics}", f"coefficients to {choice.coef_harmonics}"))
+    print(choice.describe(harmonics="coefficients to"))
     if choice.convergence is not None:
         print(choice.convergence.describe(units, UNITS[units]))
     if peaks is not None:

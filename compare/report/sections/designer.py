@@ -113,7 +113,7 @@ def forced_response_check(report) -> None:
 
 
 def design_map(report) -> None:
-    from compare.design_map import design_maps, safe_limit
+    from compare.design_map import design_maps
     from fem_core.design import MapSettings, converge_map_modes
     from fem_core.mechanism import load_mechanism
 
@@ -135,7 +135,7 @@ def design_map(report) -> None:
     )
     report.writer.write_json("design_map_steel.json", dmap.to_json())
     judged = dmap.resolved
-    limits = [safe_limit(row, grid) for row in dmap.safe]
+    limits = dmap.safe_limits()
     report.data["design_map_steel"] = {
         "coupler_thickness_m": dmap.values.tolist(),
         "safe_up_to_rad_s": limits,
