@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import threading
 import traceback
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -66,6 +67,7 @@ class ProcessExecutor:
     def __init__(self, workers: int | None = None):
         self.workers = int(workers or os.cpu_count() or 1)
         self._pool = None
+        self._terminated = False  # by terminate(): no retries in fresh pools after it
 
     def _ensure_pool(self):
         if self._pool is None:
@@ -87,6 +89,8 @@ class ProcessExecutor:
         # Retry each suspect alone in a fresh pool: the one that kills its worker again is the
         # culprit, the others were its innocent neighbours.
         for item in suspects:
+            if self._terminated:
+                return
             self._restart()
             try:
                 result = self._ensure_pool().submit(fn, item).result()
@@ -108,6 +112,7 @@ class ProcessExecutor:
 
     def terminate(self) -> None:
         """Kill the workers instead of waiting for their tasks (an Exudyn run takes seconds)."""
+        self._terminated = True
         if self._pool is not None:
             processes = list(getattr(self._pool, "_processes", {}).values())
             for process in processes:
@@ -228,6 +233,11 @@ def read_results(path: Path | None) -> list[dict]:
     return out
 
 
+class SweepStopped(Exception):
+    """:func:`run_sweep` was stopped by its ``stop`` event: the records so far are written, the
+    rest never will be."""
+
+
 class SweepRecords(list):
     """The records of a sweep, one per item in the items' order, with what was reused:
     ``reused`` records came from the results file (their whole key matched), ``stale`` records
@@ -253,6 +263,7 @@ def run_sweep(
     results: Path | None = None,
     executor: Executor | None = None,
     progress: str | None = None,
+    stop: threading.Event | None = None,
 ) -> SweepRecords:
     """Run ``fn`` over ``items`` and return one record per item, in the items' order.
 
@@ -266,6 +277,9 @@ def run_sweep(
     results : JSONL file: records already in it are reused, new ones appended as they finish
     executor : default :class:`SerialExecutor`
     progress : label of a progress bar on stderr (None: no bar)
+    stop : set by another thread to end the sweep (e.g. on Ctrl-C there): no record that
+        arrives after it is kept, since the runs it would come from were being cancelled, and
+        :class:`SweepStopped` is raised
     """
     items = list(items)
     executor = executor or SerialExecutor()
@@ -288,6 +302,8 @@ def run_sweep(
                 handle.write("\n")
     try:
         for item, record in executor.map_unordered(_Guarded(fn, key), todo):
+            if stop is not None and stop.is_set():
+                break
             if isinstance(record, TaskError):
                 record = {"status": f"error: {record.message}"}
             record = {**key(item), **record, "task": key_text(key(item))}
@@ -303,6 +319,8 @@ def run_sweep(
             handle.close()
         if bar is not None:
             bar.close()
+    if stop is not None and stop.is_set():
+        raise SweepStopped(f"stopped with {len(done)} of {len(items)} records")
     out.extend(done[k] for k in keys)
     return out
 

@@ -132,7 +132,8 @@ def test_a_speed_beyond_the_coupler_euler_load_is_warned_about(capsys):
 def test_ctrl_c_stops_the_sweep_keeps_what_is_written_and_exits_130(tmp_path):
     results = tmp_path / "sweep.jsonl"
     cmd = [sys.executable, "-m", "compare.cli", "growth", STEEL, "--method", "exudyn"]
-    cmd += ["--speed-range", "240:260:6", "--revolutions", "4", "--workers", "2", "--results", str(results)]
+    # unstable speeds: 4 revolutions each, about 5 s a run (a stable one would extend to 40)
+    cmd += ["--speed-range", "380:420:6", "--revolutions", "4", "--workers", "2", "--results", str(results)]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.Popen(
         cmd, cwd=ROOT, stderr=subprocess.PIPE, stdout=subprocess.PIPE, start_new_session=True, env=env

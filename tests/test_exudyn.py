@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from compare.sweep import SerialExecutor, read_results, run_sweep
+from compare.sweep import SerialExecutor, SweepStopped, read_results, run_sweep
 from exudyn_models import build_fourbar, exudyn_frequencies, growth_rate, run_growth
 from exudyn_models.growth import RunSettings
 from exudyn_models.rigid import normal_acceleration, rigid_state
@@ -314,3 +314,33 @@ def _growth_by_scipy(system, speed: float) -> float:
     assert sol.success
     monodromy = sol.y[:, -1].reshape(2 * n, 2 * n)
     return float(np.log(np.max(np.abs(np.linalg.eigvals(monodromy)))))
+
+
+_STOP = None  # the event test_a_stopped_sweep_keeps_what_came_before_and_nothing_after sets
+
+
+def _square_then_stop_at_2(x):
+    if x == 2:
+        _STOP.set()  # what the report's main thread does on Ctrl-C, while this run finishes
+    return {"value": x * x, "status": "ok"}
+
+
+def test_a_stopped_sweep_keeps_what_came_before_and_nothing_after(tmp_path):
+    # The report runs its sweep in a background thread (compare/report/background.py); on Ctrl-C
+    # the main thread sets the stop event before the workers are killed, and a run that returns
+    # after it (here the one that set it) is not recorded: a killed run's record would be a
+    # failure reused by the next report as if it were a result.
+    import threading
+
+    from compare.report.background import Background
+
+    global _STOP
+    _STOP = threading.Event()
+    results = tmp_path / "sweep.jsonl"
+    with pytest.raises(SweepStopped, match="stopped with 1 of 3 records"):
+        run_sweep(_square_then_stop_at_2, [1, 2, 3], lambda x: {"x": x}, results, SerialExecutor(), stop=_STOP)
+    assert [(r["x"], r["value"]) for r in read_results(results)] == [(1, 1)]
+    # Background hands back the work's value, or raises its exception where it is waited for
+    assert Background(lambda stop: 7, in_background=True).result() == 7
+    with pytest.raises(ZeroDivisionError):
+        Background(lambda stop: 1 / 0, in_background=True).result()

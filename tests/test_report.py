@@ -70,7 +70,9 @@ def test_quick_report_growth_table_agrees_with_its_summary(quick_report):
         "converged",
         "difference_pct",
     ]
-    assert len(rows) == 9  # 3 speeds (2 unstable, 1 stable) for each of cases 1, 3 and 4
+    # --quick: growth runs at the 2 unstable speeds of each of cases 1, 3 and 4; its stable
+    # speeds are judged by the multiplier runs alone (the next test)
+    assert len(rows) == 6 and all(",unstable range," in r for r in rows)
     for r in rows:
         fields = r.split(",")
         assert fields[8] == fields[9]  # Exudyn's verdict, fem_core reference's verdict
@@ -81,6 +83,30 @@ def test_quick_report_growth_table_agrees_with_its_summary(quick_report):
             # agree within 0.1 % (case 4) to 3.4 % (case 1, flexible clamped crank, whose
             # weakly damped higher modes the generalized-alpha integrator damps). 5 % here.
             assert abs(float(fields[12])) <= 5.0
+
+
+def test_quick_report_judges_its_stable_speeds_by_multipliers_and_says_what_it_leaves_out(quick_report):
+    # The stable speeds (one per case) get no 40-revolution growth run in --quick: Exudyn's
+    # multipliers judge them, each within the resolution its step halving measures (measured
+    # 1.0e-3, 1.2e-2 and 1.0e-3 per revolution for cases 1, 3 and 4; 0.05 would no longer tell a
+    # weak tongue from none), and the two checks only a growth run makes there are information
+    # rows saying so, not checks that cannot fail.
+    _, out = quick_report
+    lines = (out / "multipliers_crosscheck.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    rows = [dict(zip(header, r.split(","), strict=True)) for r in lines[1:]]
+    stable = [r for r in rows if r["chosen_from"] == "stable gap"]
+    assert len(stable) == 3
+    for r in stable:
+        assert r["fem_core_state"] == r["exudyn_state"] == "stable" and r["type_check"] == "agree"
+        assert abs(float(r["numerical_damping"])) <= float(r["resolution_per_rev"]) < 0.05
+        assert r["growth_wall_time_s"] == ""  # no growth run there
+    summary = json.loads((out / "summary.json").read_text())
+    rows = {c["name"]: c for c in summary["checks"]}
+    straight = rows["Linear-stability mode keeps the nominal straight at stable speeds"]
+    assert straight["passed"] is None and straight["measured"].startswith("not measured: no growth runs")
+    text = (out / "report.md").read_text()
+    assert "`--quick` leaves out what the default profile computes:" in text
 
 
 def test_report_rejects_an_unknown_case(capsys):

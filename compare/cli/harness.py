@@ -95,6 +95,7 @@ def cmd_report(args) -> int:
         report = run_report(args.out, profile, cases, executor, fresh=args.fresh, figure_formats=formats)
     except KeyboardInterrupt:
         executor.terminate()
+        args.results = args.out  # its .jsonl records: the next report into this folder reuses them
         raise
     finally:
         executor.close()

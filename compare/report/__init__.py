@@ -12,15 +12,21 @@ Stages (each with a progress bar on stderr):
    gaps, against a converged Floquet reference and the paper's 2-mode setting; Floquet curves;
    the full model's validity map. All Exudyn runs and Floquet curve chunks go through one
    executor (process pool or Dask) and are written to JSONL files as they finish, so an
-   interrupted report resumes (``--fresh`` starts over).
+   interrupted report resumes (``--fresh`` starts over). The sweep is planned right after the
+   paper's tables and runs in the background (:mod:`.background`) while this process computes
+   the paper fit, the damping survival and stage 2; the summary's rows keep their order.
+4. For the designer: the forced response against the full model, a design map, the ranges that
+   survive damping.
 
-Profiles: ``quick`` (the test suite runs it: a few Exudyn speeds per case), ``default`` and
-``full`` (denser curves and more speeds, for publication figures).
+Profiles: ``quick`` (the test suite runs it: a few Exudyn speeds per case, no growth runs at
+the stable speeds, which the multiplier runs judge), ``default`` and ``full`` (denser curves and
+more speeds).
 
 Layout: :mod:`.profile` (every run setting), :mod:`.checks` (the summary's rows),
 :mod:`.rows` (typed CSV rows), :mod:`.writer` (files, CSV, JSON, Markdown assembly),
-:mod:`.plan` (stage 3's sweep), :mod:`.sections` (one module per section, in print order),
-:mod:`.core` (the stages and ``run_report``).
+:mod:`.plan` (stage 3's sweep), :mod:`.background` (running it beside stage 1),
+:mod:`.sections` (one module per section, in print order), :mod:`.core` (the stages and
+``run_report``).
 """
 
 from .checks import Check

@@ -21,6 +21,7 @@ from ..reference import paper_tables
 from ..sweep import Executor, SerialExecutor
 from ..versions import installed_version
 from . import plan as growth_plan
+from .background import Background
 from .checks import Check
 from .profile import PROFILES, Profile
 from .sections import (
@@ -75,8 +76,8 @@ class Report:
         self.checks.append(Check.paper_difference(name, tolerance, measured, section))
 
     # ------------------------------------------------------------------ stages
-    def paper_reproduction(self, bar) -> None:
-        """Stage 1: fem_core against the paper (sections 1-4 and 7)."""
+    def paper_tables(self, bar) -> None:
+        """Stage 1, first part: the analyses, Tables 3-5 and 7, Figs. 5-7 (sections 1-4)."""
         tables = paper_tables()
         for name in self.cases:
             self.analyses[name] = stability_analysis(ReducedSystem(self.mechs[name]), **PAPER.analysis_arguments())
@@ -96,22 +97,36 @@ class Report:
             chart.fig6(self)
         bar.update(1)
         if "case4" in self.cases:
-            critical_speeds.table7(self)
+            critical_speeds.table7(self)  # before the plan: it reads the paper's case-4 gaps
         bar.update(1)
+
+    def paper_fit_and_damping(self, bar) -> None:
+        """Stage 1, second part: what the paper computed (section 7), damping survival (8)."""
         if {"case2", "case3", "case4"} <= set(self.cases):
             paper_computed.what_the_paper_computed(self)
         bar.update(1)
         damping.survival(self)
         bar.update(1)
 
+    def start_growth_sweep(self, progress: bool) -> Background:
+        """Stage 3's plan, here; its sweep in the background where the executor has workers of
+        its own, so that the rest of stages 1 and 2 run beside it."""
+        sweep = growth_plan.plan_growth_sweep(self)
+        parallel = not isinstance(self.executor, SerialExecutor)
+        return Background(lambda stop: growth_plan.run_growth_sweep(self, sweep, progress, stop), parallel)
+
     def exudyn_frequencies(self, bar) -> None:
         """Stage 2: Exudyn's frequencies against fem_core's (section 5)."""
         exudyn_crosscheck.frequencies(self, bar)
 
-    def exudyn_growth(self, progress: bool) -> None:
-        """Stage 3: the Exudyn and Floquet sweep, growth rates (section 5), validity (section 6)."""
-        plan, by_task = growth_plan.growth_sweep(self, progress)
-        exudyn_crosscheck.growth(self, plan, by_task)
+    def exudyn_growth(self, sweep: growth_plan.GrowthSweep) -> None:
+        """Stage 3's sections from the sweep's records: growth rates (section 5), validity (6)."""
+        self.data.setdefault("timings_s", {})["sweep"] = sweep.wall_time_s
+        self.data["sweep_tasks"] = len(sweep.items)
+        self.data["sweep_tasks_reused"] = sweep.records.reused
+        self.data["sweep_tasks_stale"] = sweep.records.stale
+        by_task = sweep.by_task()
+        exudyn_crosscheck.growth(self, sweep.plan, by_task)
         if "case4" in self.cases:
             exudyn_crosscheck.damping_check(self, by_task)
 
@@ -159,6 +174,10 @@ class Report:
         for c in self.checks:
             lines.append(f"| {c.name} | {c.tolerance} | {c.measured} | {c.status} | {c.section} |")
         lines.append("")
+        left_out = self.profile.left_out()
+        if left_out:
+            lines += [f"`--{self.profile.name}` leaves out what the default profile computes:", ""]
+            lines += [f"- {item}." for item in left_out] + [""]
         return lines
 
     def write(self, wall_time: float) -> Path:
@@ -199,15 +218,26 @@ def run_report(
     with tqdm(
         total=len(report.cases) + 8, desc="fem_core: paper tables and figures", disable=not progress, leave=False
     ) as bar:
-        report.paper_reproduction(bar)
-    timings["paper_reproduction"] = time.perf_counter() - t0
+        report.paper_tables(bar)
+        t1 = time.perf_counter()
+        sweep = report.start_growth_sweep(progress)
+        timings["planning"] = time.perf_counter() - t1
+        try:
+            report.paper_fit_and_damping(bar)
+            timings["paper_reproduction"] = time.perf_counter() - t0 - timings["planning"]
+            t1 = time.perf_counter()
+            with tqdm(total=len(report.cases), desc="Exudyn: frequencies", disable=not progress, leave=False) as bar2:
+                report.exudyn_frequencies(bar2)
+            timings["exudyn_frequencies"] = time.perf_counter() - t1
+            t1 = time.perf_counter()
+            done = sweep.result()
+        except BaseException:
+            sweep.cancel()  # before the caller terminates the executor: keep no cancelled run
+            raise
+    timings["waiting_for_the_sweep"] = time.perf_counter() - t1
     t1 = time.perf_counter()
-    with tqdm(total=len(report.cases), desc="Exudyn: frequencies", disable=not progress, leave=False) as bar:
-        report.exudyn_frequencies(bar)
-    timings["exudyn_frequencies"] = time.perf_counter() - t1
-    t1 = time.perf_counter()
-    report.exudyn_growth(progress)
-    timings["sweep_and_growth_sections"] = time.perf_counter() - t1
+    report.exudyn_growth(done)
+    timings["growth_sections"] = time.perf_counter() - t1
     t1 = time.perf_counter()
     report.designer()
     timings["designer"] = time.perf_counter() - t1

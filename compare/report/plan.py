@@ -6,8 +6,10 @@ chunks and the damping runs, all run through one executor by :func:`compare.swee
 from __future__ import annotations
 
 import math
+import threading
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -17,7 +19,7 @@ from fem_core.mechanism import Mechanism
 from fem_core.stability.presets import PAPER
 
 from .. import crosscheck
-from ..sweep import key_text, run_sweep
+from ..sweep import SweepRecords, key_text, run_sweep
 
 
 @dataclass
@@ -143,31 +145,49 @@ def damping_tasks(profile, mech) -> tuple[SpeedTask, SpeedTask]:
     )
 
 
-def growth_sweep(report, progress: bool) -> tuple[dict, dict]:
-    """Plan every case, run the sweep; returns (plans by case, records by :func:`task_key`)."""
+@dataclass
+class GrowthSweep:
+    """Stage 3's work list (:func:`plan_growth_sweep`) and, once run, its records."""
+
+    plan: dict  # CasePlan by case
+    items: list
+    results: Path  # the JSONL file the records are written to and resumed from
+    records: SweepRecords | None = None
+    wall_time_s: float = 0.0
+
+    def by_task(self) -> dict:
+        """The records by :func:`task_key`."""
+        return {task_key(it): rec for it, rec in zip(self.items, self.records, strict=True)}
+
+
+def plan_growth_sweep(report) -> GrowthSweep:
+    """Plan every case: its Exudyn speeds, Floquet curve chunks, full-model and damping runs."""
     prof = report.profile
     plan, items = {}, []
     for name in (c for c in prof.growth_cases if c in report.cases):
         mech = report.mechs[name]
         p = plan[name] = case_plan(report, name)
-        items += [SpeedTask(mech, s.speed, prof.growth_settings()) for s in p.chosen]
+        items += [SpeedTask(mech, s.speed, prof.growth_settings()) for s in p.chosen if prof.growth_run_at(s)]
         items += [MultiplierTask(mech, s.speed, prof.multiplier_settings()) for s in p.chosen]
         items += [SpeedTask(mech, float(w), prof.validity_settings()) for w in p.validity]
         items += curve_tasks(prof, mech, p.floquet_speeds())
     if "case4" in report.cases:
         items += damping_tasks(prof, report.mechs["case4"])
-    t_sweep = time.perf_counter()
-    records = run_sweep(
+    return GrowthSweep(plan, items, report.writer.results_file("sweep.jsonl"))
+
+
+def run_growth_sweep(report, sweep: GrowthSweep, progress: bool, stop: threading.Event | None = None) -> GrowthSweep:
+    """Run the sweep on the report's executor (records in ``sweep.jsonl``, resumable). Safe in
+    a background thread: it touches nothing of the report but its results file."""
+    t0 = time.perf_counter()
+    sweep.records = run_sweep(
         run_item,
-        items,
+        sweep.items,
         item_key,
-        report.writer.results_file("sweep.jsonl"),
+        sweep.results,
         report.executor,
         progress="Exudyn runs and Floquet curves" if progress else None,
+        stop=stop,
     )
-    report.data.setdefault("timings_s", {})["sweep"] = time.perf_counter() - t_sweep
-    report.data["sweep_tasks"] = len(items)
-    report.data["sweep_tasks_reused"] = records.reused
-    report.data["sweep_tasks_stale"] = records.stale
-    by_task = {task_key(it): rec for it, rec in zip(items, records, strict=True)}
-    return plan, by_task
+    sweep.wall_time_s = time.perf_counter() - t0
+    return sweep

@@ -42,6 +42,24 @@ class Profile:
     designer_map: tuple = ((2e-3, 8e-3), (10.0, 600.0))  # coupler thickness (m), speeds (rad/s)
     designer_map_values: int = 41
     designer_map_speeds: int = 400
+    # Exudyn's 40-revolution growth runs at the stable speeds (3 runs each, 40 % of the quick
+    # sweep); without them the multiplier runs alone judge those speeds (docs/validation.md)
+    stable_growth_runs: bool = True
+
+    def growth_run_at(self, selected) -> bool:
+        """Whether a chosen speed (crosscheck.SelectedSpeed) gets an Exudyn growth run; every
+        chosen speed gets a multiplier run."""
+        return selected.kind != "stable gap" or self.stable_growth_runs
+
+    def left_out(self) -> list[str]:
+        """What this profile leaves out that the default one computes, for the report's summary."""
+        if self.stable_growth_runs:
+            return []
+        return [
+            "Exudyn's growth runs at the stable speeds (40 revolutions, 3 runs each); the multiplier runs "
+            "still judge those speeds, but the two checks that only a growth run measures there (the "
+            "nominal stays straight, the axial force follows the rigid-body analysis) are not made"
+        ]
 
     def growth_settings(self) -> RunSettings:
         """Exudyn's linear-stability growth runs at the chosen speeds."""
@@ -78,6 +96,7 @@ PROFILES = {
         designer_response_points={"case1": ((12.5, 2e-4),), "steel-crank-rocker": ((20.0, 0.0),)},
         designer_map_values=13,
         designer_map_speeds=120,
+        stable_growth_runs=False,
     ),
     "default": Profile("default", 5, 3, 2, 8, 8, 48, 101, 12),
     "full": Profile("full", 8, 4, 3, 16, 12, 96, 201, 24),

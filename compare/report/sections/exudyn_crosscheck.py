@@ -1,25 +1,22 @@
 """Section 5: fem_core cross-checked against Exudyn. Frequencies (cases 1-4 at four crank
 angles), growth rates of Exudyn's linear-stability mode at speeds chosen from fem_core's own
 ranges and gaps against a converged Floquet reference and the paper's 2-mode setting, with the
-Floquet curves; the Exudyn model's leading Floquet multipliers at the same speeds (their type,
-moduli, numerical damping and resolution); the material-damping check."""
+Floquet curves; the Exudyn model's leading Floquet multipliers at the same speeds (type, moduli,
+numerical damping and resolution; :mod:`.multipliers`); the material-damping check."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from exudyn_models.growth import STABLE_GROWTH
-from exudyn_models.multipliers import RESOLUTION_FLOOR
 from exudyn_models.records import SpeedRecord
-from exudyn_models.tasks import MultiplierTask, SpeedTask
+from exudyn_models.tasks import SpeedTask
 
 from ... import crosscheck, plots
-from ..plan import curve_tasks, damping_tasks, task_key
+from ..plan import damping_tasks, task_key
 from ..rows import FrequencyCrosscheckRow, GrowthRow, MultiplierRow, ValidityRow
-from . import validity
+from . import multipliers, validity
+from .multipliers import fmt
 
 NUMBER = "5"
 TITLE = "5 Exudyn cross-check"
@@ -120,6 +117,7 @@ class GrowthTally:
     marginal: list = field(default_factory=list)  # (case, speed, reference growth, Exudyn growth)
     worst_rel: float = 0.0
     worst_case: str = ""
+    n_stable: int = 0  # speeds both stable verdicts agree on: what the last two checks measure
     straight_defl: float = 0.0
     axial_dev: float = 0.0
 
@@ -133,22 +131,9 @@ class GrowthTally:
         if rel is not None and abs(rel) > abs(self.worst_rel):
             self.worst_rel, self.worst_case = rel, f"{name} at {c.speed:.1f} rad/s"
         if c.reference_verdict == "stable" and c.exudyn_verdict == "stable":
+            self.n_stable += 1
             self.straight_defl = max(self.straight_defl, float(rec.peak_deflection_ratio or 0.0))
             self.axial_dev = max(self.axial_dev, float(rec.axial_force_deviation or 0.0))
-
-
-def _floquet_curves(report, name, p, by_task) -> tuple[dict, dict, dict]:
-    """fem_core's reference and paper-setting growth by speed, and the reference's multipliers
-    (complex, largest modulus first; NaN where the chunk failed), from the curve chunks' records."""
-    reference, paper_method, multipliers = {}, {}, {}
-    for t in curve_tasks(report.profile, report.mechs[name], p.floquet_speeds()):
-        rec = by_task[task_key(t)]
-        nan = [float("nan")] * len(t.speeds)
-        reference.update(zip(t.speeds, rec.get("reference") or nan, strict=True))
-        paper_method.update(zip(t.speeds, rec.get("paper_method") or nan, strict=True))
-        rows = rec.get("reference_multipliers") or [[[math.nan, 0.0]]] * len(t.speeds)
-        multipliers.update((w, np.array([complex(*m) for m in row])) for w, row in zip(t.speeds, rows, strict=True))
-    return reference, paper_method, multipliers
 
 
 def _growth_row(name, c) -> GrowthRow:
@@ -176,14 +161,14 @@ def _growth_row(name, c) -> GrowthRow:
 def _case_growth(report, name, p, by_task, tally) -> tuple[list[GrowthRow], list, dict]:
     """One case's rows, its Exudyn figure points and its Floquet curves."""
     mech = report.mechs[name]
-    reference, paper_method, _ = _floquet_curves(report, name, p, by_task)
+    reference, paper_method, _ = multipliers.floquet_curves(report, name, p, by_task)
     curves = {
         "speeds": list(p.curve),
         "reference": [reference[float(w)] for w in p.curve],
         "paper_method": [paper_method[float(w)] for w in p.curve],
     }
     points, rows = [], []
-    for sel in p.chosen:
+    for sel in (s for s in p.chosen if report.profile.growth_run_at(s)):
         task = SpeedTask(mech, sel.speed, report.profile.growth_settings())
         rec = SpeedRecord.from_json(by_task[task_key(task)])
         c = crosscheck.compare_growth(sel, rec, float(reference[sel.speed]), float(paper_method[sel.speed]))
@@ -208,7 +193,7 @@ def _case_markdown(name, png, rows: list[GrowthRow]) -> list[str]:
         mark = " (marginal)" if r.verdict_check == "marginal" else ""
         md.append(
             f"| {r.speed_rad_s:.1f} | {r.chosen_from} | {r.fem_core_paper_setting:.4f} | {r.fem_core_reference:.4f} | "
-            f"{_fmt(r.exudyn)} | {_fmt(r.exudyn_spread)} | {r.exudyn_verdict} / {r.reference_verdict}{mark} | "
+            f"{fmt(r.exudyn)} | {fmt(r.exudyn_spread)} | {r.exudyn_verdict} / {r.reference_verdict}{mark} | "
             f"{diff} | {r.converged} |"
         )
     md.append("")
@@ -218,7 +203,7 @@ def _case_markdown(name, png, rows: list[GrowthRow]) -> list[str]:
 def _marginal_markdown(marginal) -> list[str]:
     if not marginal:
         return []
-    listed = "; ".join(f"{c} at {w:.1f} rad/s (reference {gr:.4f}, Exudyn {_fmt(ge)})" for c, w, gr, ge in marginal)
+    listed = "; ".join(f"{c} at {w:.1f} rad/s (reference {gr:.4f}, Exudyn {fmt(ge)})" for c, w, gr, ge in marginal)
     return [
         f"Marginal: {listed}. The reference grows by less than {crosscheck.VERDICT_MARGIN:.3f} per "
         f"revolution more (or less) than the stability threshold {STABLE_GROWTH:g}: a weak tongue, "
@@ -254,20 +239,25 @@ def _growth_checks(report, t: GrowthTally) -> None:
         t.n_conv == t.n_total,
         NUMBER,
     )
-    report.check(
-        "Linear-stability mode keeps the nominal straight at stable speeds",
-        "1e-4 of the link length",
-        f"max {t.straight_defl:.2e}",
-        t.straight_defl <= 1e-4,
-        NUMBER,
-    )
-    report.check(
-        "Exudyn axial force follows the rigid-body analysis (stable speeds)",
-        "5 %",
-        f"max {100 * t.axial_dev:.2f} %",
-        t.axial_dev <= 0.05,
-        NUMBER,
-    )
+    _stable_checks(report, t)
+
+
+def _stable_checks(report, t: GrowthTally) -> None:
+    """What only a growth run at a stable speed measures; a row that says so where no such run
+    was made (``--quick``) or none of them was stable, rather than a check that cannot fail."""
+    straight = "Linear-stability mode keeps the nominal straight at stable speeds"
+    axial = "Exudyn axial force follows the rigid-body analysis (stable speeds)"
+    if not t.n_stable:
+        why = "not measured: " + (
+            "no growth runs at stable speeds in this profile (the default profile makes them)"
+            if not report.profile.stable_growth_runs
+            else "no speed that both fem_core's reference and Exudyn find stable"
+        )
+        report.info(straight, "1e-4 of the link length", why, NUMBER)
+        report.info(axial, "5 %", why, NUMBER)
+        return
+    report.check(straight, "1e-4 of the link length", f"max {t.straight_defl:.2e}", t.straight_defl <= 1e-4, NUMBER)
+    report.check(axial, "5 %", f"max {100 * t.axial_dev:.2f} % at {t.n_stable} speed(s)", t.axial_dev <= 0.05, NUMBER)
 
 
 GROWTH_INTRO = [
@@ -283,6 +273,12 @@ GROWTH_INTRO = [
     "halving the step and a 100 times larger perturbation move the figure by.",
     "",
 ]
+
+QUICK_NOTE = (
+    "This profile makes no growth runs at the stable speeds (each would be 3 runs of 40 revolutions, "
+    "to resolve a growth near zero): the multiplier table below judges them, with the resolution each "
+    "run measures. The default profile makes them."
+)
 
 
 def _growth_figure(report, name, curves, points, vrows):
@@ -317,7 +313,7 @@ def growth(report, plan, by_task) -> None:
         png = _growth_figure(report, name, curves, points, vrows)
         md += _case_markdown(name, png, rows)
     md += _marginal_markdown(tally.marginal)
-    multiplier_rows = [row for name, p in plan.items() for row in _multiplier_rows(report, name, p, by_task)]
+    multiplier_rows = [row for name, p in plan.items() for row in multipliers.multiplier_rows(report, name, p, by_task)]
     report.writer.write_csv("multipliers_crosscheck.csv", MultiplierRow, multiplier_rows)
     report.data["multipliers_crosscheck"] = [r.values() for r in multiplier_rows]
     report.writer.write_csv("growth_crosscheck.csv", GrowthRow, all_rows)
@@ -327,139 +323,10 @@ def growth(report, plan, by_task) -> None:
     if not tally.n_total:
         return
     _growth_checks(report, tally)
-    _multiplier_checks(report, multiplier_rows)
+    multipliers.multiplier_checks(report, multiplier_rows)
     validity.validity_section(report, validity_rows)
-    report.writer.add(TITLE, "\n".join(GROWTH_INTRO + md + _multiplier_markdown(multiplier_rows)))
-
-
-# ---------------------------------------------------------------------- multipliers
-def _moduli(values) -> str:
-    return "; ".join(f"{abs(m):.5g}" for m in values)
-
-
-def _multiplier_rows(report, name, p, by_task) -> list[MultiplierRow]:
-    """One case's multiplier rows: each chosen speed's Exudyn multiplier record against the
-    reference's multipliers there, with the cost against the growth run at the same speed."""
-    mech, prof = report.mechs[name], report.profile
-    reference = _floquet_curves(report, name, p, by_task)[2]
-    rows = []
-    for sel in p.chosen:
-        ref = reference[sel.speed]
-        rec = SpeedRecord.from_json(by_task[task_key(MultiplierTask(mech, sel.speed, prof.multiplier_settings()))])
-        growth = SpeedRecord.from_json(by_task[task_key(SpeedTask(mech, sel.speed, prof.growth_settings()))])
-        c = crosscheck.compare_multipliers(rec, ref)
-        cost = c.wall_time / growth.wall_time_s if growth.wall_time_s else None
-        rows.append(
-            MultiplierRow(
-                case=name,
-                speed_rad_s=sel.speed,
-                chosen_from=sel.kind,
-                fem_core_state=c.reference_state,
-                exudyn_state=c.exudyn_state,
-                type_check=c.type_check,
-                fem_core_max_multiplier=abs(c.reference[0]) if c.reference else None,
-                exudyn_max_multiplier=abs(c.exudyn[0]) if c.exudyn else None,
-                modulus_deviation_pct=None if c.modulus_deviation is None else 100 * c.modulus_deviation,
-                fem_core_leading_moduli=_moduli(c.reference),
-                exudyn_leading_moduli=_moduli(c.exudyn),
-                numerical_damping=c.numerical_damping,
-                resolution_per_rev=c.resolution,
-                wall_time_s=c.wall_time,
-                growth_wall_time_s=growth.wall_time_s,
-                cost_ratio=cost,
-                status=c.status,
-            )
-        )
-    return rows
-
-
-def _multiplier_checks(report, rows: list[MultiplierRow]) -> None:
-    marginal = [r for r in rows if r.type_check == "marginal"]
-    compared = [r for r in rows if r.type_check in ("agree", "disagree", "failed", "no estimate")]
-    agree = sum(r.type_check == "agree" for r in compared)
-    note = (" (+ " + ", ".join(f"{r.case} at {r.speed_rad_s:.1f} marginal" for r in marginal) + ")") if marginal else ""
-    report.check(
-        "Exudyn multipliers: the leading one's type (2pi / 4pi / combination) or stability as fem_core's reference",
-        "every speed; a stable / unstable difference within the run's measured resolution is marginal",
-        f"{agree} of {len(compared)}{note}",
-        agree == len(compared),
-        NUMBER,
-    )
-    resolved = [r for r in rows if r.modulus_deviation_pct is not None]
-    if resolved:
-        worst = max(resolved, key=lambda r: abs(r.modulus_deviation_pct))
-        within = sum(abs(r.modulus_deviation_pct) <= 100 * crosscheck.MODULUS_TOLERANCE for r in resolved)
-        report.info(
-            "Exudyn multipliers: leading modulus against fem_core's where fem_core's exceeds 1.1",
-            f"goal {100 * crosscheck.MODULUS_TOLERANCE:.0f} %",
-            f"within it at {within} of {len(resolved)}; max {worst.modulus_deviation_pct:+.1f} % "
-            f"({worst.case} at {worst.speed_rad_s:.1f} rad/s)",
-            NUMBER,
-        )
-    stable = [r for r in rows if r.numerical_damping is not None]
-    if stable:
-        # where the step halving moved ln max|mu| by more than the floor, a multiplier appeared or
-        # vanished with the step: listed apart, with the resolution it leaves
-        settled = [r for r in stable if r.resolution_per_rev <= 2.0 * RESOLUTION_FLOOR]
-        moved = [r for r in stable if r not in settled]
-        damping = [r.numerical_damping for r in settled]
-        text = f"{min(damping):+.1e} to {max(damping):+.1e} at {len(settled)} of {len(stable)}" if settled else "-"
-        if moved:
-            text += "; where the halved step moved it: " + ", ".join(
-                f"{r.case} at {r.speed_rad_s:.1f} ({r.numerical_damping:+.1e}, resolution {r.resolution_per_rev:.1e})"
-                for r in moved
-            )
-        report.info(
-            "Exudyn multipliers at stable speeds: 1 - largest modulus (generalized-alpha, rho = 0.95)",
-            "measured per speed",
-            text,
-            NUMBER,
-        )
-    costs = sorted(r.cost_ratio for r in rows if r.cost_ratio is not None)
-    if costs:
-        worst = max((r for r in rows if r.cost_ratio is not None), key=lambda r: r.cost_ratio)
-        report.info(
-            "Exudyn multiplier run against the growth run at the same speed: wall time",
-            "goal 3 x",
-            f"median {costs[len(costs) // 2]:.2f} x, max {worst.cost_ratio:.2f} x ({worst.case} at "
-            f"{worst.speed_rad_s:.1f} rad/s)",
-            NUMBER,
-        )
-
-
-def _multiplier_markdown(rows: list[MultiplierRow]) -> list[str]:
-    if not rows:
-        return []
-    md = [
-        "### Floquet multipliers: the Exudyn model's against fem_core's",
-        "",
-        "At the same speeds, the Exudyn model's leading Floquet multipliers per revolution "
-        "(`exudyn_models/multipliers.py`): 2 x 4 perturbed copies along the first constrained modes, "
-        "2 revolutions (up to 5 while the leading estimate has not converged), the Rayleigh-Ritz eigenvalues "
-        "of the monodromy on the block Krylov space they span; "
-        "repeated with the step halved, and what that moves ln max|mu| by (+ 0.001) is the growth the run "
-        "resolves at that speed, its per-speed verdict margin (in place of the Benettin runs' fixed threshold "
-        f"{STABLE_GROWTH:g} and margin {crosscheck.VERDICT_MARGIN:g}). A state is 'stable' or the leading "
-        "multiplier's type: 2pi (real positive), 4pi (real negative), combination (a complex pair). At stable "
-        "speeds 1 - max|mu| is how far inside the unit circle the integration puts the multipliers of an "
-        "undamped model. Leading moduli: the four largest, largest first. Cost: the run's wall time over the "
-        "growth run's at the same speed.",
-        "",
-        "| case | speed (rad/s) | fem_core | Exudyn | type | fem_core leading \\|mu\\| | Exudyn leading \\|mu\\| | "
-        "deviation | 1 - max\\|mu\\| | resolution / rev | cost |",
-        "|---|---:|---|---|---|---|---|---:|---:|---:|---:|",
-    ]
-    for r in rows:
-        dev = "-" if r.modulus_deviation_pct is None else f"{r.modulus_deviation_pct:+.2f} %"
-        damping = "-" if r.numerical_damping is None else f"{r.numerical_damping:+.1e}"
-        cost = "-" if r.cost_ratio is None else f"{r.cost_ratio:.2f} x"
-        md.append(
-            f"| {r.case} | {r.speed_rad_s:.1f} | {r.fem_core_state} | {r.exudyn_state} | {r.type_check} | "
-            f"{r.fem_core_leading_moduli} | {r.exudyn_leading_moduli} | {dev} | {damping} | "
-            f"{_fmt(r.resolution_per_rev, '.1e')} | {cost} |"
-        )
-    md += ["", "All columns: `multipliers_crosscheck.csv`.", ""]
-    return md
+    quick = [] if report.profile.stable_growth_runs else [QUICK_NOTE, ""]
+    report.writer.add(TITLE, "\n".join(GROWTH_INTRO + quick + md + multipliers.multiplier_markdown(multiplier_rows)))
 
 
 # ---------------------------------------------------------------------- damping
@@ -481,7 +348,3 @@ def damping_check(report, by_task) -> None:
         abs(rel) <= 0.03,
         NUMBER,
     )
-
-
-def _fmt(value, spec: str = ".4f") -> str:
-    return "-" if value is None or (isinstance(value, float) and not math.isfinite(value)) else format(value, spec)
