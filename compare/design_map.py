@@ -98,6 +98,26 @@ class DesignMap:
             ok &= np.nan_to_num(self.deflection_ratio, nan=np.inf) < self.deflection_limit
         return ok
 
+    def safe_rule(self) -> str:
+        """What ``safe`` asks of a cell, in words."""
+        rule = f"stable, and the peak deflection below {100 * self.deflection_limit:g} % of the link's length"
+        if self.deflection_ratio is None:
+            rule = "stable (no deflection computed)"
+        return rule + (", and the peak bending stress below yield" if self.stress_ratio is not None else "")
+
+    def why_not_safe_at(self, speed_index: int) -> str:
+        """How many designs fail each part of ``safe`` at one map speed (the designer's 'why 0 %')."""
+        col = slice(None), speed_index
+        parts = [f"{int(np.sum(self.resolved[col] & self.unstable[col]))} unstable"]
+        parts.append(f"{int(np.sum(~self.resolved[col]))} without a verdict")
+        if self.deflection_ratio is not None:
+            over = np.nan_to_num(self.deflection_ratio[col], nan=np.inf) >= self.deflection_limit
+            worst = np.nanmax(self.deflection_ratio[col]) if np.any(np.isfinite(self.deflection_ratio[col])) else np.nan
+            parts.append(f"{int(np.sum(over))} deflect too far (up to {100 * worst:.3g} % of length)")
+        if self.stress_ratio is not None:
+            parts.append(f"{int(np.sum(np.nan_to_num(self.stress_ratio[col], nan=np.inf) >= 1.0))} above yield")
+        return f"of {self.values.size} designs " + ", ".join(parts)
+
     def safe_limits(self) -> list:
         """Per design, the highest map speed up to which it is safe from the map's lowest (None:
         not safe even there)."""

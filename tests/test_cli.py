@@ -52,7 +52,7 @@ def test_output_piped_into_a_reader_that_stops_early_is_not_an_error():
 
     code = (
         "import sys; from compare.cli import main; "
-        "sys.exit(main(['frequencies', 'case1', '--modes', '2', '--phi2', *map(str, range(2000))]))"
+        "sys.exit(main(['frequencies', 'case1', '--modes', '2', '--phi2', *(str(0.18 * i) for i in range(2000))]))"
     )
     proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     first = proc.stdout.readline()

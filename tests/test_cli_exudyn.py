@@ -67,7 +67,10 @@ def test_growth_with_exudyn_writes_and_resumes_a_results_file(tmp_path, capsys):
         (["growth", "case4", "--method", "exudyn", "--speeds", "100", "--damping", "-1"], "damping = -1.0"),
         (["validity", "case4", "--speed-range", "100:50:3"], "the range is empty"),
         (["validity", "case9", "--speed-range", "50:100:3"], "case9"),
-        (["growth", "case4", "--method", "exudyn-multipliers", "--speeds", "120", "--modes", "4"], "--modes: not used"),
+        (
+            ["growth", "case4", "--method", "exudyn-multipliers", "--speeds", "120", "--modes", "4"],
+            "--modes 4: not used",
+        ),
     ],
 )
 def test_bad_exudyn_input_exits_2_with_one_line(argv, expected, capsys):
@@ -77,6 +80,19 @@ def test_bad_exudyn_input_exits_2_with_one_line(argv, expected, capsys):
     _, err = capsys.readouterr()
     assert exc.value.code == 2 and expected in err and "Traceback" not in err
     assert len(err.strip().splitlines()) == 1
+
+
+def test_exudyn_multipliers_at_a_stable_speed_give_the_state_and_no_type(capsys):
+    """Case 4 at 98.45 rad/s, inside a stable gap (fem_core's 10-mode reference: |mu| = 1): the
+    leading pair lies on the unit circle within the run's resolution (measured 1 - |mu| = -8e-6
+    against a resolution of 1.0e-3), so the JSON gives the state 'stable' and no type for it
+    (it said 'combination', the type of any complex pair)."""
+    argv = ["growth", "case4", "--method", "exudyn-multipliers", "--speeds", "98.45", "--workers", "1", "--json"]
+    rc, out, _ = run(argv, capsys)
+    data = json.loads(out)
+    assert rc == 0 and data["verdict"] == ["stable"] and data["state"] == ["stable"]
+    assert data["leading_kind"] == [None] and data["fem_core"]["state"] == ["stable"]
+    assert abs(data["numerical_damping"][0]) < data["resolution_per_revolution"][0] < 0.01
 
 
 def test_growth_with_exudyn_multipliers_next_to_floquet_modal(tmp_path, capsys):
@@ -106,3 +122,23 @@ def test_growth_with_exudyn_multipliers_next_to_floquet_modal(tmp_path, capsys):
     rc, again, _ = run(argv, capsys)  # resumed from the results file: nothing is recomputed
     assert rc == 0 and json.loads(again)["multipliers"] == exudyn["multipliers"]
     assert len(path.read_text().splitlines()) == 1
+
+
+def test_exudyn_frequencies_say_when_the_ancf_mesh_is_too_coarse(capsys):
+    # One ANCF element per link: doubling it moves the steel linkage's first mode by 10.5 %
+    # (83.05 -> 75.16 Hz), far beyond the 1 % limit, so the command warns; the finer value it
+    # quotes is what a run with 2 elements gives (the same solve, to 1e-9). The default 8 per
+    # link moves by 5e-5 and passes.
+    steel = "tests/data/steel.toml"
+    argv = ["frequencies", steel, "--engine", "exudyn", "--modes", "3", "--phi2", "0", "--json"]
+    rc, out, err = run([*argv, "--elements-per-link", "1"], capsys)
+    check = json.loads(out)["mesh_check"]
+    assert rc == 0 and not check["converged"] and check["max_relative_change"] > 0.05 and check["mode"] == 1
+    assert "1 per link is too coarse for the modes asked" in err
+    rc, out2, _ = run([*argv, "--elements-per-link", "2"], capsys)
+    first = json.loads(out)["frequencies_hz"][0][0]
+    assert abs(first / json.loads(out2)["frequencies_hz"][0][0] - 1.0) == pytest.approx(
+        check["max_relative_change"], rel=1e-9
+    )
+    rc, out, err = run(argv, capsys)
+    assert json.loads(out)["mesh_check"]["converged"] and "too coarse" not in err

@@ -99,6 +99,16 @@ def test_chart_writes_files(tmp_path, capsys):
         (["critical-speeds", "case1", "--speed-range", "10:20:3"], "N is not used here"),
         (["growth", "case1", "--speeds", "1e300"], "faster than any linkage"),
         (["frequencies", "case1", "--phi2", "nan"], "phi2 = 'nan': must be finite"),
+        (["frequencies", "case1", "--phi2", "1e300"], "phi2 = 1e+300: must be at most 360"),
+        (
+            ["growth", "case2", "--nfft", "16", "--coef-harmonics", "16", "--modes", "2", "--speeds", "100"],
+            "coef-harmonics = 16: must be at most nfft / 2 = 8 (16 crank angles resolve harmonics up to 8)",
+        ),
+        (
+            ["critical-speeds", "case2", "--nfft", "16", "--modes", "2"],
+            "coef-harmonics = 64 (the default with --modes): must be at most nfft / 2 = 8",
+        ),
+        (["chart", "case2", "--nfft", "16"], "coef-harmonics = 16 (the default): must be at most nfft / 2 = 8"),
         (["frequencies", "case1", "--mesh", "-1,4,4"], "crank.elements = -1: must be at least 1"),
         (["growth", "case1", "--speeds", "0"], "speeds = 0.0"),
         (["growth", "case1", "--speed-range", "10:20:0"], "N must be at least 1"),

@@ -62,13 +62,19 @@ def test_the_cli_reference_in_the_docs_is_the_parser_s():
 @pytest.mark.parametrize(
     "argv, expected",
     [
-        (["frequencies", STEEL, "--engine", "exudyn", "--mesh", "2,4,4"], "--mesh: not used by --engine exudyn"),
-        (["frequencies", STEEL, "--engine", "exudyn", "--element", "hermite-2node"], "--element: not used"),
-        (["frequencies", STEEL, "--elements-per-link", "4"], "--elements-per-link: not used by --engine fem_core"),
-        (["growth", STEEL, "--speeds", "100", "--results", "x.jsonl"], "--results: not used by --method floquet"),
-        (["growth", STEEL, "--speeds", "100", "--revolutions", "5", "--workers", "2"], "--revolutions, --workers"),
-        (["growth", STEEL, "--speeds", "100", "--elements-per-link", "4"], "--elements-per-link: not used"),
-        (["growth", STEEL, "--speeds", "100", "--method", "exudyn", "--modes", "4"], "--modes: not used by --method"),
+        (["frequencies", STEEL, "--engine", "exudyn", "--mesh", "2,4,4"], "--mesh 2,4,4: not used by --engine exudyn"),
+        (
+            ["frequencies", STEEL, "--engine", "exudyn", "--element", "hermite-2node"],
+            "--element hermite-2node: not used",
+        ),
+        (["frequencies", STEEL, "--elements-per-link", "4"], "--elements-per-link 4: not used by --engine fem_core"),
+        (
+            ["growth", STEEL, "--speeds", "100", "--results", "x.jsonl"],
+            "--results x.jsonl: not used by --method floquet",
+        ),
+        (["growth", STEEL, "--speeds", "100", "--revolutions", "5", "--workers", "2"], "--revolutions 5, --workers 2"),
+        (["growth", STEEL, "--speeds", "100", "--elements-per-link", "4"], "--elements-per-link 4: not used"),
+        (["growth", STEEL, "--speeds", "100", "--method", "exudyn", "--modes", "4"], "--modes 4: not used by --method"),
     ],
 )
 def test_an_option_that_would_be_ignored_is_refused(argv, expected, capsys):
@@ -194,14 +200,14 @@ def test_the_euler_warning_names_the_first_link_to_buckle_whichever_it_is(tmp_pa
         (["chart", STEEL, "--speed-range", "1e-5:20", "--e-steps", "2"], "below the lowest speed Floquet resolves"),
         (["growth", STEEL, "--method", "exudyn", "--speeds", "1e-5"], "the lowest speed within it is"),
         (["validity", STEEL, "--speeds", "1e-5"], "the lowest speed within it is"),
-        (["growth", STEEL, "--method", "floquet-nodal", "--speeds", "100", "--modes", "4"], "--modes: not used"),
+        (["growth", STEEL, "--method", "floquet-nodal", "--speeds", "100", "--modes", "4"], "--modes 4: not used"),
         (
             ["growth", STEEL, "--method", "floquet-nodal", "--speeds", "600", "--max-seconds", "1e-3"],
             "max_seconds = 0.001",
         ),
         (
             ["growth", STEEL, "--speeds", "600", "--max-seconds", "10"],
-            "--max-seconds: not used by --method floquet-modal",
+            "--max-seconds 10: not used by --method floquet-modal",
         ),
         (["growth", STEEL, "--method", "exudyn", "--speeds", "100", "--scheduler", "bogus"], "scheduler = 'bogus'"),
         (["frequencies", STEEL, "--engine", "exudyn", "--modes", "500", "--phi2", "0"], "the Exudyn model has only"),

@@ -148,6 +148,24 @@ def test_design_map_command(tmp_path, capsys):
     for value, limit in zip(m["values"], expected, strict=True):
         said = "not safe at the lowest speed" if limit is None else f"up to {limit:.4g}"
         assert f"{value:.6g} m: {said}" in line
+    # why a design is not safe, counted at the lowest speed from the JSON's own cells, and the
+    # rule in words; --deflection-limit moves the safe cells by the deflection ratios alone
+    ratios = np.array(m["deflection_ratio"], dtype=float)
+    lowest = ratios[:, 0]
+    said = next(x for x in out.splitlines() if "safe means" in x)
+    assert "peak deflection below 1 % of the link's length" in said
+    assert f"{int(np.sum(lowest >= 0.01))} deflect too far (up to {100 * lowest.max():.3g} % of length)" in said
+    from compare.design_map import STABILITY_TOLERANCE
+
+    mu = np.array(m["max_multiplier"], dtype=float)
+    stable = np.isfinite(mu) & (mu <= 1.0 + STABILITY_TOLERANCE)
+    limit = float(np.median(ratios[stable]))  # half the stable cells then fail the deflection
+    more = ["--out", str(tmp_path), "--workers", "1", "--modes", "2", "--check-modes", "0"]
+    rc, out, err = run([*argv, *more, "--deflection-limit", repr(limit), "--json"], capsys)
+    (looser,) = json.loads(out)["maps"]
+    assert rc == 0 and looser["deflection_limit"] == limit
+    assert np.array_equal(np.array(looser["safe"]), stable & (ratios < limit))
+    assert 0 < np.sum(looser["safe"]) < np.sum(stable)
 
 
 def test_design_map_converges_where_the_papers_two_modes_miss_a_band(tmp_path, capsys):

@@ -21,6 +21,8 @@ from fem_core.errors import FourbarInputError
 from ..versions import installed_version
 from . import chart, critical_speeds, design, exudyn, frequencies, growth, harness, paper, response
 from .args import Formatter, Parser, given_options, join_negative_values
+from .modal_check import DEFAULT_COEF_HARMONICS
+from .model_options import check_coefficient_resolution
 
 COMMAND_MODULES = (frequencies, critical_speeds, growth, chart, response, exudyn, design, harness, paper)
 
@@ -58,6 +60,7 @@ def main(argv=None) -> int:
         return 2
     args.given_options = given_options(argv)
     try:
+        check_coefficient_resolution(args, DEFAULT_COEF_HARMONICS)
         return int(args.func(args) or 0)
     except FourbarInputError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)

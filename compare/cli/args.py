@@ -68,9 +68,19 @@ def refuse_unused(args, options, why: str) -> None:
     """Refuse ``options`` (e.g. ["--mesh", "--element"]) that were written on the command line
     but do nothing in this use of the command: a silently ignored option misleads."""
     written = getattr(args, "given_options", set())
-    used = [opt for opt in options if opt in written]
+    used = [_with_value(args, opt) for opt in options if opt in written]
     if used:
         raise FourbarInputError(f"{', '.join(used)}: not used {why}")
+
+
+def _with_value(args, option: str) -> str:
+    """``--modes 4`` for the option ``--modes`` as parsed (a flag alone as it is)."""
+    value = getattr(args, option[2:].replace("-", "_"), None)
+    if value is None or isinstance(value, bool):
+        return option
+    if isinstance(value, list | tuple):
+        return f"{option} {' '.join(f'{v:g}' if isinstance(v, float) else str(v) for v in value)}"
+    return f"{option} {value:g}" if isinstance(value, float) else f"{option} {value}"
 
 
 def checked(name: str, kind=float, minimum=None, strict: bool = False, maximum=None, below=None):

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -75,6 +76,14 @@ def register(sub) -> None:
         help="time budget of the model sequence at each sampled design (s; default 120)",
     )
     add_damping_ratio(p, "the map's growth and its safe region include it (the drawn critical speeds stay undamped)")
+    p.add_argument(
+        "--deflection-limit",
+        type=checked("deflection-limit", float, 0.0, strict=True, below=1.0),
+        default=0.01,
+        metavar="FRACTION",
+        help="a cell is safe only where the quasi-static peak deflection stays below this fraction of the link's "
+        "length (default 0.01), besides being stable and below yield where a yield strength is given",
+    )
     p.add_argument("--out", type=Path, metavar="DIR", help="output folder (default results/NAME)")
     add_figure_format(p)
     p.add_argument(
@@ -142,6 +151,7 @@ def cmd_design_map(args) -> int:
         executor.close()
     if results is not None:
         note(records.reuse_note(results))
+    maps = [replace(m, deflection_limit=args.deflection_limit) for m in maps]  # `safe` is derived: no rerun
     u = UNITS[args.units]
     files = []
     for dmap in maps:
@@ -222,3 +232,4 @@ def _print_safe_limits(dmap, units: str, u: float) -> None:
 
     parts = [f"{v:.6g} {unit}: {text(v, lim)}" for v, lim in zip(dmap.values, dmap.safe_limits(), strict=True)]
     print(f"    safe from the lowest speed, {lowest:.4g} {units}: " + "; ".join(parts))
+    print(f"    safe means {dmap.safe_rule()}; at the lowest speed: {dmap.why_not_safe_at(0)}")

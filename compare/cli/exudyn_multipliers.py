@@ -97,8 +97,12 @@ def _multipliers_json(mech, settings, speeds, records, reference, compared) -> d
         "residuals": [r.multiplier_residuals or [] for r in records],
         "max_multiplier": [r.multiplier_per_revolution for r in records],
         "growth_per_revolution": [r.growth_per_revolution for r in records],
-        "leading_kind": [r.leading_kind for r in records],
+        # the leading multiplier's type where it leaves the unit circle (the verdict is
+        # unstable), null where it lies on it within the run's resolution: a stable pair has
+        # no type (it was "combination" for any complex pair, issue 20 item 6)
+        "leading_kind": [r.leading_kind if r.verdict == "unstable" else None for r in records],
         "verdict": [r.verdict if r.ok else "failed" for r in records],
+        "state": [c.exudyn_state for c in compared],  # 'stable' or the type, as fem_core's state
         "numerical_damping": [r.numerical_damping for r in records],
         "resolution_per_revolution": [r.resolution for r in records],
         "wall_time_s": [r.wall_time_s for r in records],

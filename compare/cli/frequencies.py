@@ -25,7 +25,7 @@ from .args import (
 )
 from .output import print_json, write_csv
 
-_ANGLE = checked("phi2", float)
+_ANGLE = checked("phi2", float, minimum=-360.0, maximum=360.0)  # one revolution either way
 
 
 def register(sub) -> None:
@@ -95,6 +95,7 @@ def cmd_frequencies(args) -> int:
         per_link = given(args, "elements_per_link", 8)
         freqs = exudyn_frequencies(mech, np.radians(args.phi2), args.modes, per_link)
         out["elements_per_link"] = per_link
+        out["mesh_check"] = _ancf_mesh_check(mech, args.phi2[0], freqs[0], per_link)
         title = f"{mech.name}: Exudyn ANCF, {per_link} elements per flexible link"
     else:
         refuse_unused(args, ["--elements-per-link"], "by --engine fem_core (use --mesh)")
@@ -118,6 +119,37 @@ def cmd_frequencies(args) -> int:
     for j in range(freqs.shape[1]):
         print(f"{j + 1:4d} " + "".join(f"{freqs[i, j]:22.6g}" for i in range(len(args.phi2))))
     return 0
+
+
+#: how far a mode may move when the ANCF mesh is doubled before the frequencies are called
+#: unconverged (the report's own cross-check holds fem_core and Exudyn to 0.1 %)
+MESH_CHANGE_LIMIT = 0.01
+
+
+def _ancf_mesh_check(mech, phi2_deg: float, freqs_hz, per_link: int) -> dict:
+    """The modes asked for, again with twice the ANCF elements at the first crank angle; a
+    warning where one moves by more than MESH_CHANGE_LIMIT (one more eigen solve)."""
+    from exudyn_models.frequencies import exudyn_frequencies
+
+    from .caveats import note
+
+    finer = exudyn_frequencies(mech, np.radians([phi2_deg]), freqs_hz.size, 2 * per_link)[0]
+    change = np.abs(freqs_hz / finer - 1.0)
+    worst = int(np.argmax(change))
+    if change[worst] > MESH_CHANGE_LIMIT:
+        note(
+            f"warning: with {2 * per_link} ANCF elements per link mode {worst + 1} moves by "
+            f"{100 * change[worst]:.1f} % ({freqs_hz[worst]:.5g} -> {finer[worst]:.5g} Hz at phi2 = {phi2_deg:g} deg): "
+            f"{per_link} per link is too coarse for the modes asked (raise --elements-per-link until doubling it "
+            f"moves no mode by more than {100 * MESH_CHANGE_LIMIT:g} %)"
+        )
+    return {
+        "elements_per_link": 2 * per_link,
+        "phi2_deg": phi2_deg,
+        "max_relative_change": float(change[worst]),
+        "mode": worst + 1,
+        "converged": bool(change[worst] <= MESH_CHANGE_LIMIT),
+    }
 
 
 def cmd_sweep(args) -> int:

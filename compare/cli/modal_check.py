@@ -80,7 +80,11 @@ def settle_paper_options(args) -> None:
     """--paper sets --modes, --coef-harmonics and --nfft: refuse them beside it."""
     if not getattr(args, "paper", False):
         return
-    refuse_unused(args, ["--modes", "--coef-harmonics", "--nfft"], "with --paper (it sets them to the paper's)")
+    refuse_unused(
+        args,
+        ["--modes", "--coef-harmonics", "--nfft"],
+        "with --paper (it sets the paper's 2 modes, N1 = 16, N_FFT 1024)",
+    )
     args.modes, args.coef_harmonics, args.nfft = PAPER_MODES, PAPER_COEF_HARMONICS, PAPER_NFFT
 
 

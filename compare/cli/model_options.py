@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from fem_core.errors import FourbarInputError
+
 from .args import add_executor, add_model, checked
 from .caveats import resolution_warning
 
@@ -124,3 +126,25 @@ def knobs_text(args) -> str:
         if value != 1.0
     ]
     return f"; research knobs (not the physics): {', '.join(knobs)}" if knobs else ""
+
+
+def check_coefficient_resolution(args, default_coef_harmonics: int) -> None:
+    """Before anything is computed: N1 <= N_FFT / 2, since N_FFT crank angles resolve harmonics
+    up to N_FFT / 2 (docs/formulation.md section 7.1); the error names both options. With
+    ``--modes`` and no ``--coef-harmonics`` N1 is ``default_coef_harmonics``; the model sequence
+    (no ``--modes``) caps its own N1 at N_FFT / 2 and says so in its output."""
+    nfft, n1 = getattr(args, "nfft", None), getattr(args, "coef_harmonics", None)
+    if nfft is None or getattr(args, "paper", False):
+        return
+    default = n1 is None
+    if default:
+        if getattr(args, "modes", None) is None:
+            return
+        n1 = default_coef_harmonics
+    if n1 > nfft // 2:
+        written = "--coef-harmonics" in getattr(args, "given_options", set())
+        which = " (the default with --modes)" if default else "" if written else " (the default)"
+        raise FourbarInputError(
+            f"coef-harmonics = {n1}{which}: must be at most nfft / 2 = {nfft // 2} ({nfft} crank angles resolve "
+            f"harmonics up to {nfft // 2}); give --coef-harmonics {nfft // 2} or less, or --nfft {2 * n1} or more"
+        )

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from fem_core.stability.presets import PAPER
+
 from ..rows import SuppressionRow
 
 NUMBER = "8"
@@ -107,6 +109,13 @@ def survival(report) -> None:
         "(x'' + c x' - k x = 0 with k > 0 has a growing solution for every c). Every range with its threshold: "
         "`damping_thresholds.csv`. Listed below: the ranges that survive 0.5 % (those that survive more are among "
         "them).",
+        "",
+        f"Model: the paper's setting ({PAPER.modes} modes, N1 = {PAPER.coef_harmonics}), the ranges of Tables 5 "
+        "and 7, not a converged one: where higher modes take part these ranges miss bands (case 1 at 114.7 and "
+        "195.7 rad/s is stable with 2 modes and grows by about 0.85 and 2.8 per revolution with 10, as in "
+        "Exudyn), and each threshold is that of the 2-mode band. For a window of your own, "
+        "`fourbar critical-speeds CASE --damping-ratio Z` chooses its modes by convergence and gives the parts "
+        "that survive.",
         "",
     ]
     report.writer.add(TITLE, "\n".join(intro + md))
