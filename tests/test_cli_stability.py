@@ -142,7 +142,7 @@ def test_min_width_and_min_growth_shorten_the_table_not_the_results(capsys):
     # leave those out of the text table and say how many, while the JSON keeps every range.
     argv = ["critical-speeds", "steel-crank-rocker", "--paper", "--check-modes", "0", "--speed-range", "150:400"]
     rc, out, _ = run(argv + ["--json"], capsys)
-    ranges = json.loads(out)["unstable_ranges"]
+    ranges = json.loads(out)["unstable_regions"]  # the text table's rows (adjacent ranges joined)
     rc_text, text, _ = run(argv + ["--min-width", "1", "--min-growth", "0.01"], capsys)
     assert rc == rc_text == 0
     kept = [
@@ -152,7 +152,47 @@ def test_min_width_and_min_growth_shorten_the_table_not_the_results(capsys):
         and np.log(r["max_multiplier_scanned"]) >= 0.01
     ]
     assert 0 < len(kept) < len(ranges)
-    assert f"({len(ranges) - len(kept)} of {len(ranges)} ranges not listed" in text
+    assert f"({len(ranges) - len(kept)} of {len(ranges)} rows not listed" in text
     table = text.split("Unstable ranges (rad/s):\n")[1].split("\n\n")[0].splitlines()
     rows = [line for line in table if line.strip() and line.split()[0].isdigit()]
     assert [float(line.split()[1]) for line in rows] == pytest.approx([r["lower_rad_s"] for r in kept], abs=1e-4)
+
+
+def test_adjacent_unstable_ranges_are_one_region_where_the_state_does_not_change(tmp_path, capsys):
+    # Issue 20, item 2: on the steel linkage (2 modes) a 4 pi tongue (281.9-295.4 rad/s) and a
+    # 2 pi one overlap; harmonic balance's critical speeds at 295.44 and 296.36 rad/s cut the
+    # unstable speeds into three ranges that touch. The text lists them as one region, the JSON
+    # gives the region with its parts, the CSV numbers each part's region. Independent check of
+    # the join: Floquet, integrated here at 1e-6 relative either side of each interior speed,
+    # finds the motion unstable on both sides (max|mu| > 1 + 1e-6), so the state does not change.
+    from fem_core.assembly import ReducedSystem
+    from fem_core.mechanism import load_mechanism
+    from fem_core.modal import modal_model
+    from fem_core.stability import Floquet, PeriodicSystem
+
+    steel = "tests/data/steel.toml"
+    argv = ["critical-speeds", steel, "--modes", "2", "--check-modes", "0", "--speed-range", "270:340"]
+    rc, out, _ = run([*argv, "--json", "--csv", str(tmp_path / "cs.csv")], capsys)
+    data = json.loads(out)
+    ranges, regions = data["unstable_ranges"], data["unstable_regions"]
+    assert rc == 0 and len(ranges) == 5 and len(regions) == 3
+    (joined,) = [r for r in regions if r["interior_rad_s"]]
+    parts = [ranges[k] for k in joined["parts"]]
+    assert len(parts) == 3 and joined["lower_rad_s"] == parts[0]["lower_rad_s"] == pytest.approx(281.893, abs=1e-3)
+    assert joined["upper_rad_s"] == parts[-1]["upper_rad_s"] == pytest.approx(326.222, abs=1e-3)
+    assert [p["upper_rad_s"] for p in parts[:-1]] == [q["lower_rad_s"] for q in parts[1:]] == joined["interior_rad_s"]
+    assert joined["max_multiplier_scanned"] == max(p["max_multiplier_scanned"] for p in parts)
+    assert joined["type"] == "2pi" and joined["order"] == 3
+    critical = data["critical_speeds_rad_s"]["2pi"] + data["critical_speeds_rad_s"]["4pi"]
+    assert all(any(abs(w - c) < 1e-9 for c in critical) for w in joined["interior_rad_s"])
+    system = PeriodicSystem.from_modal(modal_model(ReducedSystem(load_mechanism(steel)), 2), 64)
+    sides = [w * f for w in joined["interior_rad_s"] for f in (1 - 1e-6, 1 + 1e-6)]
+    assert np.all(Floquet().stability(system, sides).max_multiplier > 1 + 1e-6)
+    # the text: one row for the region, and a line that says how the rows were joined
+    rc, text, _ = run(argv, capsys)
+    assert "(5 ranges in 3 rows: 2 critical speed(s) lie inside an unstable region" in text
+    assert sum("4pi/2pi +2 inside" in line for line in text.splitlines()) == 1
+    lines = (tmp_path / "cs.csv").read_text().splitlines()
+    header = next(x for x in lines if x.startswith("state,")).split(",")
+    rows = [dict(zip(header, x.split(","), strict=True)) for x in lines if x.startswith(("stable", "unstable"))]
+    assert [r["region"] for r in rows if r["state"] == "unstable"] == ["1", "1", "1", "2", "3"]

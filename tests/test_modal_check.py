@@ -129,7 +129,7 @@ def test_growth_default_and_a_given_model_that_more_modes_change(capsys):
 
 def test_bad_choices_are_refused(capsys):
     for argv, expected in (
-        (["critical-speeds", "case1", "--paper", "--modes", "4"], "--modes: not used with --paper"),
+        (["critical-speeds", "case1", "--paper", "--modes", "4"], "--modes 4: not used with --paper"),
         (["growth", "case1", "--speeds", "120", "--check-modes", "0"], "check-modes = 0"),
         (["growth", "case1", "--speeds", "120", "--method", "floquet-nodal", "--paper"], "--paper"),
     ):

@@ -21,28 +21,26 @@ from .args import (
     writable_file,
 )
 from .caveats import analysed_top, resolution_warning, warn_where_doubtful
+from .critical_speeds_text import print_critical_speeds
 from .damping import (
     add_damping_ratio,
     add_suppression,
     critical_speeds_damping,
     print_damped,
-    threshold_text,
 )
 from .modal_check import (
     ModelChoice,
     add_model_choice,
     choose_model,
     critical_speeds_check,
-    print_convergence,
     settle_paper_options,
 )
 from .model_options import (
     add_stability_model,
-    knobs_text,
     modal_of,
 )
-from .output import Progress, note, print_json, print_table, write_csv
-from .paper import is_paper_case, print_table5, print_table7
+from .output import Progress, note, print_json, write_csv
+from .paper import is_paper_case
 from .sensitivity import print_sensitivities, sensitivities
 
 
@@ -126,6 +124,7 @@ def cmd_critical_speeds(args) -> int:
     u = UNITS[args.units]
     thresholds = dict(zip(map(id, analysis.unstable_ranges), extra["thresholds"] or [], strict=False))
     rows = [_band_row(iv, u, args.units, thresholds, args.suppression) for iv in analysis.intervals]
+    _add_regions(rows, analysis)
     comment = [choice.describe(), *_convergence_lines(choice, check, args.units, u)]
     if extra["surviving"] is not None:
         _add_surviving(rows, analysis.intervals, extra["surviving"], args.units, u)
@@ -135,7 +134,7 @@ def cmd_critical_speeds(args) -> int:
     if args.json:
         print_json(out)
     else:
-        _print_critical_speeds(args, system, analysis, out, extra["thresholds"], check, choice)
+        print_critical_speeds(args, system, analysis, out, extra["thresholds"], check, choice)
         print_damped(args, extra)
         for name, rows in out.get("sensitivities", {}).items():
             print_sensitivities(args, name, rows)
@@ -230,6 +229,7 @@ def critical_speeds_result(args, mech, system):
     """The stability analysis of ``critical-speeds``, its JSON object and the model choice."""
     from compare import paper
     from fem_core.stability.analysis import stability_analysis
+    from fem_core.stability.regions import unstable_regions
     from fem_core.stability.scan import ScanSettings
 
     window = speed_window(args)
@@ -277,6 +277,10 @@ def critical_speeds_result(args, mech, system):
             "4pi": [float(w) for w in crit.period_4pi if inside(w)],
         },
         "unstable_ranges": [iv.as_dict() for iv in analysis.unstable_ranges],
+        "unstable_regions": [  # the text table's rows: adjacent ranges joined (fem_core.stability.regions)
+            r.as_dict({id(iv): k for k, iv in enumerate(analysis.unstable_ranges)})
+            for r in unstable_regions(analysis.unstable_ranges)
+        ],
         "stable_gaps": [iv.as_dict() for iv in analysis.stable_gaps],
         "diagnostics": _diagnostics(mech, analysis),
     }
@@ -316,129 +320,14 @@ def _diagnostics(mech, analysis) -> dict:
     }
 
 
-def _listed(args, ranges, rows) -> list[dict]:
-    """The table's rows without the ranges narrower than --min-width or growing slower than
-    --min-growth (an unbounded range, or one without a scanned growth, is always listed); says
-    how many it leaves out (the CSV and JSON keep every range)."""
-    width, growth = args.min_width / UNITS[args.units], args.min_growth
-    kept = [
-        row
-        for iv, row in zip(ranges, rows, strict=True)
-        if (iv.upper is None or iv.width >= width)
-        and not (np.isfinite(iv.max_multiplier) and np.log(iv.max_multiplier) < growth)
-    ]
-    if len(kept) < len(rows):
-        print(
-            f"  ({len(rows) - len(kept)} of {len(rows)} ranges not listed: narrower than {args.min_width:g} "
-            f"{args.units} (--min-width) or growing by less than {growth:g} per revolution (--min-growth); the CSV "
-            "and JSON have every range)"
-        )
-    return kept
+def _add_regions(rows, analysis) -> None:
+    """The CSV's ``region`` column: the number of the unstable region (fem_core.stability.regions)
+    each unstable range belongs to, as the text table lists them; empty for a stable gap."""
+    from fem_core.stability.regions import unstable_regions
 
-
-def _print_stable_gaps(gaps, units: str, u: float) -> None:
-    """The stable gaps between the unstable ranges, widest first (all of them, as in the CSV
-    and JSON): the speeds a designer can run at."""
-    print(f"\nStable gaps ({units}), widest first:")
-    rows = [
-        {
-            "lower": iv.lower * u,
-            "upper": None if iv.upper is None else iv.upper * u,
-            "width": None if iv.upper is None else (iv.upper - iv.lower) * u,
-            "bounds": f"{iv.lower_period} / {iv.upper_period or '-'}",
-        }
-        for iv in sorted(gaps, key=lambda iv: -(np.inf if iv.upper is None else iv.upper - iv.lower))
-    ]
-    print_table([("lower", ".4f", 11), ("upper", ".4f", 11), ("width", ".4g", 10), ("bounds", "s", 25)], rows)
-
-
-def _print_critical_speeds(args, system, analysis, out, thresholds=None, check=None, choice=None) -> None:
-    u = UNITS[args.units]
-    ranges = analysis.unstable_ranges
-    print(
-        f"{system.describe()}; {args.modes} modes, N_FFT {args.nfft}, N2 = {args.harmonics}, "
-        f"N1 = {args.coef_harmonics}{knobs_text(args)}"
-    )
-    print(
-        f"critical speeds: {len(out['critical_speeds_rad_s']['2pi'])} of period 2 pi, "
-        f"{len(out['critical_speeds_rad_s']['4pi'])} of period 4 pi; {len(ranges)} unstable ranges "
-        f"({len(analysis.combination_ranges)} found by the Floquet scan only), {len(analysis.stable_gaps)} stable gaps"
-    )
-    print(f"checked: {analysis.describe_check()}")
-    if choice is not None and choice.convergence is not None:
-        print_convergence(choice, args.units, u)
-    elif check is not None:
-        print(choice.describe() if choice is not None else "")
-        print(check.describe(args.units, u))
-    elif args.check_modes:
-        print(f"modal check: none ({args.modes} modes, at least the --check-modes {args.check_modes} it would use)")
-    else:
-        print("modal check: none (--check-modes 0): whether more modes change these verdicts is not known")
-    print(f"\nUnstable ranges ({args.units}):")
-    if analysis.combination_ranges:
-        print(
-            "  (bounds: critical speeds of harmonic balance, 2pi / 4pi; 'combination': an edge found by the Floquet "
-            "scan where a complex pair of multipliers leaves the unit circle, two modes resonating together; "
-            "order and link of such a band are those of the interval it lies in)"
-        )
-    columns = [
-        ("order", "d", 5),
-        ("lower", ".4f", 11),
-        ("upper", ".4f", 11),
-        ("bounds", "s", 25),
-        ("type", "s", 11),
-        ("width", ".4g", 10),
-        ("link", "s", 8),
-        ("max|mu|", ".6g", 10),
-        ("growth/rev", ".3g", 10),
-    ]
-    rows = [_range_row(iv, u) for iv in ranges]
-    if thresholds is not None:
-        if thresholds:
-            print(
-                "  (zeta supp. %: the modal damping ratio that suppresses the range, max|mu| <= 1 at every speed of "
-                f"it; '>{100 * thresholds[0].max_ratio:g}' if none up to that does)"
-            )
-        columns.append(("zeta supp. %", "s", 12))
-        for row, th in zip(rows, thresholds, strict=True):
-            row["zeta supp. %"] = threshold_text(th)
-    print_table(columns, _listed(args, ranges, rows))
-    _print_stable_gaps(analysis.stable_gaps, args.units, u)
-    if "paper_table5" in out:
-        print_table5(out["paper_table5"])
-    if "paper_table7" in out:
-        print_table7(out["paper_table7"])
-    d = out["diagnostics"]
-    print()
-    for name, m in sorted(d["links"].items(), key=lambda item: item[1]["euler_speed_rad_s"]):
-        reached = (
-            f"reached at w2 = {m['euler_speed_rad_s'] * u:.1f} {args.units}"
-            if np.isfinite(m["euler_speed_rad_s"])
-            else "never reached (no compression)"
-        )
-        print(
-            f"{name.capitalize()}: peak rigid-body compression {m['peak_compression_per_w2_N_s2']:.5g} N s^2 x w2^2, "
-            f"Euler load {m['euler_load_N']:.4g} N, {reached}"
-        )
-    print("one-mode Mathieu parameters (first tongue near a = 1; a < 0 means buckled):")
-    print(
-        "  " + ", ".join(f"w2 = {m['speed_rad_s']:g}: a = {m['a']:.3g}, q = {m['q']:.3g}" for m in d["mathieu_mode1"])
-    )
-
-
-def _range_row(iv, u: float) -> dict:
-    upper = "unbounded" if iv.upper is None else iv.upper * u
-    return {
-        "order": iv.order,
-        "lower": iv.lower * u,
-        "upper": upper,
-        "bounds": f"{iv.lower_period}/{iv.upper_period or 'unbounded'}",
-        "type": iv.kind,
-        "width": None if iv.upper is None else iv.width * u,
-        "link": iv.predominant_link,
-        "max|mu|": iv.max_multiplier,
-        "growth/rev": float(np.log(iv.max_multiplier)),
-    }
+    region_of = {id(p): k + 1 for k, r in enumerate(unstable_regions(analysis.unstable_ranges)) for p in r.parts}
+    for row, iv in zip(rows, analysis.intervals, strict=True):
+        row["region"] = region_of.get(id(iv))
 
 
 def _add_surviving(rows, intervals, surviving, units: str, u: float) -> None:
