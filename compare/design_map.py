@@ -118,6 +118,21 @@ class DesignMap:
             parts.append(f"{int(np.sum(np.nan_to_num(self.stress_ratio[col], nan=np.inf) >= 1.0))} above yield")
         return f"of {self.values.size} designs " + ", ".join(parts)
 
+    def why_not_safe(self, design: int, speed_index: int) -> str:
+        """What makes one cell unsafe, in words: 'unstable (max|mu| 1.12)', 'no verdict',
+        'deflection 1.08 % > 1 %', 'stress 1.2 x yield' (every reason that holds)."""
+        mu = self.max_multiplier[design, speed_index]
+        if not np.isfinite(mu):
+            return "no verdict"
+        reasons = [f"unstable (max|mu| {mu:.4g})"] if self.unstable[design, speed_index] else []
+        if self.deflection_ratio is not None:
+            ratio = self.deflection_ratio[design, speed_index]
+            if not ratio < self.deflection_limit:
+                reasons.append(f"deflection {100 * ratio:.3g} % > {100 * self.deflection_limit:g} %")
+        if self.stress_ratio is not None and not self.stress_ratio[design, speed_index] < 1.0:
+            reasons.append(f"stress {self.stress_ratio[design, speed_index]:.3g} x yield")
+        return ", ".join(reasons) or "safe"
+
     def safe_limits(self) -> list:
         """Per design, the highest map speed up to which it is safe from the map's lowest (None:
         not safe even there)."""

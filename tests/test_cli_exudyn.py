@@ -112,6 +112,8 @@ def test_growth_with_exudyn_multipliers_next_to_floquet_modal(tmp_path, capsys):
     fem = json.loads(out_fem)
     assert rc == 0 and rc_fem == 0 and exudyn["method"] == "exudyn-multipliers"
     assert exudyn["leading_kind"] == ["4pi"] and exudyn["verdict"] == ["unstable"] and exudyn["type_check"] == ["agree"]
+    # no numerical damping at an unstable speed (the table's '-'); the deviation of the moduli
+    assert exudyn["numerical_damping"] == [None] and abs(exudyn["modulus_deviation"][0]) < 5e-3
     for data in (exudyn, fem):
         moduli = [abs(complex(*m)) for m in data["multipliers"][0]]
         assert moduli == sorted(moduli, reverse=True)

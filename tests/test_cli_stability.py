@@ -127,11 +127,19 @@ def test_critical_speeds_text_lists_the_stable_gaps_widest_first(capsys):
     rc, text, _ = run(argv, capsys)
     rc_json, out, _ = run(argv + ["--json"], capsys)
     assert rc == rc_json == 0
-    gaps = json.loads(out)["stable_gaps"]
+    gaps = sorted(json.loads(out)["stable_gaps"], key=lambda g: g["lower_rad_s"])
+    # gaps that touch (one's upper bound is the next one's lower) are one stretch in the text
+    stretches = [[gaps[0]["lower_rad_s"], gaps[0]["upper_rad_s"]]]
+    for g in gaps[1:]:
+        if g["lower_rad_s"] == stretches[-1][1]:
+            stretches[-1][1] = g["upper_rad_s"]
+        else:
+            stretches.append([g["lower_rad_s"], g["upper_rad_s"]])
     rpm = 60 / (2 * 3.141592653589793)
-    widths = sorted(((g["upper_rad_s"] - g["lower_rad_s"]) * rpm for g in gaps), reverse=True)
-    table = text.split("Stable gaps (rpm), widest first:\n")[1].split("\n\n")[0].splitlines()[1:]
-    assert len(table) == len(gaps) >= 2
+    widths = sorted(((hi - lo) * rpm for lo, hi in stretches), reverse=True)
+    block = text.split("Stable gaps (rpm), widest first")[1].split("\n", 1)[1]
+    table = block.split("\n\n")[0].splitlines()[1:]
+    assert len(table) == len(stretches) >= 2
     printed = [float(line.split()[2]) for line in table]
     assert printed == pytest.approx(widths, rel=1e-3)  # printed to 4 significant digits
 

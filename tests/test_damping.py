@@ -178,7 +178,7 @@ def test_critical_speeds_suppression_and_damping_ratio_on_the_command_line(capsy
         (["critical-speeds", "case4", "--damping-ratio", "x"], "damping-ratio = 'x': must be a number"),
         (
             ["growth", "case4", "--speeds", "95", "--damping-ratio", "0.01", "--damping", "1e-4"],
-            "--damping: not used with --damping-ratio",
+            "--damping 0.0001: not used with --damping-ratio",
         ),
         (["chart", "case2", "--damping-ratio", "0.01"], "unrecognized arguments: --damping-ratio"),
     ],

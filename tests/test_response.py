@@ -217,7 +217,7 @@ def test_response_writes_its_figure_and_table_and_refuses_bad_input(tmp_path, ca
     for argv, message in (
         (["--speeds", "0"], "crank speeds must be positive"),
         (["--speeds", "10", "--harmonics", "300"], "harmonics = 300"),
-        (["--speeds", "10", "--workers", "2"], "--workers: not used without --exudyn"),
+        (["--speeds", "10", "--workers", "2"], "--workers 2: not used without --exudyn"),
         (["--speeds", "10", "--damping", "-1"], "damping = -1.0"),
         (["--speed-range", "30:5"], "needs 0 < LO < HI"),
     ):

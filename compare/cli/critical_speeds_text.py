@@ -34,17 +34,21 @@ def _listed(args, ranges, rows) -> list[dict]:
 
 
 def _print_stable_gaps(gaps, units: str, u: float) -> None:
-    """The stable gaps between the unstable ranges, widest first (all of them, as in the CSV
-    and JSON): the speeds a designer can run at."""
-    print(f"\nStable gaps ({units}), widest first:")
+    """The stable stretches between the unstable regions, widest first (touching gaps joined,
+    fem_core.stability.regions; the CSV and JSON keep each gap): the speeds a designer can run at."""
+    from fem_core.stability.regions import stable_regions
+
+    joined = stable_regions(gaps)
+    note = f" ({len(gaps)} gaps, touching ones joined)" if len(joined) < len(gaps) else ""
+    print(f"\nStable gaps ({units}), widest first{note}:")
     rows = [
         {
             "lower": iv.lower * u,
             "upper": None if iv.upper is None else iv.upper * u,
-            "width": None if iv.upper is None else (iv.upper - iv.lower) * u,
-            "bounds": f"{iv.lower_period} / {iv.upper_period or '-'}",
+            "width": None if iv.upper is None else iv.width * u,
+            "bounds": f"{iv.lower_period} / {iv.upper_period or '-'}" + _inside(iv),
         }
-        for iv in sorted(gaps, key=lambda iv: -(np.inf if iv.upper is None else iv.upper - iv.lower))
+        for iv in sorted(joined, key=lambda iv: -(np.inf if iv.upper is None else iv.width))
     ]
     print_table([("lower", ".4f", 11), ("upper", ".4f", 11), ("width", ".4g", 10), ("bounds", "s", 25)], rows)
 
@@ -148,15 +152,20 @@ def _region_threshold(parts):
 def _range_row(iv, u: float) -> dict:
     """A row of the text table, of an unstable range or region (fem_core.stability.regions)."""
     upper = "unbounded" if iv.upper is None else iv.upper * u
-    inside = len(getattr(iv, "interior", ()))
     return {
         "order": iv.order,
         "lower": iv.lower * u,
         "upper": upper,
-        "bounds": f"{iv.lower_period}/{iv.upper_period or 'unbounded'}" + (f" +{inside} inside" if inside else ""),
+        "bounds": f"{iv.lower_period}/{iv.upper_period or 'unbounded'}" + _inside(iv),
         "type": iv.kind,
         "width": None if iv.upper is None else iv.width * u,
         "link": iv.predominant_link,
         "max|mu|": iv.max_multiplier,
         "growth/rev": float(np.log(iv.max_multiplier)),
     }
+
+
+def _inside(region) -> str:
+    """' +N inside' for a region that joins N + 1 bands, '' for one band."""
+    inside = len(getattr(region, "interior", ()))
+    return f" +{inside} inside" if inside else ""

@@ -81,8 +81,10 @@ def register(sub) -> None:
         type=checked("deflection-limit", float, 0.0, strict=True, below=1.0),
         default=0.01,
         metavar="FRACTION",
-        help="a cell is safe only where the quasi-static peak deflection stays below this fraction of the link's "
-        "length (default 0.01), besides being stable and below yield where a yield strength is given",
+        help="a cell is safe only where the forced periodic response's peak deflection (of any flexible link, "
+        "docs/formulation.md section 23; it peaks near resonances) stays below this fraction of the link's length "
+        "(default 0.01), besides being stable and below yield where a yield strength is given; beyond a few "
+        "percent the small-deflection theory itself is doubtful",
     )
     p.add_argument("--out", type=Path, metavar="DIR", help="output folder (default results/NAME)")
     add_figure_format(p)
@@ -225,11 +227,17 @@ def _print_safe_limits(dmap, units: str, u: float) -> None:
     failed = {float(v) for v, _ in dmap.failures}
     lowest = dmap.speeds[0] * u
 
-    def text(value, limit) -> str:
+    def text(i, value, limit) -> str:
         if float(value) in failed:
             return "failed (no verdict, see below)"
-        return "not safe at the lowest speed" if limit is None else f"up to {limit * u:.4g}"
+        if limit is None:
+            return "not safe at the lowest speed"
+        after = int(np.searchsorted(dmap.speeds, limit, side="right"))
+        if after >= dmap.speeds.size:
+            return f"up to {limit * u:.4g} (the map's top)"
+        return f"up to {limit * u:.4g} ({dmap.speeds[after] * u:.4g}: {dmap.why_not_safe(i, after)})"
 
-    parts = [f"{v:.6g} {unit}: {text(v, lim)}" for v, lim in zip(dmap.values, dmap.safe_limits(), strict=True)]
+    limits = dmap.safe_limits()
+    parts = [f"{v:.6g} {unit}: {text(i, v, lim)}" for i, (v, lim) in enumerate(zip(dmap.values, limits, strict=True))]
     print(f"    safe from the lowest speed, {lowest:.4g} {units}: " + "; ".join(parts))
     print(f"    safe means {dmap.safe_rule()}; at the lowest speed: {dmap.why_not_safe_at(0)}")

@@ -103,7 +103,10 @@ def _multipliers_json(mech, settings, speeds, records, reference, compared) -> d
         "leading_kind": [r.leading_kind if r.verdict == "unstable" else None for r in records],
         "verdict": [r.verdict if r.ok else "failed" for r in records],
         "state": [c.exudyn_state for c in compared],  # 'stable' or the type, as fem_core's state
-        "numerical_damping": [r.numerical_damping for r in records],
+        # as the table: 1 - max|mu| only where fem_core is stable (elsewhere it is no damping)
+        "numerical_damping": [c.numerical_damping for c in compared],
+        # |mu_exudyn| / |mu_fem_core| - 1 of the leading one, where fem_core's max|mu| exceeds 1.1
+        "modulus_deviation": [c.modulus_deviation for c in compared],
         "resolution_per_revolution": [r.resolution for r in records],
         "wall_time_s": [r.wall_time_s for r in records],
         "status": [r.status for r in records],

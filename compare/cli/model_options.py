@@ -134,8 +134,8 @@ def check_coefficient_resolution(args, default_coef_harmonics: int) -> None:
     ``--modes`` and no ``--coef-harmonics`` N1 is ``default_coef_harmonics``; the model sequence
     (no ``--modes``) caps its own N1 at N_FFT / 2 and says so in its output."""
     nfft, n1 = getattr(args, "nfft", None), getattr(args, "coef_harmonics", None)
-    if nfft is None or getattr(args, "paper", False):
-        return
+    if nfft is None or not hasattr(args, "coef_harmonics") or getattr(args, "paper", False):
+        return  # a command without N1 (sweep), or the paper's setting
     default = n1 is None
     if default:
         if getattr(args, "modes", None) is None:

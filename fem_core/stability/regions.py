@@ -22,8 +22,9 @@ from .analysis import SpeedInterval
 
 
 @dataclass(frozen=True)
-class UnstableRegion:
-    """Adjacent unstable ranges (sorted) that meet at speeds where the state does not change."""
+class SpeedRegion:
+    """Adjacent bands of one state (sorted) that meet at speeds where the state does not change:
+    unstable ranges (:func:`unstable_regions`) or stable gaps (:func:`stable_regions`)."""
 
     parts: tuple[SpeedInterval, ...]
 
@@ -95,14 +96,25 @@ class UnstableRegion:
         return out
 
 
-def unstable_regions(ranges: list[SpeedInterval]) -> list[UnstableRegion]:
+def unstable_regions(ranges: list[SpeedInterval]) -> list[SpeedRegion]:
     """Join the unstable ``ranges`` whose bounds touch (the upper of one is the lower of the
     next, as the analysis cuts them: the same float) into regions, in speed order."""
+    return _joined(ranges)
+
+
+def stable_regions(gaps: list[SpeedInterval]) -> list[SpeedRegion]:
+    """The same for stable gaps: a critical speed between two stable gaps bounds no tongue that
+    the scan saw (a tongue narrower than its resolution, or none), so the speeds a designer can
+    run at are the joined stretch."""
+    return _joined(gaps)
+
+
+def _joined(bands: list[SpeedInterval]) -> list[SpeedRegion]:
     regions: list[list[SpeedInterval]] = []
-    for iv in sorted(ranges, key=lambda r: r.lower):
+    for iv in sorted(bands, key=lambda r: r.lower):
         last = regions[-1][-1] if regions else None
         if last is not None and last.upper is not None and iv.lower == last.upper:
             regions[-1].append(iv)
         else:
             regions.append([iv])
-    return [UnstableRegion(tuple(parts)) for parts in regions]
+    return [SpeedRegion(tuple(parts)) for parts in regions]
