@@ -39,3 +39,30 @@ def quasi_static_peak(mech, link_name: str, speed: float, nodes: int = 9, sample
     x = np.linspace(0.0, getattr(mech, link_name).length, nodes)
     phi2 = 2.0 * np.pi * np.arange(samples) / samples
     return float(np.abs(quasi_static_chord_deflection(mech, link_name, speed, x, phi2)).max())
+
+
+def modal_equations(system, speed: float):
+    """The right-hand side of f'' + c f' + (lam / w^2 + p) f = 0 (' = d/dphi, e = 1), first
+    order in y = (f, f'), evaluated from the system's Fourier coefficients directly: for scipy's
+    integrators, independent of fem_core's Floquet. ``rhs(phi, y)`` takes y of shape (2n,) or
+    (2n, k) flattened."""
+    n = system.n
+    lam, c, p = (system.coefficients(name) for name in ("lam", "c", "p"))
+    h = lam.shape[0] // 2  # coefficients of m = -h..h; the matrices are real: use m = 0..h
+    m = np.arange(h + 1)
+
+    def real_series(coef):  # A(phi) = sum_m a_m cos(m phi) + b_m sin(m phi)
+        pos = coef[h:].reshape(h + 1, n * n)
+        a = 2.0 * pos.real
+        a[0] *= 0.5
+        return np.vstack([a, -2.0 * pos.imag])
+
+    stiff, gyro = real_series(lam / speed**2 + p), real_series(c)
+
+    def rhs(phi, y):
+        trig = np.concatenate([np.cos(m * phi), np.sin(m * phi)])
+        y = y.reshape(2 * n, -1)
+        k, g = (trig @ stiff).reshape(n, n), (trig @ gyro).reshape(n, n)
+        return np.concatenate([y[n:], -k @ y[:n] - g @ y[n:]]).ravel()
+
+    return rhs

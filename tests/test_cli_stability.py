@@ -190,7 +190,13 @@ def test_adjacent_unstable_ranges_are_one_region_where_the_state_does_not_change
     assert joined["upper_rad_s"] == parts[-1]["upper_rad_s"] == pytest.approx(326.222, abs=1e-3)
     assert [p["upper_rad_s"] for p in parts[:-1]] == [q["lower_rad_s"] for q in parts[1:]] == joined["interior_rad_s"]
     assert joined["max_multiplier_scanned"] == max(p["max_multiplier_scanned"] for p in parts)
-    assert joined["type"] == "2pi" and joined["order"] == 3
+    # the order of a 2 pi region comes from a 2 pi critical speed (its bound or one inside it)
+    # nearest its peak: even, as every 2 pi-periodic solution's (a 4 pi one's is odd)
+    assert joined["type"] == "2pi" and joined["order"] == 4
+    assert joined["order_from_rad_s"] in [w for w in data["critical_speeds_rad_s"]["2pi"]]
+    for r in regions:
+        if r["type"] in ("2pi", "4pi") and r["order_from_rad_s"] is not None:
+            assert r["order"] % 2 == (0 if r["type"] == "2pi" else 1)
     critical = data["critical_speeds_rad_s"]["2pi"] + data["critical_speeds_rad_s"]["4pi"]
     assert all(any(abs(w - c) < 1e-9 for c in critical) for w in joined["interior_rad_s"])
     system = PeriodicSystem.from_modal(modal_model(ReducedSystem(load_mechanism(steel)), 2), 64)
@@ -204,3 +210,45 @@ def test_adjacent_unstable_ranges_are_one_region_where_the_state_does_not_change
     header = next(x for x in lines if x.startswith("state,")).split(",")
     rows = [dict(zip(header, x.split(","), strict=True)) for x in lines if x.startswith(("stable", "unstable"))]
     assert [r["region"] for r in rows if r["state"] == "unstable"] == ["1", "1", "1", "2", "3"]
+
+
+def test_an_ambiguous_order_is_flagged_and_its_energies_match_the_periodic_solution_integrated(capsys):
+    # Issue 20, item 3. The order of a range is twice the index of the harmonic with the most
+    # energy in the periodic solution at its critical speed; where the next harmonic has at least
+    # half as much, either order fits and the output says so. Case 2 (paper setting, its default
+    # window): the 2 pi region 113.7-180.4 rad/s takes its order from the 2 pi critical speed
+    # nearest its peak, 139.44 rad/s: order 4, runner-up order 2. Independent check of the energy
+    # ratio: the 2 pi-periodic solution at that critical speed, integrated by scipy's DOP853 from
+    # the monodromy's eigenvector at +1 and split into harmonics by an FFT, against harmonic
+    # balance's eigenvector. Measured 7.7e-12 relative; tolerance 1e-6 (at a critical speed the
+    # multipliers are a near-double pair at +1, 1 +- 2.8e-6 i here, whose eigenvector another
+    # machine's round-off can move by about the square root of its error, ~1e-8).
+    from closed_forms import modal_equations
+    from scipy.integrate import solve_ivp
+
+    from fem_core.assembly import ReducedSystem
+    from fem_core.mechanism import load_mechanism
+    from fem_core.modal import modal_model
+    from fem_core.stability import PeriodicSystem
+
+    argv = ["critical-speeds", "case2", "--paper", "--check-modes", "0"]
+    rc, out, _ = run([*argv, "--json"], capsys)
+    (region,) = [r for r in json.loads(out)["unstable_regions"] if r["order_ambiguous"]]
+    assert rc == 0 and region["type"] == "2pi" and (region["order"], region["order_runner_up"]) == (4, 2)
+    assert region["order_from_rad_s"] == pytest.approx(139.443, abs=1e-3)
+    speed = region["order_from_rad_s"]
+    system = PeriodicSystem.from_modal(modal_model(ReducedSystem(load_mechanism("case2")), 2, 1024), 16)
+    rhs, n = modal_equations(system, speed), system.n
+    tight = {"method": "DOP853", "rtol": 1e-11, "atol": 1e-13}
+    sol = solve_ivp(rhs, (0.0, 2 * np.pi), np.eye(2 * n).ravel(), **tight)
+    values, vectors = np.linalg.eig(sol.y[:, -1].reshape(2 * n, 2 * n))
+    start = np.real(vectors[:, np.argmin(np.abs(values - 1.0))])
+    phi = np.linspace(0.0, 2 * np.pi, 256, endpoint=False)
+    f = solve_ivp(rhs, (0.0, 2 * np.pi), start, t_eval=phi, **tight).y[:n]
+    energy = np.sum(np.abs(np.fft.rfft(f, axis=1)) ** 2, axis=0)[1:40]  # harmonics 1, 2, ...
+    first, second = np.argsort(-energy)[:2]
+    assert (2 * (first + 1), 2 * (second + 1)) == (4, 2)
+    assert energy[second] / energy[first] == pytest.approx(region["order_energy_ratio"], rel=1e-6)
+    rc, text, _ = run(argv, capsys)
+    assert f"'?': the next harmonic has at least half as much, so either order fits: {speed:.2f} rad/s: 4 or 2" in text
+    assert any(line.split()[:1] == ["4?"] for line in text.splitlines())

@@ -289,27 +289,11 @@ def _growth_by_scipy(system, speed: float) -> float:
     """ln max|mu| of f'' + (lam / w^2 + p) f + c f' = 0 (' = d/dphi, e = 1) over phi in [0, 2 pi],
     from the system's Fourier coefficients, by scipy's DOP853 (rtol 1e-10): an integrator
     independent of fem_core's Floquet."""
+    from closed_forms import modal_equations
     from scipy.integrate import solve_ivp
 
     n = system.n
-    lam, c, p = (system.coefficients(name) for name in ("lam", "c", "p"))
-    h = lam.shape[0] // 2  # coefficients of m = -h..h; the matrices are real: use m = 0..h
-    m = np.arange(h + 1)
-
-    def real_series(coef):  # A(phi) = sum_m a_m cos(m phi) + b_m sin(m phi)
-        pos = coef[h:].reshape(h + 1, n * n)
-        a = 2.0 * pos.real
-        a[0] *= 0.5
-        return np.vstack([a, -2.0 * pos.imag])
-
-    stiff, gyro = real_series(lam / speed**2 + p), real_series(c)
-
-    def rhs(phi, y):
-        trig = np.concatenate([np.cos(m * phi), np.sin(m * phi)])
-        y = y.reshape(2 * n, 2 * n)
-        k, g = (trig @ stiff).reshape(n, n), (trig @ gyro).reshape(n, n)
-        return np.concatenate([y[n:], -k @ y[:n] - g @ y[n:]]).ravel()
-
+    rhs = modal_equations(system, speed)
     sol = solve_ivp(rhs, (0.0, 2.0 * np.pi), np.eye(2 * n).ravel(), method="DOP853", rtol=1e-10, atol=1e-12)
     assert sol.success
     monodromy = sol.y[:, -1].reshape(2 * n, 2 * n)

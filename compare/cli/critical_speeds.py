@@ -21,7 +21,7 @@ from .args import (
     writable_file,
 )
 from .caveats import analysed_top, resolution_warning, warn_where_doubtful
-from .critical_speeds_text import print_critical_speeds
+from .critical_speeds_text import print_critical_speeds, region_order_call
 from .damping import (
     add_damping_ratio,
     add_suppression,
@@ -277,10 +277,8 @@ def critical_speeds_result(args, mech, system):
             "4pi": [float(w) for w in crit.period_4pi if inside(w)],
         },
         "unstable_ranges": [iv.as_dict() for iv in analysis.unstable_ranges],
-        "unstable_regions": [  # the text table's rows: adjacent ranges joined (fem_core.stability.regions)
-            r.as_dict({id(iv): k for k, iv in enumerate(analysis.unstable_ranges)})
-            for r in unstable_regions(analysis.unstable_ranges)
-        ],
+        # the text table's rows: adjacent ranges joined (fem_core.stability.regions)
+        "unstable_regions": _regions_json(analysis, unstable_regions(analysis.unstable_ranges)),
         "stable_gaps": [iv.as_dict() for iv in analysis.stable_gaps],
         "diagnostics": _diagnostics(mech, analysis),
     }
@@ -318,6 +316,27 @@ def _diagnostics(mech, analysis) -> dict:
             {"speed_rad_s": float(w), "a": float(ai), "q": float(qi)} for w, ai, qi in zip(probe, a, q, strict=True)
         ],
     }
+
+
+def _regions_json(analysis, regions) -> list[dict]:
+    """Each region's dict, with how its order was decided (the critical speed it comes from, the
+    runner-up harmonic's order and energy ratio, ambiguous at 0.5 or more)."""
+    index_of = {id(iv): k for k, iv in enumerate(analysis.unstable_ranges)}
+    out = []
+    for r in regions:
+        found = region_order_call(analysis.critical, r)
+        order = {"order_from_rad_s": None, "order_runner_up": None, "order_energy_ratio": None}
+        if found is not None:
+            order = {
+                "order_from_rad_s": found[0],
+                "order_runner_up": found[1].runner_up,
+                "order_energy_ratio": found[1].energy_ratio,
+            }
+        entry = {**r.as_dict(index_of), **order, "order_ambiguous": bool(found and found[1].ambiguous)}
+        if found is not None:
+            entry["order"] = found[1].order  # as the text table's (its own period's edge)
+        out.append(entry)
+    return out
 
 
 def _add_regions(rows, analysis) -> None:

@@ -86,7 +86,7 @@ def print_critical_speeds(args, system, analysis, out, thresholds=None, check=No
             "order and link of such a band are those of the interval it lies in)"
         )
     columns = [
-        ("order", "d", 5),
+        ("order", "s", 5),
         ("lower", ".4f", 11),
         ("upper", ".4f", 11),
         ("bounds", "s", 25),
@@ -97,7 +97,9 @@ def print_critical_speeds(args, system, analysis, out, thresholds=None, check=No
         ("growth/rev", ".3g", 10),
     ]
     _print_joined(regions, ranges)
-    rows = [_range_row(r, u) for r in regions]
+    calls = [region_order_call(analysis.critical, r) for r in regions]
+    _print_ambiguous(calls, u, args.units)
+    rows = [_range_row(r, u, call) for r, call in zip(regions, calls, strict=True)]
     if thresholds is not None:
         if thresholds:
             print(
@@ -149,11 +151,47 @@ def _region_threshold(parts):
     return max(parts, key=lambda th: np.inf if th.damping_ratio is None else th.damping_ratio)
 
 
-def _range_row(iv, u: float) -> dict:
-    """A row of the text table, of an unstable range or region (fem_core.stability.regions)."""
+def region_order_call(critical, region):
+    """(critical speed, OrderCall) behind a region's order, or None. A 2pi or 4pi region takes
+    it from the critical speed of its own period, among its bounds and the speeds inside it,
+    nearest its peak: the solution at that edge is the tongue's. A combination region (no
+    periodic solution bounds it) takes that of the interval its dominant part lies in."""
+    bounds = [(region.lower, region.lower_period)]
+    bounds += [(p.upper, p.upper_period) for p in region.parts[:-1]]
+    bounds += [] if region.upper is None else [(region.upper, region.upper_period)]
+    own = [w for w, period in bounds if period == region.kind]
+    if own:
+        source = min(own, key=lambda w: abs(np.log(w / region.peak.peak_speed)))
+    else:
+        source = critical.order_source(region.peak.lower)
+    call = None if source is None else critical.order_call(source)
+    return None if call is None else (source, call)
+
+
+def _print_ambiguous(calls, u: float, units: str) -> None:
+    shown = [
+        f"{w * u:.2f} {units}: {c.order} or {c.runner_up} ({c.energy_ratio:.2f})"
+        for w, c in filter(None, calls)
+        if c.ambiguous
+    ]
+    print(
+        "  (order: twice the index of the harmonic with the most energy in the periodic solution at the critical "
+        "speed of the row's own period nearest its peak (a combination row: where its interval starts)"
+        + (
+            f"; '?': the next harmonic has at least half as much, so either order fits: {'; '.join(shown)})"
+            if shown
+            else ")"
+        )
+    )
+
+
+def _range_row(iv, u: float, call=None) -> dict:
+    """A row of the text table, of an unstable range or region (fem_core.stability.regions);
+    ``call``: region_order_call's, which marks an ambiguous order with '?'."""
     upper = "unbounded" if iv.upper is None else iv.upper * u
+    order = iv.order if call is None else call[1].order
     return {
-        "order": iv.order,
+        "order": f"{order}?" if call is not None and call[1].ambiguous else str(order),
         "lower": iv.lower * u,
         "upper": upper,
         "bounds": f"{iv.lower_period}/{iv.upper_period or 'unbounded'}" + _inside(iv),

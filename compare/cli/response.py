@@ -294,9 +294,18 @@ def _checked(stability) -> str:
     text = (
         "the periodic solution's stability: Floquet multipliers of the same equations at each speed (one "
         "integration with the first-guess step count, as the Floquet scan); unstable where max|mu| > 1 + "
-        f"{stability.tolerance:.0e}: the solution exists there but small disturbances about it grow"
+        f"{stability.tolerance:.0e} ({_why_tolerance(stability.tolerance)}): the solution exists there but small "
+        "disturbances about it grow"
     )
     return text + (f"; {stability.reason}" if stability.reason else "")
+
+
+def _why_tolerance(tolerance: float) -> str:
+    from fem_core.stability.results import STABILITY_TOLERANCE
+
+    if tolerance == STABILITY_TOLERANCE:
+        return "undamped: the multipliers of these Lagrangian equations stay on the unit circle to round-off"
+    return "with damping or a non-Lagrangian model the margin is looser, as in every Floquet verdict of fem_core"
 
 
 def _print(system, response, stability, rows, comparison, units, files) -> None:

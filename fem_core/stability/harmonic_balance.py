@@ -206,9 +206,11 @@ class HarmonicBalance:
         return out[0], out[1]
 
     def _describe(self, vectors, j, n):
-        """Dominant half-harmonic index k = 2|j| and modal weights of periodic solutions."""
+        """Dominant half-harmonic index k = 2|j| (the order), the runner-up's index and the
+        ratio of its energy to the dominant one's (near 1: the order is ambiguous), and the
+        modal weights of periodic solutions."""
         if vectors.shape[1] == 0:
-            return np.zeros(0, dtype=int), np.zeros((0, n))
+            return np.zeros(0, dtype=int), np.zeros(0, dtype=int), np.zeros(0), np.zeros((0, n))
         amp = np.abs(vectors) ** 2  # real basis: a_0, (a, b) per |j|, each n long
         absj = np.unique(np.abs(j))
         per_harmonic = []
@@ -219,10 +221,20 @@ class HarmonicBalance:
             per_harmonic.append(block)
             row += width
         stack = np.array(per_harmonic)  # (harmonics, n, S)
-        orders = np.rint(2 * absj[np.argmax(stack.sum(axis=1), axis=0)]).astype(int)
+        energy = stack.sum(axis=1)  # (harmonics, S)
+        ranked = np.argsort(-energy, axis=0, kind="stable")
+        columns = np.arange(energy.shape[1])
+        orders = np.rint(2 * absj[ranked[0]]).astype(int)
+        if absj.size > 1:
+            # the runner-up among the oscillating harmonics: a static part (j = 0) is no order
+            second = np.where(absj[ranked[1]] == 0.0, ranked[min(2, absj.size - 1)], ranked[1])
+            runner_up = np.rint(2 * absj[second]).astype(int)
+            ratio = energy[second, columns] / np.maximum(energy[ranked[0], columns], 1e-300)
+        else:
+            runner_up, ratio = orders.copy(), np.zeros(orders.size)
         weights = stack.sum(axis=0).T
         weights = weights / weights.sum(axis=1, keepdims=True)
-        return orders, weights
+        return orders, runner_up, ratio, weights
 
     @single_threaded_blas
     def critical_speeds(self, system: PeriodicSystem, e: float = 1.0) -> CriticalSpeeds:
@@ -241,10 +253,10 @@ class HarmonicBalance:
                     ok = np.zeros(w.size, dtype=bool)
             else:
                 ok = np.ones(w.size, dtype=bool)
-            orders, weights = self._describe(vec, j, system.n)
+            orders, runner_up, ratio, weights = self._describe(vec, j, system.n)
             if self.convergence_drop > 0:
                 ok &= orders <= self.n_harmonics
-            out[period] = (w[ok], orders[ok], weights[ok], w[~ok])
+            out[period] = (w[ok], orders[ok], weights[ok], w[~ok], runner_up[ok], ratio[ok])
         return CriticalSpeeds(
             period_2pi=out["2pi"][0],
             period_4pi=out["4pi"][0],
@@ -256,6 +268,10 @@ class HarmonicBalance:
             mode_weights_4pi=out["4pi"][2],
             rejected_2pi=out["2pi"][3],
             rejected_4pi=out["4pi"][3],
+            runner_up_orders_2pi=out["2pi"][4],
+            runner_up_orders_4pi=out["4pi"][4],
+            order_energy_ratios_2pi=out["2pi"][5],
+            order_energy_ratios_4pi=out["4pi"][5],
         )
 
     def _hill_exponents(self, q0, q1, jj, n):

@@ -21,6 +21,25 @@ def stability_tolerance(system) -> float:
     return STABILITY_TOLERANCE if system.is_lagrangian else GENERAL_STABILITY_TOLERANCE
 
 
+#: A runner-up harmonic with at least this share of the dominant one's energy makes the order
+#: ambiguous: the periodic solution is then as much of one order as of the other.
+ORDER_AMBIGUITY = 0.5
+
+
+@dataclass(frozen=True)
+class OrderCall:
+    """The order of a critical speed: 2 x the index of the harmonic with the most energy in its
+    periodic solution, the runner-up's order, and the ratio of their energies."""
+
+    order: int
+    runner_up: int
+    energy_ratio: float
+
+    @property
+    def ambiguous(self) -> bool:
+        return self.energy_ratio >= ORDER_AMBIGUITY and self.runner_up != self.order
+
+
 @dataclass
 class CriticalSpeeds:
     """Critical speeds (rad/s) at which eq. (32) has a 2 pi- or 4 pi-periodic solution.
@@ -41,6 +60,35 @@ class CriticalSpeeds:
     mode_weights_4pi: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     rejected_2pi: np.ndarray = field(default_factory=lambda: np.zeros(0))
     rejected_4pi: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    # the next-largest harmonic's index and its energy over the dominant one's (near 1: ambiguous)
+    runner_up_orders_2pi: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    runner_up_orders_4pi: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    order_energy_ratios_2pi: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    order_energy_ratios_4pi: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def order_source(self, speed: float) -> float | None:
+        """The critical speed an interval's order comes from: the highest at or below ``speed``
+        (the interval's lower bound in harmonic balance), else the lowest above it; None if none."""
+        speeds = np.concatenate([self.period_2pi, self.period_4pi])
+        if speeds.size == 0:
+            return None
+        below = speeds[speeds <= speed * (1 + 1e-12)]
+        return float(below.max() if below.size else speeds.min())
+
+    def order_call(self, speed: float) -> OrderCall | None:
+        """How the order of the critical speed ``speed`` (rad/s, one of this set's, to 1e-12
+        relative) was decided; None where it is not one (a window edge, a scan edge)."""
+        for period in ("2pi", "4pi"):
+            speeds = getattr(self, f"period_{period}")
+            ratios = getattr(self, f"order_energy_ratios_{period}")
+            if ratios.size != speeds.size:
+                continue
+            hit = np.nonzero(np.abs(speeds - speed) <= 1e-12 * abs(speed))[0]
+            if hit.size:
+                k = int(hit[0])
+                order = int(getattr(self, f"orders_{period}")[k])
+                return OrderCall(order, int(getattr(self, f"runner_up_orders_{period}")[k]), float(ratios[k]))
+        return None
 
     def merged(self):
         """All critical speeds sorted, with their period labels ("2pi" / "4pi"), orders and
