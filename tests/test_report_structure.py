@@ -13,9 +13,10 @@ import numpy as np
 import pytest
 
 import compare.report as report_pkg
+from compare.csv_cells import csv_cell
 from compare.report.checks import Check
 from compare.report.profile import PROFILES
-from compare.report.rows import GrowthRow, Table3Row, ValidityRow, csv_value
+from compare.report.rows import GrowthRow, Table3Row, ValidityRow
 from compare.report.sections import SECTION_TITLES, SECTIONS
 from compare.report.writer import ReportWriter, dumps
 from exudyn_models.growth import RunSettings
@@ -117,12 +118,15 @@ def test_growth_row_keeps_the_old_header_and_positions():
     assert Table3Row.header()[12] == "d_hermite_mesh2_pct"  # the old code's r[12]
 
 
-def test_csv_value_rule():
-    assert csv_value(None) == ""
-    assert csv_value(np.float64(0.1) + np.float64(0.2)) == "0.3"
-    assert csv_value(123456789.123456) == "123456789.1"
-    assert csv_value(3) == 3 and csv_value(np.int64(3)) == np.int64(3)  # ints as str() writes them
-    assert csv_value(float("nan")) == "nan"
+def test_one_csv_cell_rule_for_the_report_and_the_command_line():
+    # the report's rows use the command line's rule (issue 19: there were two): no value, NaN and
+    # infinities as an empty field, floats to 10 significant digits, ints as str() writes them
+    assert csv_cell(None) == "" and csv_cell(float("nan")) == "" and csv_cell(math.inf) == ""
+    assert csv_cell(np.float64(0.1) + np.float64(0.2)) == "0.3"
+    assert csv_cell(123456789.123456) == "123456789.1"
+    assert csv_cell(3) == 3 and csv_cell(np.int64(3)) == np.int64(3)
+    row = ValidityRow(**{f: float("nan") for f in ValidityRow.header()})
+    assert set(row.csv_dict().values()) == {""}
 
 
 def test_writer_refuses_instead_of_dropping_or_overwriting(tmp_path):

@@ -343,3 +343,8 @@ def figure_formats(args):
     from compare.figures import FigureFormats
 
     return FigureFormats.parse(args.figure_format)
+
+
+def add_max_seconds(p, help_text: str) -> None:
+    """``--max-seconds S``: a command's time budget, positive seconds (what it budgets: ``help_text``)."""
+    p.add_argument("--max-seconds", type=checked("max-seconds", float, 0.0, strict=True), metavar="S", help=help_text)

@@ -88,7 +88,8 @@ def resolution_warning(modal, n_coef_harmonics: int) -> dict:
     if not res.sampled:
         note(
             f"warning: {res.describe()}: N_FFT = {res.n_fft} does not resolve them (two retained modes veer "
-            "sharply), so the verdicts are doubtful: raise --nfft 4 x (or retain fewer modes)"
+            f"sharply), so the verdicts are doubtful: give --nfft {4 * res.n_fft} (four times the crank angles) "
+            "or retain fewer modes"
         )
     elif not res.truncation_ok:
         better = adequate_coef_harmonics(modal, minimum=n_coef_harmonics)

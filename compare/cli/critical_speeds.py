@@ -13,6 +13,7 @@ from .args import (
     add_case,
     add_command,
     add_json_csv,
+    add_max_seconds,
     add_units,
     checked,
     given,
@@ -96,10 +97,9 @@ def register(sub) -> None:
         help="list only unstable ranges whose growth reaches G per revolution (ln max|mu|) in the text table",
     )
     add_model_choice(p)
-    p.add_argument(
-        "--max-seconds",
-        type=checked("max-seconds", float, 0.0, strict=True),
-        help="time budget of the model sequence (s; default 120): a model that would exceed it ends the sequence; "
+    add_max_seconds(
+        p,
+        "time budget of the model sequence (s; default 120): a model that would exceed it ends the sequence; "
         "also the Floquet scan's: one estimated to take longer is refused before it starts",
     )
     add_json_csv(p)

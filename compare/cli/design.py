@@ -19,6 +19,7 @@ from .args import (
     add_command,
     add_executor,
     add_figure_format,
+    add_max_seconds,
     add_model,
     add_units,
     case_output_dir,
@@ -70,10 +71,9 @@ def register(sub) -> None:
     )
     p.add_argument("--nfft", type=checked("nfft", int, 4), default=1024, help="crank angles of the eigen sweep")
     add_model_choice(p)
-    p.add_argument(
-        "--max-seconds",
-        type=checked("max-seconds", float, 0.0, strict=True),
-        help="time budget of the model sequence at each sampled design (s; default 120)",
+    add_max_seconds(
+        p,
+        "time budget of the model sequence at each sampled design (s; default 120)",
     )
     add_damping_ratio(p, "the map's growth and its safe region include it (the drawn critical speeds stay undamped)")
     p.add_argument(

@@ -8,6 +8,7 @@ from .args import (
     add_case,
     add_command,
     add_json_csv,
+    add_max_seconds,
     add_speeds,
     add_units,
     checked,
@@ -81,10 +82,9 @@ def register(sub) -> None:
         "exact in floquet-modal; floquet-nodal and exudyn take its stiffness-proportional equivalent "
         "BETA = 2 Z / w1 (w1: the first mode's cycle-mean frequency)",
     )
-    p.add_argument(
-        "--max-seconds",
-        type=checked("max-seconds", float, 0.0, strict=True),
-        help="floquet-nodal: refuse a speed whose estimated integration time exceeds this (s; default 600); "
+    add_max_seconds(
+        p,
+        "floquet-nodal: refuse a speed whose estimated integration time exceeds this (s; default 600); "
         "floquet-modal: the model sequence's time budget (s; default 120)",
     )
     add_exudyn_options(p, revolutions=12, multipliers=True)
@@ -102,7 +102,8 @@ def cmd_growth(args) -> int:
         from .exudyn_multipliers import multipliers_exudyn
 
         return multipliers_exudyn(args)
-    refuse_unused(args, EXUDYN_ONLY, f"by --method {args.method} (Exudyn options)")
+    why = f"by --method {args.method} (Exudyn options: for --method exudyn or exudyn-multipliers)"
+    refuse_unused(args, EXUDYN_ONLY, why)
     if args.method == "floquet-modal":
         refuse_unused(args, ["--max-seconds"], "by --method floquet-modal (the nodal route's budget)")
     if args.method == "floquet-nodal":

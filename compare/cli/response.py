@@ -16,6 +16,7 @@ from .args import (
     add_command,
     add_figure_format,
     add_json_csv,
+    add_max_seconds,
     add_speeds,
     add_units,
     checked,
@@ -73,10 +74,9 @@ def register(sub) -> None:
         coef_harmonics=False,
     )
     add_model_choice(p)
-    p.add_argument(
-        "--max-seconds",
-        type=checked("max-seconds", float, 0.0, strict=True),
-        help="time budget of the model sequence (s; default 120)",
+    add_max_seconds(
+        p,
+        "time budget of the model sequence (s; default 120)",
     )
     p.add_argument(
         "--harmonics",

@@ -215,8 +215,9 @@ def run_report(
     out.mkdir(parents=True, exist_ok=True)
     report = Report(out, PROFILES[profile], tuple(cases), executor or SerialExecutor(), fresh, figure_formats)
     timings = report.data.setdefault("timings_s", {})
+    hidden = None if progress else True  # tqdm's None: shown on a terminal only, not in a log file
     with tqdm(
-        total=len(report.cases) + 8, desc="fem_core: paper tables and figures", disable=not progress, leave=False
+        total=len(report.cases) + 8, desc="fem_core: paper tables and figures", disable=hidden, leave=False
     ) as bar:
         report.paper_tables(bar)
         t1 = time.perf_counter()
@@ -226,7 +227,7 @@ def run_report(
             report.paper_fit_and_damping(bar)
             timings["paper_reproduction"] = time.perf_counter() - t0 - timings["planning"]
             t1 = time.perf_counter()
-            with tqdm(total=len(report.cases), desc="Exudyn: frequencies", disable=not progress, leave=False) as bar2:
+            with tqdm(total=len(report.cases), desc="Exudyn: frequencies", disable=hidden, leave=False) as bar2:
                 report.exudyn_frequencies(bar2)
             timings["exudyn_frequencies"] = time.perf_counter() - t1
             t1 = time.perf_counter()

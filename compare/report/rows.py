@@ -6,15 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
-
-def csv_value(value):
-    """The report's CSV rule: None as an empty field, floats (numpy's too) to 10 significant
-    digits, everything else as the csv module writes it (``str``)."""
-    if value is None:
-        return ""
-    if isinstance(value, float):
-        return f"{value:.10g}"
-    return value
+from ..csv_cells import csv_cell
 
 
 class Row:
@@ -29,7 +21,7 @@ class Row:
         return [getattr(self, f.name) for f in fields(self)]
 
     def csv_dict(self) -> dict:
-        return {f.name: csv_value(getattr(self, f.name)) for f in fields(self)}
+        return {f.name: csv_cell(getattr(self, f.name)) for f in fields(self)}
 
 
 @dataclass(frozen=True)
