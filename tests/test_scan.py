@@ -86,7 +86,7 @@ def test_low_order_combination_bands_sit_where_first_order_theory_puts_them(scan
 
 def test_the_window_restricts_the_work_and_agrees_with_the_wider_scan(steel, scanned):
     narrow = stability_analysis(steel, speed_range=(320.0, 340.0))
-    n_wide, n_narrow = scanned.settings["scan"]["speeds_scanned"], narrow.settings["scan"]["speeds_scanned"]
+    n_wide, n_narrow = scanned.settings.scan.speeds_scanned, narrow.settings.scan.speeds_scanned
     assert n_narrow == pytest.approx(np.log(340 / 320) / 5e-4, rel=0.05) and n_narrow < n_wide / 10
     a, b = band_at(narrow, 333.9), band_at(scanned, 333.9)
     assert a.lower == pytest.approx(b.lower, rel=2e-6) and a.upper == pytest.approx(b.upper, rel=2e-6)

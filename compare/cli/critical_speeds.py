@@ -265,7 +265,7 @@ def critical_speeds_result(args, mech, system):
     out = {
         "case": mech.name,
         "settings": {
-            **analysis.settings,
+            **analysis.settings.as_dict(),
             "lagrangian_defect": analysis.modal.lagrangian_defect,
             "coefficient_resolution": resolution,
         },

@@ -70,7 +70,7 @@ def critical_speeds_damping(args, mech, analysis, out: dict) -> dict:
 
     extra = {"thresholds": None, "surviving": None, "destabilised": None, "damped": None}
     if args.suppression:
-        thresholds = suppression_thresholds(analysis.system, analysis.unstable_ranges, analysis.settings["e"])
+        thresholds = suppression_thresholds(analysis.system, analysis.unstable_ranges, analysis.settings.e)
         extra["thresholds"] = thresholds
         for entry, th in zip(out["unstable_ranges"], thresholds, strict=True):
             entry.update({k: v for k, v in th.as_dict().items() if k.startswith("suppression_")})

@@ -14,7 +14,7 @@ def sensitivities(args, mech, analysis, parameters) -> dict:
     settings = SensitivitySettings(
         args.modes, args.nfft, args.harmonics, args.coef_harmonics, args.derivative, given(args, "element", None)
     )
-    window = analysis.settings.get("speed_range_rad_s")
+    window = analysis.settings.speed_range_rad_s
     out = {}
     for parameter in parameters:
         rows = critical_speed_sensitivities(mech, parameter, settings, window=None if window is None else tuple(window))

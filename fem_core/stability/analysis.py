@@ -12,7 +12,7 @@ order, width, predominant link and multipliers.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -33,6 +33,7 @@ from .scan import (
     leading_multiplier,
     multiplier_kind,
 )
+from .settings_record import AnalysisSettings, ScanRecord
 
 
 @dataclass
@@ -100,13 +101,13 @@ class SpeedInterval:
 @dataclass
 class StabilityAnalysis:
     """Result of :func:`stability_analysis`: the critical speeds and the bands between them,
-    each stable or unstable throughout on the scan described by ``settings["scan"]``."""
+    each stable or unstable throughout on the scan described by ``settings.scan``."""
 
     modal: ModalModel
     system: PeriodicSystem
     critical: CriticalSpeeds
     intervals: list[SpeedInterval]
-    settings: dict = field(default_factory=dict)
+    settings: AnalysisSettings
 
     @property
     def unstable_ranges(self) -> list[SpeedInterval]:
@@ -124,8 +125,7 @@ class StabilityAnalysis:
 
     def describe_check(self) -> str:
         """What was checked, in words, for the summary line."""
-        scan = self.settings.get("scan", {})
-        return scan.get("description", "each interval checked by the Floquet multiplier at its midpoint")
+        return self.settings.scan.description
 
 
 _FOUND_BY_SCAN = {"combination", "2pi (scan)", "4pi (scan)"}
@@ -413,29 +413,29 @@ def stability_analysis(
     scanned = 0
     if scan:
         intervals, scanned = scan_intervals(periodic, intervals, e, scan, progress=progress)
-    settings = {
-        "modes": n_modes,
-        "nfft": n_fft,
-        "harmonics": n_harmonics,
-        "coef_harmonics": n_coef_harmonics,
-        "derivative": derivative,
-        "axial_force_scale": modal.axial_force_scale,
-        "force_analysis_scale": list(modal.force_analysis_scale),
-        "e": e,
-        "element": system.element_name,
-        "mesh": list(system.mechanism.mesh),
-        "speed_range_rad_s": None if speed_range is None else [float(v) for v in speed_range],
-        "lowest_resolved_speed_rad_s": floor,
-        "scan": {
-            "resolution": scan.resolution,
-            "bisection_rtol": scan.bisection_rtol,
-            "speeds_scanned": scanned,
-            "description": scan.describe()
-            + f" ({scanned} speeds)"
-            + _below_note(critical, speed_range, n_harmonics)
-            + (f"; below {floor:.4g} rad/s, the lowest speed Floquet resolves, nothing is judged" if clipped else ""),
-        }
-        if scan
-        else {"description": "each interval judged by its midpoint only (no scan: combination resonances can hide)"},
-    }
+    if scan:
+        below = f"; below {floor:.4g} rad/s, the lowest speed Floquet resolves, nothing is judged" if clipped else ""
+        record = ScanRecord(
+            scan.describe() + f" ({scanned} speeds)" + _below_note(critical, speed_range, n_harmonics) + below,
+            scan.resolution,
+            scan.bisection_rtol,
+            scanned,
+        )
+    else:
+        record = ScanRecord("each interval judged by its midpoint only (no scan: combination resonances can hide)")
+    settings = AnalysisSettings(
+        modes=n_modes,
+        nfft=n_fft,
+        harmonics=n_harmonics,
+        coef_harmonics=n_coef_harmonics,
+        derivative=derivative,
+        axial_force_scale=modal.axial_force_scale,
+        force_analysis_scale=tuple(modal.force_analysis_scale),
+        e=e,
+        element=system.element_name,
+        mesh=tuple(system.mechanism.mesh),
+        speed_range_rad_s=None if speed_range is None else (float(speed_range[0]), float(speed_range[1])),
+        lowest_resolved_speed_rad_s=floor,
+        scan=record,
+    )
     return StabilityAnalysis(modal=modal, system=periodic, critical=critical, intervals=intervals, settings=settings)

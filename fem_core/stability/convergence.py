@@ -136,7 +136,7 @@ def modal_check(analysis, convergence) -> ModalCheck:
     finest where it did not converge), speed by speed on its grid (module docstring); each band
     that changes says how many modes it needs."""
     modes = analysis.modal.n_modes
-    n1 = int(analysis.settings.get("coef_harmonics", 16))
+    n1 = int(analysis.settings.coef_harmonics)
     reference = convergence.chosen
     notes = list(convergence.notes)
     if not convergence.converged:
@@ -171,7 +171,7 @@ def modal_check(analysis, convergence) -> ModalCheck:
 def analysed_window(analysis) -> tuple[float, float]:
     """The speeds the analysis judged: its window, else its intervals' span (an unbounded top
     interval up to where it was scanned, or twice its lower bound)."""
-    window = analysis.settings.get("speed_range_rad_s")
+    window = analysis.settings.speed_range_rad_s
     if window is not None:
         return float(window[0]), float(window[1])
     if not analysis.intervals:

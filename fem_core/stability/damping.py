@@ -381,14 +381,15 @@ def damped_analysis(analysis, damping_ratio: float, scan: ScanSettings | None = 
     every stable multiplier lies inside the unit circle by about 2 pi zeta w_1 / w2.
     Returns a StabilityAnalysis."""
     from .analysis import StabilityAnalysis, scan_intervals
+    from .settings_record import ScanRecord
 
     zeta = check_damping_ratio(damping_ratio)
-    previous = analysis.settings.get("scan", {})
+    previous = analysis.settings.scan
     scan = scan or ScanSettings(
-        resolution=previous.get("resolution", ScanSettings().resolution),
-        bisection_rtol=previous.get("bisection_rtol", ScanSettings().bisection_rtol),
+        resolution=previous.resolution or ScanSettings().resolution,
+        bisection_rtol=previous.bisection_rtol or ScanSettings().bisection_rtol,
     )
-    e = analysis.settings.get("e", 1.0)
+    e = analysis.settings.e
     # an unbounded band keeps its scanned top as the speed it is tested at
     tops = [iv.midpoint if iv.upper is not None else (iv.scanned_to or iv.midpoint) for iv in analysis.intervals]
     result = Floquet().stability(analysis.system, tops, e, damping_ratio=zeta)
@@ -407,16 +408,15 @@ def damped_analysis(analysis, damping_ratio: float, scan: ScanSettings | None = 
         for iv, w, m, mu in zip(analysis.intervals, tops, result.max_multiplier, lead, strict=True)
     ]
     intervals, scanned = scan_intervals(analysis.system, fresh, e, scan, progress=progress, damping_ratio=zeta)
-    settings = {
-        **analysis.settings,
-        "damping_ratio": zeta,
-        "scan": {
-            "resolution": scan.resolution,
-            "bisection_rtol": scan.bisection_rtol,
-            "speeds_scanned": scanned,
-            "description": f"with modal damping ratio {zeta:g}: " + scan.describe() + f" ({scanned} speeds)",
-        },
-    }
+    settings = analysis.settings.damped(
+        zeta,
+        ScanRecord(
+            f"with modal damping ratio {zeta:g}: " + scan.describe() + f" ({scanned} speeds)",
+            scan.resolution,
+            scan.bisection_rtol,
+            scanned,
+        ),
+    )
     return StabilityAnalysis(analysis.modal, analysis.system, analysis.critical, intervals, settings)
 
 

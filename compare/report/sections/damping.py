@@ -70,7 +70,7 @@ def survival(report) -> None:
     rows, md = [], []
     for name in report.cases:
         an = report.analyses[name]
-        thresholds = suppression_thresholds(an.system, an.unstable_ranges, an.settings["e"])
+        thresholds = suppression_thresholds(an.system, an.unstable_ranges, an.settings.e)
         case_rows = [
             SuppressionRow(
                 case=name,
