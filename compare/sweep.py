@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import math
+import multiprocessing
 import os
 import threading
 import traceback
@@ -37,6 +38,9 @@ class Executor(Protocol):
 
     def close(self) -> None: ...
 
+    def start(self) -> None:
+        """Start the workers now, from the calling thread (before other threads compute)."""
+
     def terminate(self) -> None:
         """Stop at once (Ctrl-C): running tasks are abandoned, results already written stay."""
 
@@ -49,6 +53,9 @@ class SerialExecutor:
     def map_unordered(self, fn, items):
         for item in items:
             yield item, fn(item)
+
+    def start(self) -> None:
+        pass
 
     def close(self) -> None:
         pass
@@ -68,10 +75,21 @@ class ProcessExecutor:
         self.workers = int(workers or os.cpu_count() or 1)
         self._pool = None
         self._terminated = False  # by terminate(): no retries in fresh pools after it
+        # fork (fast: the workers inherit what is imported) for the pool start() starts; a pool
+        # restarted after a worker died may start from any thread, so from a forkserver
+        self._start_method = "fork"
+
+    def start(self) -> None:
+        """Start the workers now, from the calling thread. A fork copies every lock that other
+        threads of this process hold at that moment, so the report calls this before its
+        background sweep starts and this process goes on computing (a worker forked then hung
+        in the BLAS limiter's lock). Python forks all of a pool's workers at its first task."""
+        self._ensure_pool().submit(_ready).result()
 
     def _ensure_pool(self):
         if self._pool is None:
-            self._pool = ProcessPoolExecutor(max_workers=self.workers, initializer=_init_worker)
+            context = multiprocessing.get_context(self._start_method)
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, initializer=_init_worker, mp_context=context)
         return self._pool
 
     def map_unordered(self, fn, items):
@@ -101,6 +119,7 @@ class ProcessExecutor:
             yield item, result
 
     def _restart(self) -> None:
+        self._start_method = "forkserver"
         if self._pool is not None:
             self._pool.shutdown(wait=False, cancel_futures=True)
             self._pool = None
@@ -121,6 +140,11 @@ class ProcessExecutor:
                 process.join(timeout=5)
             self._pool.shutdown(wait=False, cancel_futures=True)
             self._pool = None
+
+
+def _ready() -> bool:
+    """The task that makes a pool start its workers (:meth:`ProcessExecutor.start`)."""
+    return True
 
 
 def _init_worker() -> None:
@@ -179,6 +203,9 @@ class DaskExecutor:
             except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: reported for this item
                 result = TaskError(f"{type(exc).__name__}: {exc}")
             yield items[futures[future]], result
+
+    def start(self) -> None:
+        pass  # the cluster's workers are processes of their own
 
     def close(self) -> None:
         self._client.close()

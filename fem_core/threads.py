@@ -46,6 +46,17 @@ _lock = threading.Lock()
 _depth = 0
 _limiter = None  # the active threadpoolctl limiter of the outermost entry, if it set one
 _override = _UNSET  # set by blas_threads(); _UNSET: read the environment variable
+
+
+def _after_fork_in_child() -> None:
+    """A forked child has only the forking thread: a lock another thread held at the fork would
+    stay held for ever in it (a sweep worker hung here). The child gets a fresh lock; the depth
+    and limiter stay, since the forking thread may itself be inside a block it will leave."""
+    global _lock
+    _lock = threading.Lock()
+
+
+os.register_at_fork(after_in_child=_after_fork_in_child)
 _controller = None
 
 

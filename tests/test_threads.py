@@ -168,3 +168,43 @@ def test_bench_prints_both_settings_side_by_side():
     assert lines[1].split() == ["figure", "single", "default", "ratio"]
     assert lines[2].split() == ["eigen_sweep_mesh3_s", "0.2500", "1.0000", "4.00"]
     assert lines[3].split() == ["blas_limit_enter_exit_us", "25.0000"]
+
+
+def test_a_fork_while_another_thread_holds_the_blas_limiter_does_not_hang_the_child():
+    # The report hands out its sweep from a background thread while this process computes
+    # under single_threaded_blas; a worker forked then inherited the limiter's lock held, and
+    # hung for ever at its first single_threaded_blas (CI, 2026-12-18). The child must get a
+    # lock of its own: here it enters and leaves a block within 10 s (it takes milliseconds).
+    import os
+    import threading
+    import time
+
+    from fem_core import threads
+
+    held, release = threading.Event(), threading.Event()
+
+    def hold():
+        with threads._lock:
+            held.set()
+            release.wait()
+
+    holder = threading.Thread(target=hold)
+    holder.start()
+    held.wait()
+    pid = os.fork()
+    if pid == 0:  # the child: only the forking thread exists here
+        with threads.single_threaded_blas:
+            pass
+        os._exit(0)
+    try:
+        deadline, done = time.time() + 10, 0
+        while time.time() < deadline and not done:
+            done, status = os.waitpid(pid, os.WNOHANG)
+            time.sleep(0.02)
+        assert done and os.waitstatus_to_exitcode(status) == 0
+    finally:
+        if not done:
+            os.kill(pid, 9)
+            os.waitpid(pid, 0)
+        release.set()
+        holder.join()

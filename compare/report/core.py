@@ -113,6 +113,8 @@ class Report:
         its own, so that the rest of stages 1 and 2 run beside it."""
         sweep = growth_plan.plan_growth_sweep(self)
         parallel = not isinstance(self.executor, SerialExecutor)
+        if parallel:
+            self.executor.start()  # fork the workers now, before this process computes beside them
         return Background(lambda stop: growth_plan.run_growth_sweep(self, sweep, progress, stop), parallel)
 
     def exudyn_frequencies(self, bar) -> None:
