@@ -109,3 +109,51 @@ def converge_peaks(family, built: dict, first: int, speeds, harmonics: int, beta
             return PeakConvergence(tuple(modes), tuple(change), modes[-3], True, PEAK_TOLERANCE, tuple(notes))
         m += settings.step
     return PeakConvergence(tuple(modes), tuple(change), modes[-1], False, PEAK_TOLERANCE, tuple(notes))
+
+
+# ------------------------------------------------------------------ verdicts below the floor
+@dataclass(frozen=True)
+class JudgedStability:
+    """The periodic solution's stability at every speed, with the modes each verdict came from
+    (0: not judged by any model tried)."""
+
+    stability: object  # fem_core.response.ResponseStability
+    modes: tuple[int, ...]
+
+
+def judge_with_fewer_modes_below(model, speeds, beta: float, build) -> JudgedStability:
+    """:func:`~fem_core.response.response_stability` of ``model``, and where that model cannot
+    judge a speed (below the lowest speed its Floquet integration resolves: more modes raise it,
+    58 rad/s with 10 modes on a steel crank-rocker whose useful range lies below), the verdict of
+    the largest model with 2, 4, ... fewer modes (``build(m)``, at least 2) that resolves it.
+
+    Weak spot: fewer modes can miss a band of a higher mode, so such a verdict is weaker than
+    the chosen model's; the reason says which speeds and how many modes."""
+    from .response import ResponseStability, response_stability
+
+    def judged(m):
+        damping = ViscousDamping.stiffness_proportional(m.modal, beta) if beta else None
+        return response_stability(m, speeds, damping)
+
+    first = judged(model)
+    verdicts, mult = list(first.verdicts), first.max_multiplier.copy()
+    modes = [model.n_modes if v != "not judged" else 0 for v in verdicts]
+    used = []
+    for m in range(model.n_modes - 2, 1, -2):
+        if all(v != "not judged" for v in verdicts):
+            break
+        fewer = judged(build(m))
+        for i, v in enumerate(fewer.verdicts):
+            if verdicts[i] == "not judged" and v != "not judged":
+                verdicts[i], mult[i], modes[i] = v, fewer.max_multiplier[i], m
+                used.append(m)
+    if not used:
+        return JudgedStability(first, tuple(modes))
+    filled = [float(w) for w, k in zip(speeds, modes, strict=True) if 0 < k < model.n_modes]
+    reason = (
+        f"{first.reason}; at {len(filled)} speed(s) from {min(filled):.4g} to {max(filled):.4g} rad/s the verdict "
+        f"comes from {min(used)}-{max(used)} modes instead (the largest model that resolves them; fewer modes can "
+        "miss a band of a higher mode)"
+    )
+    merged = ResponseStability(first.speeds, mult, tuple(verdicts), first.tolerance, reason)
+    return JudgedStability(merged, tuple(modes))

@@ -283,3 +283,29 @@ def test_response_chooses_its_modes_where_the_papers_two_miss_the_instability(ca
     captured = capsys.readouterr()
     assert json.loads(captured.out)["stability"]["verdict"] == ["stable"]
     assert "2 modes are not enough at these speeds" in captured.err
+
+
+def test_below_the_models_lowest_resolved_speed_fewer_modes_judge_and_say_so(capsys):
+    # Issue 20, item 6: with 10 modes Floquet resolves the steel linkage only from 76.9 rad/s,
+    # above most of its useful range. Below it each verdict now comes from the largest model
+    # (2 modes apart) whose integration resolves that speed, and the output says which: at 20,
+    # 40, 60 and 100 rad/s the models of 4, 6, 8 and 10 modes. The rule checked here against
+    # each model's own lowest resolved speed (Floquet.min_speed), and each verdict against that
+    # model's response_stability computed here.
+    from fem_core.modal import modal_model
+    from fem_core.stability import PeriodicSystem
+
+    speeds = [20.0, 40.0, 60.0, 100.0]
+    argv = ["response", "tests/data/steel.toml", "--speeds", *map(str, speeds), "--modes", "10", "--check-modes"]
+    assert main([*argv, "0", "--json"]) == 0
+    stability = json.loads(capsys.readouterr().out)["stability"]
+    assert stability["modes"] == [4, 6, 8, 10]
+    assert "at 3 speed(s) from 20 to 60 rad/s the verdict comes from 4-8 modes instead" in stability["checked"]
+    system = ReducedSystem(load_mechanism("tests/data/steel.toml"))
+    floor = {m: Floquet().min_speed(PeriodicSystem.from_modal(modal_model(system, m), 64)) for m in (4, 6, 8, 10, 12)}
+    for w, m, verdict in zip(speeds, stability["modes"], stability["verdict"], strict=True):
+        assert floor[m] <= w and (m == 10 or floor[m + 2] > w)
+        own = response_stability(response_model(system, m), [w])
+        assert verdict == own.verdicts[0] and stability["max_multiplier"][speeds.index(w)] == pytest.approx(
+            own.max_multiplier[0], rel=1e-9
+        )

@@ -104,13 +104,8 @@ def register(sub) -> None:
 
 
 def cmd_response(args) -> int:
-    from fem_core.response import (
-        ViscousDamping,
-        check_harmonics,
-        forced_response,
-        response_model,
-        response_stability,
-    )
+    from fem_core.response import ViscousDamping, check_harmonics, forced_response, response_model
+    from fem_core.response_convergence import judge_with_fewer_modes_below
 
     from .caveats import warn_where_doubtful
 
@@ -130,7 +125,13 @@ def cmd_response(args) -> int:
     )
     damping = ViscousDamping.stiffness_proportional(model.modal, args.damping) if args.damping else None
     response = forced_response(model, speeds, damping)
-    stability = response_stability(model, speeds, damping)
+    judged = judge_with_fewer_modes_below(
+        model,
+        speeds,
+        args.damping or 0.0,
+        lambda m: response_model(system, m, args.harmonics, args.nfft, args.derivative, args.axial_force_scale),
+    )
+    stability = judged.stability
     comparison = _exudyn_comparison(args, mech, system, model, response, damping) if args.exudyn else None
     u, tag = UNITS[args.units], args.units.replace("/", "_")
     rows = _rows(response, stability, u, tag)
@@ -147,7 +148,9 @@ def cmd_response(args) -> int:
         files["figures"] = [str(f) for f in formats.paths(png)]
     failed = comparison is not None and any(c.status != "ok" for c in comparison)
     if args.json:
-        print_json({**_json(mech, response, stability, comparison, files), **_model_json(choice, peaks)})
+        out = _json(mech, response, stability, comparison, files)
+        out["stability"]["modes"] = list(judged.modes)  # per speed, the model its verdict came from
+        print_json({**out, **_model_json(choice, peaks)})
     else:
         _print(system, response, stability, rows, comparison, args.units, files)
         _print_model(choice, peaks, args.units)
