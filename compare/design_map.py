@@ -91,12 +91,23 @@ class DesignMap:
     @property
     def safe(self) -> np.ndarray:
         """(P, S) stable, and below the stress and deflection limits where those are computed."""
-        ok = self.resolved & ~self.unstable
-        if self.stress_ratio is not None:
-            ok &= np.nan_to_num(self.stress_ratio, nan=np.inf) < 1.0
-        if self.deflection_ratio is not None:
-            ok &= np.nan_to_num(self.deflection_ratio, nan=np.inf) < self.deflection_limit
-        return ok
+        return self.resolved & ~self.unstable & ~self.too_deflected & ~self.above_yield
+
+    @property
+    def too_deflected(self) -> np.ndarray:
+        """(P, S) peak deflection at or above the limit, or not computed at a cell (all False
+        where the map computes no deflection)."""
+        if self.deflection_ratio is None:
+            return np.zeros(self.max_multiplier.shape, dtype=bool)
+        return ~(np.nan_to_num(self.deflection_ratio, nan=np.inf) < self.deflection_limit)
+
+    @property
+    def above_yield(self) -> np.ndarray:
+        """(P, S) peak bending stress at or above yield, or not computed at a cell (all False
+        where no yield strength is given)."""
+        if self.stress_ratio is None:
+            return np.zeros(self.max_multiplier.shape, dtype=bool)
+        return ~(np.nan_to_num(self.stress_ratio, nan=np.inf) < 1.0)
 
     def safe_rule(self) -> str:
         """What ``safe`` asks of a cell, in words."""
@@ -111,26 +122,25 @@ class DesignMap:
         parts = [f"{int(np.sum(self.resolved[col] & self.unstable[col]))} unstable"]
         parts.append(f"{int(np.sum(~self.resolved[col]))} without a verdict")
         if self.deflection_ratio is not None:
-            over = np.nan_to_num(self.deflection_ratio[col], nan=np.inf) >= self.deflection_limit
-            worst = np.nanmax(self.deflection_ratio[col]) if np.any(np.isfinite(self.deflection_ratio[col])) else np.nan
-            parts.append(f"{int(np.sum(over))} deflect too far (up to {100 * worst:.3g} % of length)")
+            ratios = self.deflection_ratio[col]
+            worst = np.nanmax(ratios) if np.any(np.isfinite(ratios)) else np.nan
+            over = int(np.sum(self.too_deflected[col]))
+            parts.append(f"{over} deflect too far (up to {100 * worst:.3g} % of length)")
         if self.stress_ratio is not None:
-            parts.append(f"{int(np.sum(np.nan_to_num(self.stress_ratio[col], nan=np.inf) >= 1.0))} above yield")
+            parts.append(f"{int(np.sum(self.above_yield[col]))} above yield")
         return f"of {self.values.size} designs " + ", ".join(parts)
 
     def why_not_safe(self, design: int, speed_index: int) -> str:
         """What makes one cell unsafe, in words: 'unstable (max|mu| 1.12)', 'no verdict',
         'deflection 1.08 % > 1 %', 'stress 1.2 x yield' (every reason that holds)."""
-        mu = self.max_multiplier[design, speed_index]
-        if not np.isfinite(mu):
+        cell = design, speed_index
+        if not self.resolved[cell]:
             return "no verdict"
-        reasons = [f"unstable (max|mu| {mu:.4g})"] if self.unstable[design, speed_index] else []
-        if self.deflection_ratio is not None:
-            ratio = self.deflection_ratio[design, speed_index]
-            if not ratio < self.deflection_limit:
-                reasons.append(f"deflection {100 * ratio:.3g} % > {100 * self.deflection_limit:g} %")
-        if self.stress_ratio is not None and not self.stress_ratio[design, speed_index] < 1.0:
-            reasons.append(f"stress {self.stress_ratio[design, speed_index]:.3g} x yield")
+        reasons = [f"unstable (max|mu| {self.max_multiplier[cell]:.4g})"] if self.unstable[cell] else []
+        if self.too_deflected[cell]:
+            reasons.append(f"deflection {100 * self.deflection_ratio[cell]:.3g} % > {100 * self.deflection_limit:g} %")
+        if self.above_yield[cell]:
+            reasons.append(f"stress {self.stress_ratio[cell]:.3g} x yield")
         return ", ".join(reasons) or "safe"
 
     def safe_limits(self) -> list:
