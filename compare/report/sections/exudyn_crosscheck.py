@@ -158,10 +158,11 @@ def _growth_row(name, c) -> GrowthRow:
     )
 
 
-def _case_growth(report, name, p, by_task, tally) -> tuple[list[GrowthRow], list, dict]:
-    """One case's rows, its Exudyn figure points and its Floquet curves."""
+def _case_growth(report, name, p, by_task, tally, floquet) -> tuple[list[GrowthRow], list, dict]:
+    """One case's rows, its Exudyn figure points and its Floquet curves (``floquet``: what
+    :func:`.multipliers.floquet_curves` read from the sweep's records)."""
     mech = report.mechs[name]
-    reference, paper_method, _ = multipliers.floquet_curves(report, name, p, by_task)
+    reference, paper_method, _ = floquet
     curves = {
         "speeds": list(p.curve),
         "reference": [reference[float(w)] for w in p.curve],
@@ -304,16 +305,17 @@ def growth(report, plan, by_task) -> None:
     tally = GrowthTally()
     all_rows: list[GrowthRow] = []
     validity_rows: list[ValidityRow] = []
-    md = []
+    md, multiplier_rows = [], []
     for name, p in plan.items():
-        rows, points, curves = _case_growth(report, name, p, by_task, tally)
+        floquet = multipliers.floquet_curves(report, name, p, by_task)  # read once, used by both tables
+        rows, points, curves = _case_growth(report, name, p, by_task, tally, floquet)
         all_rows += rows
+        multiplier_rows += multipliers.multiplier_rows(report, name, p, by_task, floquet[2])
         vrows = validity.validity_rows(report, name, p.validity, by_task)
         validity_rows += vrows
         png = _growth_figure(report, name, curves, points, vrows)
         md += _case_markdown(name, png, rows)
     md += _marginal_markdown(tally.marginal)
-    multiplier_rows = [row for name, p in plan.items() for row in multipliers.multiplier_rows(report, name, p, by_task)]
     report.writer.write_csv("multipliers_crosscheck.csv", MultiplierRow, multiplier_rows)
     report.data["multipliers_crosscheck"] = [r.values() for r in multiplier_rows]
     report.writer.write_csv("growth_crosscheck.csv", GrowthRow, all_rows)

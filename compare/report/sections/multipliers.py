@@ -38,11 +38,11 @@ def _moduli(values) -> str:
     return "; ".join(f"{abs(m):.5g}" for m in values)
 
 
-def multiplier_rows(report, name, p, by_task) -> list[MultiplierRow]:
+def multiplier_rows(report, name, p, by_task, reference: dict) -> list[MultiplierRow]:
     """One case's multiplier rows: each chosen speed's Exudyn multiplier record against the
-    reference's multipliers there, with the cost against the growth run at the same speed."""
+    reference's multipliers there (``reference``: by speed, from :func:`floquet_curves`), with
+    the cost against the growth run at the same speed."""
     mech, prof = report.mechs[name], report.profile
-    reference = floquet_curves(report, name, p, by_task)[2]
     rows = []
     for sel in p.chosen:
         ref = reference[sel.speed]
