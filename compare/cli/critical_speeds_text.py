@@ -186,7 +186,7 @@ def _print_ambiguous(calls, u: float, units: str) -> None:
 
 
 def _range_row(iv, u: float, call=None) -> dict:
-    """A row of the text table, of an unstable range or region (fem_core.stability.regions);
+    """A row of the text table, of an unstable region (fem_core.stability.regions);
     ``call``: region_order_call's, which marks an ambiguous order with '?'."""
     upper = "unbounded" if iv.upper is None else iv.upper * u
     order = iv.order if call is None else call[1].order
@@ -205,5 +205,5 @@ def _range_row(iv, u: float, call=None) -> dict:
 
 def _inside(region) -> str:
     """' +N inside' for a region that joins N + 1 bands, '' for one band."""
-    inside = len(getattr(region, "interior", ()))
+    inside = len(region.interior)
     return f" +{inside} inside" if inside else ""

@@ -23,7 +23,7 @@ from .args import (
     refuse_unused,
     writable_file,
 )
-from .output import print_json, write_csv
+from .output import note, print_json, write_csv
 
 _ANGLE = checked("phi2", float, minimum=-360.0, maximum=360.0)  # one revolution either way
 
@@ -130,8 +130,6 @@ def _ancf_mesh_check(mech, phi2_deg: float, freqs_hz, per_link: int) -> dict:
     """The modes asked for, again with twice the ANCF elements at the first crank angle; a
     warning where one moves by more than MESH_CHANGE_LIMIT (one more eigen solve)."""
     from exudyn_models.frequencies import exudyn_frequencies
-
-    from .caveats import note
 
     finer = exudyn_frequencies(mech, np.radians([phi2_deg]), freqs_hz.size, 2 * per_link)[0]
     change = np.abs(freqs_hz / finer - 1.0)
