@@ -16,6 +16,7 @@ import numpy as np
 from exudyn_models.tasks import RECORD_FORMAT, MultiplierTask, SpeedTask, run_task, settings_fingerprint
 from fem_core.assembly import ReducedSystem
 from fem_core.mechanism import Mechanism
+from fem_core.stability.moduli import GROWTH_TOL, growth_stability
 from fem_core.stability.presets import PAPER
 
 from .. import crosscheck
@@ -35,8 +36,10 @@ class FloquetCurveTask:
         whole mechanism, both Floquet settings, the record format)."""
         settings = {
             "reference": [crosscheck.REFERENCE_MODES, crosscheck.REFERENCE_COEF_HARMONICS],
-            "paper_method": [2, 16],
+            "paper_method": [PAPER.modes, PAPER.coef_harmonics],
             "reference_multipliers": True,
+            # the moduli are converged in the step count, not the monodromy matrix
+            "converged": ["moduli", GROWTH_TOL],
         }
         return {
             "case": self.mechanism.name,
@@ -48,8 +51,38 @@ class FloquetCurveTask:
         }
 
 
+@dataclass
+class ReferenceCheckTask:
+    """The reference's modal truncation checked at a case's cross-check speeds
+    (:func:`compare.crosscheck.reference_mode_check`)."""
+
+    mechanism: Mechanism
+    speeds: tuple
+
+    def key(self) -> dict:
+        settings = {
+            "reference": [crosscheck.REFERENCE_MODES, crosscheck.REFERENCE_COEF_HARMONICS],
+            "check_modes": list(crosscheck.CHECK_MODES),
+            "fallback_modes": list(crosscheck.FALLBACK_MODES),
+            "converged": ["moduli", GROWTH_TOL],
+        }
+        return {
+            "case": self.mechanism.name,
+            "model": "reference-mode-check",
+            "speeds_rad_s": list(self.speeds),
+            "mechanism_sha256": self.mechanism.fingerprint(),
+            "settings_sha256": settings_fingerprint(settings),
+            "record_format": RECORD_FORMAT,
+        }
+
+
 def run_item(item) -> dict:
-    """One sweep item in a worker: a Floquet curve chunk here, an Exudyn run in exudyn_models."""
+    """One sweep item in a worker: a Floquet curve chunk or a reference check here, an Exudyn
+    run in exudyn_models."""
+    if isinstance(item, ReferenceCheckTask):
+        t0 = time.perf_counter()
+        check = crosscheck.reference_mode_check(item.mechanism, item.speeds)
+        return {"check": check.as_dict(), "status": "ok", "wall_time_s": time.perf_counter() - t0}
     if isinstance(item, FloquetCurveTask):
         from fem_core.modal import modal_model
         from fem_core.stability import Floquet, PeriodicSystem
@@ -59,7 +92,7 @@ def run_item(item) -> dict:
         paper_setting = PeriodicSystem.from_modal(
             modal_model(ReducedSystem(item.mechanism), PAPER.modes, PAPER.n_fft), PAPER.coef_harmonics
         )
-        pm = Floquet().stability(paper_setting, np.asarray(item.speeds)).growth_per_revolution
+        pm = growth_stability(Floquet(), paper_setting, np.asarray(item.speeds)).growth_per_revolution
         leading = crosscheck.largest_first(ref.multipliers)
         return {
             "reference": ref.growth_per_revolution.tolist(),
@@ -137,6 +170,12 @@ def case_plan(report, name: str) -> CasePlan:
     return CasePlan(chosen, curve, valid)
 
 
+def reference_check_task(mech, p: CasePlan) -> ReferenceCheckTask:
+    """The reference check at the case's Exudyn speeds that the reference resolves."""
+    floor = crosscheck.reference_min_speed(mech)
+    return ReferenceCheckTask(mech, tuple(s.speed for s in p.chosen if s.speed >= floor))
+
+
 def damping_tasks(profile, mech) -> tuple[SpeedTask, SpeedTask]:
     """Case 4 at the damping speed, without and with material damping (short runs)."""
     return (
@@ -171,6 +210,8 @@ def plan_growth_sweep(report) -> GrowthSweep:
         items += [MultiplierTask(mech, s.speed, prof.multiplier_settings()) for s in p.chosen]
         items += [SpeedTask(mech, float(w), prof.validity_settings()) for w in p.validity]
         items += curve_tasks(prof, mech, p.floquet_speeds())
+        check = reference_check_task(mech, p)
+        items += [check] if check.speeds else []
     if "case4" in report.cases:
         items += damping_tasks(prof, report.mechs["case4"])
     return GrowthSweep(plan, items, report.writer.results_file("sweep.jsonl"))

@@ -13,7 +13,7 @@ from exudyn_models.records import SpeedRecord
 from exudyn_models.tasks import SpeedTask
 
 from ... import crosscheck, plots
-from ..plan import damping_tasks, task_key
+from ..plan import damping_tasks, reference_check_task, task_key
 from ..rows import FrequencyCrosscheckRow, GrowthRow, MultiplierRow, ValidityRow
 from . import multipliers, validity
 from .multipliers import fmt
@@ -316,6 +316,7 @@ def growth(report, plan, by_task) -> None:
         png = _growth_figure(report, name, curves, points, vrows)
         md += _case_markdown(name, png, rows)
     md += _marginal_markdown(tally.marginal)
+    md += _reference_checks(report, plan, by_task)
     report.writer.write_csv("multipliers_crosscheck.csv", MultiplierRow, multiplier_rows)
     report.data["multipliers_crosscheck"] = [r.values() for r in multiplier_rows]
     report.writer.write_csv("growth_crosscheck.csv", GrowthRow, all_rows)
@@ -329,6 +330,41 @@ def growth(report, plan, by_task) -> None:
     validity.validity_section(report, validity_rows)
     quick = [] if report.profile.stable_growth_runs else [QUICK_NOTE, ""]
     report.writer.add(TITLE, "\n".join(GROWTH_INTRO + quick + md + multipliers.multiplier_markdown(multiplier_rows)))
+
+
+def _reference_checks(report, plan, by_task) -> list[str]:
+    """Does the reference's truncation hold at each case's cross-check speeds? A check per case
+    (its growth against 11 and 12 modes, or 9 and 8 where those cannot be tracked), the JSON
+    ``reference_mode_check`` and the section's lines."""
+    lines, data = [], {}
+    for name, p in plan.items():
+        task = reference_check_task(report.mechs[name], p)
+        rec = by_task.get(task_key(task)) if task.speeds else None
+        if rec is None or rec.get("status") != "ok":
+            continue
+        check = crosscheck.ReferenceModeCheck.from_dict(rec["check"])
+        data[name] = {**check.as_dict(), "agrees": check.agrees(), "describe": check.describe()}
+        tolerance = (
+            f"same verdicts, growth within {100 * crosscheck.CHECK_GROWTH_RTOL:g} % or "
+            f"{crosscheck.CHECK_GROWTH_ATOL:g}/rev"
+        )
+        label = f"{name}: the reference's {crosscheck.REFERENCE_MODES} modes against other modal truncations"
+        if check.compared():
+            report.check(label, tolerance, check.describe(), check.agrees(), NUMBER)
+        else:
+            report.info(label, tolerance, check.describe(), NUMBER)
+        lines.append(f"- {name}: {check.describe()}.")
+    report.data["reference_mode_check"] = data
+    if not lines:
+        return []
+    return [
+        "**Is the reference converged in modes?** At each case's cross-check speeds its growth against models "
+        "with one and two more modes (where a veering pair cannot be tracked 2 pi-periodically beyond 10 modes, "
+        "against one and two fewer: the sequence has then stopped moving at 10):",
+        "",
+        *lines,
+        "",
+    ]
 
 
 # ---------------------------------------------------------------------- damping
