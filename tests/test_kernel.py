@@ -44,16 +44,18 @@ def test_an_unknown_kernel_is_refused_by_name(monkeypatch):
             pass
 
 
-def test_the_thread_count_does_not_change_a_bit(monkeypatch):
+@pytest.mark.parametrize("n_modes", [4, 8])
+def test_the_thread_count_does_not_change_a_bit(monkeypatch, n_modes):
     # Speeds are split into chunks run on threads (docs/formulation.md section 9.1); each speed's
-    # product is the same loop whatever the chunking, so 1, 2 and 3 threads give identical bits.
+    # product is the same loop whatever the chunking, so 1, 2 and 3 threads give identical bits:
+    # with the compiled products (4 modes, 8 x 8) and with BLAS's (8 modes, 16 x 16).
     from fem_core.assembly import ReducedSystem
     from fem_core.mechanism import load_mechanism
     from fem_core.modal import modal_model
     from fem_core.stability import Floquet, PeriodicSystem
     from fem_core.stability.kernel import THREADS_VAR
 
-    periodic = PeriodicSystem.from_modal(modal_model(ReducedSystem(load_mechanism("case1")), 4, 256), 32)
+    periodic = PeriodicSystem.from_modal(modal_model(ReducedSystem(load_mechanism("case1")), n_modes, 256), 32)
     speeds = np.linspace(100.0, 200.0, 7)
     out = []
     for threads in ("1", "2", "3"):

@@ -8,7 +8,8 @@ Two interchangeable implementations give the same numbers to round-off (a test h
     One compiled loop per speed over the steps: the Magnus exponent, the Pade step by Gaussian
     elimination with partial pivoting and the running product, in preallocated n x n scratch
     arrays. Small matrices (4 x 4 at 2 modes, 20 x 20 at 10) are where numpy's per-call overhead
-    and temporaries dominate.
+    and temporaries dominate. From :data:`BLAS_MIN_SIZE` on the products are BLAS's dgemm called
+    from the loop (numba's ``np.dot``).
 ``numpy``
     The same formulas on stacks of matrices (:mod:`.magnus`), then a balanced tree of batched
     products. No compiler needed.
@@ -130,7 +131,8 @@ def block_products(alphas: np.ndarray, kernel: str | None = None) -> np.ndarray:
     """E_(K-1) ... E_1 E_0 for each speed: ``alphas`` (S, 3, K, m, m) holds the Magnus
     quantities a1, a2, a3 of K steps; returns (S, m, m)."""
     if (kernel or kernel_name()) == "numba":
-        return _numba_products(np.ascontiguousarray(alphas, dtype=np.float64))
+        blas = alphas.shape[-1] >= BLAS_MIN_SIZE
+        return _numba_products(np.ascontiguousarray(alphas, dtype=np.float64), blas)
     return _numpy_products(alphas)
 
 
@@ -145,6 +147,12 @@ def _numpy_products(alphas: np.ndarray) -> np.ndarray:
     return steps[:, 0]
 
 
+#: Matrices of at least this size (2n, at 8 modes and more) are multiplied by BLAS's dgemm, called
+#: from the compiled loop; smaller ones by the loop below, which at 4 x 4 costs a third of the
+#: call. Measured single-threaded: 20 x 20 1.7 against 2.6 us, 28 x 28 3.5 against 6.2 us.
+BLAS_MIN_SIZE = 16
+
+
 def _product(a, b, out):
     """out = a @ b for small square matrices (loop order i, k, j: unit stride in b and out)."""
     n = a.shape[0]
@@ -157,10 +165,19 @@ def _product(a, b, out):
                 out[i, j] += aik * b[k, j]
 
 
-def _commutator(a, b, out, scratch):
+def _mul(a, b, out, blas):
+    """out = a @ b: BLAS (numba's np.dot, scipy's dgemm; cacheable, unlike a ctypes pointer)
+    from :data:`BLAS_MIN_SIZE` on, the loop below it."""
+    if blas:
+        np.dot(a, b, out)
+    else:
+        _product(a, b, out)
+
+
+def _commutator(a, b, out, scratch, blas):
     """out = a b - b a."""
-    _product(a, b, out)
-    _product(b, a, scratch)
+    _mul(a, b, out, blas)
+    _mul(b, a, scratch, blas)
     n = a.shape[0]
     for i in range(n):
         for j in range(n):
@@ -191,34 +208,35 @@ def _solve_in_place(a, b):
                     a[r, j] -= f * a[c, j]
                 for j in range(m):
                     b[r, j] -= f * b[c, j]
-    for c in range(n - 1, -1, -1):
+    for c in range(n - 1, -1, -1):  # by rows (unit stride in b); per entry the same operations
+        for k in range(c + 1, n):
+            f = a[c, k]
+            for j in range(m):
+                b[c, j] -= f * b[k, j]
         inv = 1.0 / a[c, c]
         for j in range(m):
-            acc = b[c, j]
-            for k in range(c + 1, n):
-                acc -= a[c, k] * b[k, j]
-            b[c, j] = acc * inv
+            b[c, j] *= inv
 
 
-def _pade_step(a1, a2, a3, work, step):
+def _pade_step(a1, a2, a3, work, step, blas):
     """step = r(Omega(a1, a2, a3)) (the formulas of :mod:`.magnus`); ``work`` (6, m, m) scratch."""
     n = a1.shape[0]
     c12, inner, t1, t2, omega, omega2 = work[0], work[1], work[2], work[3], work[4], work[5]
-    _commutator(a1, a2, c12, t2)
+    _commutator(a1, a2, c12, t2, blas)
     for i in range(n):
         for j in range(n):
             inner[i, j] = 2.0 * a3[i, j] + c12[i, j]
-    _commutator(a1, inner, t1, t2)
+    _commutator(a1, inner, t1, t2, blas)
     for i in range(n):
         for j in range(n):
             inner[i, j] = -20.0 * a1[i, j] - a3[i, j] + c12[i, j]  # X
             omega2[i, j] = a2[i, j] - t1[i, j] / 60.0  # Y
-    _commutator(inner, omega2, t1, t2)
+    _commutator(inner, omega2, t1, t2, blas)
     for i in range(n):
         for j in range(n):
             omega[i, j] = a1[i, j] + a3[i, j] / 12.0 + t1[i, j] / 240.0
-    _product(omega, omega, omega2)
-    _product(omega2, omega, t1)
+    _mul(omega, omega, omega2, blas)
+    _mul(omega2, omega, t1, blas)
     for i in range(n):
         for j in range(n):
             even = omega2[i, j] / 10.0 + (1.0 if i == j else 0.0)
@@ -228,7 +246,7 @@ def _pade_step(a1, a2, a3, work, step):
     _solve_in_place(t2, step)
 
 
-def _products_loop(alphas):
+def _products_loop(alphas, blas):
     s_count, _, k_count, n, _ = alphas.shape
     out = np.empty((s_count, n, n))
     work = np.empty((6, n, n))
@@ -240,8 +258,8 @@ def _products_loop(alphas):
             for j in range(n):
                 running[i, j] = 1.0 if i == j else 0.0
         for k in range(k_count):
-            _pade_step(alphas[s, 0, k], alphas[s, 1, k], alphas[s, 2, k], work, step)
-            _product(step, running, scratch)
+            _pade_step(alphas[s, 0, k], alphas[s, 1, k], alphas[s, 2, k], work, step, blas)
+            _mul(step, running, scratch, blas)
             running[:, :] = scratch
         out[s] = running
     return out
@@ -249,11 +267,12 @@ def _products_loop(alphas):
 
 if njit is not None:
     _product = njit(cache=True, error_model="numpy")(_product)
+    _mul = njit(cache=True, error_model="numpy")(_mul)
     _commutator = njit(cache=True, error_model="numpy")(_commutator)
     _solve_in_place = njit(cache=True, error_model="numpy")(_solve_in_place)
     _pade_step = njit(cache=True, error_model="numpy")(_pade_step)
     _numba_products = njit(cache=True, error_model="numpy", nogil=True)(_products_loop)
 else:  # pragma: no cover
 
-    def _numba_products(alphas):
+    def _numba_products(alphas, blas=False):
         raise FourbarInputError(f"{ENV_VAR} = 'numba': numba is not installed")
