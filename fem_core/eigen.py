@@ -20,10 +20,11 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from . import fourier
-from .assembly import ReducedSystem, _mesh_text, check_memory, sweep_memory_bytes
+from .assembly import ReducedSystem, _mesh_text
 from .dense import check_angles, dense_solve
 from .energy import modal_energies
 from .errors import FourbarInputError, ModeTrackingError
+from .resources import check_memory, sweep_memory_bytes
 from .substructure import SubstructureSolver
 from .threads import single_threaded_blas
 
@@ -108,8 +109,8 @@ def eigen_sweep(
 
     Raises ``ModeTrackingError`` if the tracked set does not close on itself after a full turn (the
     modes would not be 2 pi-periodic), and a ResourceLimitError before solving when the estimated
-    memory (:func:`fem_core.assembly.sweep_memory_bytes`) exceeds ``memory_limit`` (bytes,
-    default :func:`fem_core.assembly.memory_limit`).
+    memory (:func:`fem_core.resources.sweep_memory_bytes`) exceeds ``memory_limit`` (bytes,
+    default :func:`fem_core.resources.memory_limit`).
     """
     if isinstance(n_fft, bool) or not isinstance(n_fft, (int, np.integer)) or n_fft < 8:
         raise FourbarInputError(f"nfft = {n_fft!r}: must be a whole number of at least 8")

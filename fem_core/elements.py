@@ -108,6 +108,11 @@ class BeamElement(ABC):
     def n_dof(self) -> int:
         return sum(len(d) for d in self.dofs_per_node)
 
+    def link_dof_count(self, n_elements: int) -> int:
+        """DOFs of a link of ``n_elements`` of these elements, end nodes shared (the one count
+        that the assembly and the memory estimate both use)."""
+        return (n_elements * (len(self.node_positions) - 1) + 1) * len(self.dofs_per_node[0])
+
     @property
     def dof_labels(self) -> list[tuple[int, str]]:
         """(node index, DOF name) for each element DOF, in element order."""

@@ -228,7 +228,7 @@ def modal_model(
         coefficients (see :func:`enforce_lagrangian`); the defect before is kept in
         ``lagrangian_defect``.
     memory_limit : bytes for the sweep and reduction (default
-        :func:`fem_core.assembly.memory_limit`); above it a ResourceLimitError before solving.
+        :func:`fem_core.resources.memory_limit`); above it a ResourceLimitError before solving.
     axial_force_scale, force_analysis_scale : research knobs, 1 = physics (see the module
         docstring and docs/formulation.md section 20). The eigen sweep does not depend on them,
         so a study over the scales can pass one ``sweep`` to every call.

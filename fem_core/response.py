@@ -79,7 +79,8 @@ from .assembly import ReducedSystem
 from .errors import FourbarInputError
 from .kinematics import kinematics
 from .modal import ModalModel, link_motion, modal_model
-from .stability.floquet import Floquet, checked_speeds
+from .stability.floquet import Floquet
+from .stability.floquet_inputs import checked_speeds
 from .stability.harmonic_balance import _real_basis, _toeplitz
 from .stability.magnus import GAUSS3, magnus_alphas, magnus_steps
 from .stability.periodic import PeriodicSystem

@@ -4,7 +4,7 @@ with the whole monodromy matrix converged, and the reference's modal check built
 import numpy as np
 import pytest
 
-from compare.crosscheck import ReferenceModeCheck
+from compare.reference_check import ReferenceModeCheck
 from fem_core.assembly import ReducedSystem
 from fem_core.errors import FourbarInputError
 from fem_core.mechanism import load_mechanism

@@ -7,17 +7,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fem_core.assembly import (
-    MEMORY_LIMIT_ENV,
-    ReducedSystem,
-    assembly_memory_bytes,
-    memory_limit,
-    sweep_memory_bytes,
-)
+from fem_core.assembly import ReducedSystem
 from fem_core.eigen import eigen_sweep, natural_frequencies
 from fem_core.errors import FourbarInputError, IllConditionedError, ResourceLimitError
 from fem_core.mechanism import load_mechanism
 from fem_core.modal import modal_model
+from fem_core.resources import MEMORY_LIMIT_ENV, assembly_memory_bytes, memory_limit, sweep_memory_bytes
 from fem_core.stability import Floquet, PeriodicSystem
 from fem_core.stability.nodal import NodalFloquet
 

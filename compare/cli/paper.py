@@ -27,7 +27,8 @@ def register(sub) -> None:
 
 
 def cmd_paper_fit(args) -> int:
-    from compare.paper_fit import STANDARD_GRAVITY, paper_fit
+    from compare.paper_fit import STANDARD_GRAVITY
+    from compare.paper_study import paper_fit
 
     result = paper_fit(np.geomspace(0.02, 1.5, args.grid_points))
     if args.json:

@@ -19,7 +19,7 @@ from fem_core.mechanism import Mechanism
 from fem_core.stability.moduli import GROWTH_TOL, growth_stability
 from fem_core.stability.presets import PAPER
 
-from .. import crosscheck
+from .. import crosscheck, reference_check
 from ..sweep import SweepRecords, key_text, run_sweep
 
 
@@ -54,7 +54,7 @@ class FloquetCurveTask:
 @dataclass
 class ReferenceCheckTask:
     """The reference's modal truncation checked at a case's cross-check speeds
-    (:func:`compare.crosscheck.reference_mode_check`)."""
+    (:func:`compare.reference_check.reference_mode_check`)."""
 
     mechanism: Mechanism
     speeds: tuple
@@ -62,8 +62,8 @@ class ReferenceCheckTask:
     def key(self) -> dict:
         settings = {
             "reference": [crosscheck.REFERENCE_MODES, crosscheck.REFERENCE_COEF_HARMONICS],
-            "check_modes": list(crosscheck.CHECK_MODES),
-            "fallback_modes": list(crosscheck.FALLBACK_MODES),
+            "check_modes": list(reference_check.CHECK_MODES),
+            "fallback_modes": list(reference_check.FALLBACK_MODES),
             "converged": ["moduli", GROWTH_TOL],
         }
         return {
@@ -81,7 +81,7 @@ def run_item(item) -> dict:
     run in exudyn_models."""
     if isinstance(item, ReferenceCheckTask):
         t0 = time.perf_counter()
-        check = crosscheck.reference_mode_check(item.mechanism, item.speeds)
+        check = reference_check.reference_mode_check(item.mechanism, item.speeds)
         return {"check": check.as_dict(), "status": "ok", "wall_time_s": time.perf_counter() - t0}
     if isinstance(item, FloquetCurveTask):
         from fem_core.modal import modal_model

@@ -52,6 +52,7 @@ import numpy as np
 
 from ..errors import FourbarInputError
 from ..threads import single_threaded_blas
+from .floquet_inputs import checked_speeds, damping_terms, select_terms, system_scales
 from .kernel import block_products, floquet_threads, parallel_map
 from .magnus import GAUSS3, magnus_alphas
 from .periodic import PeriodicSystem
@@ -76,68 +77,6 @@ _ROUNDOFF_PER_STEP = 100.0
 def _power_of_two_below(limit: float, cap: int) -> int:
     """Largest power of two not above ``limit`` (at least 1, at most ``cap``)."""
     return int(min(cap, 2 ** max(0, int(np.floor(np.log2(max(limit, 1.0)))))))
-
-
-def _check_damping(system: PeriodicSystem, damping) -> float:
-    damping = float(damping)
-    if not np.isfinite(damping) or damping < 0.0:
-        raise FourbarInputError(f"damping = {damping!r}: must be zero or positive (s)")
-    if damping and not system.has_damping:
-        raise FourbarInputError("damping: the periodic system has no damping matrices (damping_c, damping_p)")
-    return damping
-
-
-def _check_damping_ratio(system: PeriodicSystem, damping_ratio, shape) -> np.ndarray:
-    """zeta per speed (0 <= zeta < 1, finite), broadcast to ``shape``."""
-    try:
-        ratio = np.broadcast_to(np.asarray(damping_ratio, dtype=float), shape)
-    except (TypeError, ValueError):
-        raise FourbarInputError(f"damping_ratio = {damping_ratio!r}: one number or one per speed") from None
-    flat = np.atleast_1d(ratio)
-    bad = np.nonzero(~np.isfinite(flat) | (flat < 0.0) | (flat >= 1.0))[0]
-    if bad.size:
-        raise FourbarInputError(f"damping_ratio = {float(flat[bad[0]])!r}: must be at least 0 and below 1")
-    if np.any(ratio > 0.0):
-        system.modal_damping  # noqa: B018 (refuses a lam that is not positive definite)
-    return ratio
-
-
-def _damping_terms(system: PeriodicSystem, speeds, damping, damping_ratio) -> list:
-    """The 1/w terms of the generator that are present: [(name, coefficient per speed)], name
-    "beta" (stiffness-proportional, beta in s) or "ratio" (modal, zeta)."""
-    damping = _check_damping(system, damping)
-    ratio = _check_damping_ratio(system, damping_ratio, np.shape(speeds))
-    terms = [("beta", np.full(np.shape(speeds), damping))] if damping else []
-    if np.any(ratio > 0.0):
-        terms.append(("ratio", np.array(ratio, dtype=float)))
-    return terms
-
-
-def checked_speeds(speeds) -> np.ndarray:
-    try:
-        speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
-    except (TypeError, ValueError):
-        raise FourbarInputError(f"speed = {speeds!r}: must be numbers (rad/s)") from None
-    bad = np.nonzero(~np.isfinite(speeds) | (speeds <= 0.0))[0]
-    if bad.size:
-        raise FourbarInputError(f"speed = {float(speeds[bad[0]])!r} rad/s: must be a finite positive number")
-    return speeds
-
-
-def _scales(system: PeriodicSystem):
-    """Largest eigenvalue of sym(lam) at each sample (N,), and max ||c||_2, max ||p||_2 (cached)."""
-    cache = system.solver_cache
-    if "floquet scales" not in cache:
-        lam_top = np.linalg.eigvalsh(0.5 * (system.lam + np.swapaxes(system.lam, 1, 2)))[:, -1]
-        c_max = float(np.max(np.linalg.norm(system.c, ord=2, axis=(1, 2))))
-        p_max = float(np.max(np.linalg.norm(system.p, ord=2, axis=(1, 2))))
-        cache["floquet scales"] = (lam_top, c_max, p_max)
-    return cache["floquet scales"]
-
-
-def _select(terms, sel) -> list:
-    """The damping terms of the speeds ``sel``."""
-    return [(name, coef[sel]) for name, coef in terms]
 
 
 class Floquet:
@@ -175,7 +114,7 @@ class Floquet:
     def steps(self, system: PeriodicSystem, speeds, e: float = 1.0) -> np.ndarray:
         """First guess of the steps per revolution for each speed (powers of two)."""
         speeds = checked_speeds(speeds)
-        lam_top, c_max, p_max = _scales(system)
+        lam_top, c_max, p_max = system_scales(system)
         lam_max = np.max(lam_top)
         norm = np.sqrt(np.maximum(lam_max, 0.0) / speeds**2 + abs(e) * p_max) + abs(e) * c_max + 1.0
         need = np.maximum(2 * np.pi * norm / self.step_norm, 2 * np.pi * system.bandwidth)
@@ -190,7 +129,7 @@ class Floquet:
         accepted for symmetry with the other methods; the model does not depend on it."""
         speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
         n_steps = self.max_steps if n_steps is None else n_steps
-        lam_top, _, _ = _scales(system)
+        lam_top, _, _ = system_scales(system)
         # The stiffness term sets the phase rate at the low speeds this model is for; the motion
         # terms (e c, e p) would make it far too pessimistic for stiff links (case 4: |p| = 7600)
         # and are left to the adaptation and its convergence check.
@@ -204,7 +143,7 @@ class Floquet:
         adaptive :meth:`monodromy` refuses slower speeds with a FourbarInputError saying so."""
         tol = float(self.rtol if rtol is None else np.min(rtol))
         target = 63.0 * tol
-        lam_top, _, _ = _scales(system)
+        lam_top, _, _ = system_scales(system)
         w_n = float(np.sqrt(max(np.max(lam_top), 0.0)))
         if w_n == 0.0 or self.error_estimate(system, [w_n * 1e6], e)[0] > target:
             return np.inf if w_n else 0.0
@@ -224,7 +163,7 @@ class Floquet:
         """Highest crank speed (rad/s) at which the stiffness term lam / w^2 of the lowest
         eigenvalue still counts against the motion terms (e p, e c^2, 1) in double precision:
         above it the equations no longer depend on w."""
-        lam_top, c_max, p_max = _scales(system)
+        lam_top, c_max, p_max = system_scales(system)
         lam_low = float(np.min(np.linalg.eigvalsh(0.5 * (system.lam + np.swapaxes(system.lam, 1, 2)))))
         lam_ref = lam_low if lam_low > 0.0 else float(np.max(lam_top))
         if lam_ref <= 0.0:
@@ -283,7 +222,7 @@ class Floquet:
         ``self.last_change`` records the last relative change of each monodromy matrix.
         """
         speeds = checked_speeds(speeds)
-        terms = _damping_terms(system, speeds, damping, damping_ratio)
+        terms = damping_terms(system, speeds, damping, damping_ratio)
         tol = np.broadcast_to(np.asarray(self.rtol if rtol is None else rtol, dtype=float), speeds.shape)
         e = np.broadcast_to(np.asarray(e, dtype=float), speeds.shape)  # one value per speed allowed
         out = np.empty((speeds.size, 2 * system.n, 2 * system.n))
@@ -302,14 +241,14 @@ class Floquet:
         previous = np.full_like(out, np.nan)
         for count in np.unique(steps):
             sel = np.nonzero(steps == count)[0]
-            previous[sel] = self._batched(system, speeds[sel], e[sel], int(count), _select(terms, sel))
+            previous[sel] = self._batched(system, speeds[sel], e[sel], int(count), select_terms(terms, sel))
         pending = np.arange(speeds.size)
         last_change = np.full(speeds.size, np.inf)
         while pending.size:
             steps[pending] *= 2
             for count in np.unique(steps[pending]):
                 sel = pending[steps[pending] == count]
-                out[sel] = self._batched(system, speeds[sel], e[sel], int(count), _select(terms, sel))
+                out[sel] = self._batched(system, speeds[sel], e[sel], int(count), select_terms(terms, sel))
             scale = np.max(np.abs(out[pending]), axis=(1, 2))
             change = np.max(np.abs(out[pending] - previous[pending]), axis=(1, 2)) / scale
             # Converged, or round-off reached: a sixth-order method shrinks the change 64-fold
@@ -339,7 +278,7 @@ class Floquet:
 
     def _batched(self, system, speeds, e, n_steps, terms=()):
         """Monodromy matrices at ``speeds`` with a fixed step count; ``terms`` the damping terms
-        [(name, coefficient per speed)] of :func:`_damping_terms`.
+        [(name, coefficient per speed)] of :func:`damping_terms`.
 
         The revolution is integrated in blocks of steps, each block's product over all speeds
         at once: the step arrays of a block are a bounded batch (:data:`_BATCH_NUMBERS`), so

@@ -26,7 +26,8 @@ import numpy as np
 
 from ..errors import FourbarInputError
 from ..threads import single_threaded_blas
-from .floquet import Floquet, _damping_terms, _select
+from .floquet import Floquet
+from .floquet_inputs import damping_terms, select_terms
 from .periodic import PeriodicSystem
 from .results import GENERAL_STABILITY_TOLERANCE, StabilityResult, stability_tolerance
 
@@ -63,7 +64,7 @@ def moduli_converged_multipliers(
     if not (np.isfinite(growth_tol) and growth_tol > 0.0):
         raise FourbarInputError(f"growth_tol = {growth_tol!r}: must be positive (per revolution)")
     speeds = floquet.check_speeds(system, speeds, e)
-    terms = _damping_terms(system, speeds, damping, damping_ratio)
+    terms = damping_terms(system, speeds, damping, damping_ratio)
     e_max = float(np.max(np.abs(e)))
     steps = np.maximum(floquet.steps(system, speeds, e_max) // 2, floquet.min_steps)
     previous = _at_steps(floquet, system, speeds, e, steps, terms)
@@ -71,7 +72,7 @@ def moduli_converged_multipliers(
     pending = np.arange(speeds.size)
     while pending.size:
         steps[pending] = np.minimum(2 * steps[pending], floquet.max_steps)
-        out[pending] = _at_steps(floquet, system, speeds[pending], e, steps[pending], _select(terms, pending))
+        out[pending] = _at_steps(floquet, system, speeds[pending], e, steps[pending], select_terms(terms, pending))
         change = _change(out[pending], previous[pending])
         converged = change <= growth_tol
         failed = ~converged & (steps[pending] >= floquet.max_steps)
@@ -93,7 +94,7 @@ def _at_steps(floquet, system, speeds, e, steps, terms) -> np.ndarray:
     e = np.broadcast_to(np.asarray(e, dtype=float), speeds.shape)
     for count in np.unique(steps):
         sel = np.nonzero(steps == count)[0]
-        mono = floquet._batched(system, speeds[sel], e[sel], int(count), _select(terms, sel))
+        mono = floquet._batched(system, speeds[sel], e[sel], int(count), select_terms(terms, sel))
         out[sel] = np.linalg.eigvals(mono)
     return out
 

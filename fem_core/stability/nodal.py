@@ -44,7 +44,7 @@ from ..assembly import ReducedSystem
 from ..errors import FourbarInputError, ResourceLimitError
 from ..modal import force_analysis_scales, reduced_motion_matrices
 from ..threads import single_threaded_blas
-from .floquet import checked_speeds
+from .floquet_inputs import checked_speeds
 from .magnus import GAUSS3, magnus_alphas, magnus_steps
 from .results import GENERAL_STABILITY_TOLERANCE, STABILITY_TOLERANCE, StabilityResult
 

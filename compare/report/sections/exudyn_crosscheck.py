@@ -12,7 +12,7 @@ from exudyn_models.growth import STABLE_GROWTH
 from exudyn_models.records import SpeedRecord
 from exudyn_models.tasks import SpeedTask
 
-from ... import crosscheck, plots
+from ... import crosscheck, plots, reference_check
 from ..plan import damping_tasks, reference_check_task, task_key
 from ..rows import FrequencyCrosscheckRow, GrowthRow, MultiplierRow, ValidityRow
 from . import multipliers, validity
@@ -342,11 +342,11 @@ def _reference_checks(report, plan, by_task) -> list[str]:
         rec = by_task.get(task_key(task)) if task.speeds else None
         if rec is None or rec.get("status") != "ok":
             continue
-        check = crosscheck.ReferenceModeCheck.from_dict(rec["check"])
+        check = reference_check.ReferenceModeCheck.from_dict(rec["check"])
         data[name] = {**check.as_dict(), "agrees": check.agrees(), "describe": check.describe()}
         tolerance = (
-            f"same verdicts, growth within {100 * crosscheck.CHECK_GROWTH_RTOL:g} % or "
-            f"{crosscheck.CHECK_GROWTH_ATOL:g}/rev"
+            f"same verdicts, growth within {100 * reference_check.CHECK_GROWTH_RTOL:g} % or "
+            f"{reference_check.CHECK_GROWTH_ATOL:g}/rev"
         )
         label = f"{name}: the reference's {crosscheck.REFERENCE_MODES} modes against other modal truncations"
         if check.compared():

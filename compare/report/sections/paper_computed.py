@@ -6,7 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...paper_fit import EXPERIMENT_RPM, RPM, STANDARD_GRAVITY, paper_fit
+from ...paper_fit import STANDARD_GRAVITY
+from ...paper_study import EXPERIMENT_RPM, RPM, paper_fit
 from ..rows import Case3PredictionRow, Table7FitRow
 
 NUMBER = "7"
