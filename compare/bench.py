@@ -22,7 +22,8 @@ from fem_core.assembly import ReducedSystem
 from fem_core.eigen import eigen_sweep
 from fem_core.mechanism import load_mechanism
 from fem_core.modal import modal_model
-from fem_core.response import forced_response, response_model, response_stability
+from fem_core.response import forced_response, response_model
+from fem_core.response_stability import response_stability
 from fem_core.stability import Floquet, PeriodicSystem
 from fem_core.stability.analysis import stability_analysis
 from fem_core.stability.chart import default_window, stability_chart

@@ -37,7 +37,7 @@ with D, L, B as in section 8 (2 pi periodic) and B_d the damping's B. It is sing
 the 2 pi critical speeds of section 8: forced resonance. Three speed-independent matrices are
 built once and every speed is one solve (batched).
 
-**The same by the monodromy** (:func:`monodromy_state`): the state y = (f, f') with the
+**The same by the monodromy** (:func:`fem_core.response_stability.monodromy_state`): the state y = (f, f') with the
 constant 1 appended, z' = [[A(phi2), b(phi2)], [0, 0]] z, is homogeneous and is integrated over a
 revolution by the sixth-order Magnus step of section 9; its transition matrix is
 [[Phi(2 pi), y_p], [0, 1]] and the periodic solution starts at y0 = (I - Phi(2 pi))^-1 y_p. A
@@ -64,8 +64,9 @@ occurs, and for a link with a ``yield_strength`` the ratio of peak stress to it 
 strength: no ratio, nothing is assumed).
 
 **Stability of that solution.** The periodic solution exists wherever the system matrix is
-regular, also inside unstable ranges, where it is unstable: :func:`response_stability` gives the
-Floquet verdict of the same equations at each speed.
+regular, also inside unstable ranges, where it is unstable:
+:func:`fem_core.response_stability.response_stability` gives the Floquet verdict of the same
+equations at each speed.
 """
 
 from __future__ import annotations
@@ -77,14 +78,11 @@ import scipy.sparse
 
 from .assembly import ReducedSystem
 from .errors import FourbarInputError
-from .kinematics import kinematics
-from .modal import ModalModel, link_motion, modal_model
-from .stability.floquet import Floquet
+from .modal import ModalModel, modal_model
+from .response_terms import ViscousDamping, inertia_load
 from .stability.floquet_inputs import checked_speeds
-from .stability.harmonic_balance import _real_basis, _toeplitz
-from .stability.magnus import GAUSS3, magnus_alphas, magnus_steps
+from .stability.harmonic_balance import real_basis, toeplitz_blocks
 from .stability.periodic import PeriodicSystem
-from .stability.results import GENERAL_STABILITY_TOLERANCE, stability_tolerance
 from .threads import single_threaded_blas
 
 #: Harmonics H of the periodic response (the coefficients keep 2H), as the stability analysis'
@@ -96,81 +94,6 @@ DEFAULT_HARMONICS = 32
 POINTS_PER_ELEMENT = 9
 #: Numbers (float64) per batch of the per-speed arrays: 8e6 (64 MB).
 _BATCH_NUMBERS = 8e6
-
-
-# ------------------------------------------------------------------------------ the load
-def reference_normal_acceleration(system: ReducedSystem, phi2) -> dict:
-    """abar_on per link, (N,) each: the normal acceleration (per w2^2) of each link's reference
-    point in its own frame; 0 for crank and rocker, -L2 sin(phi2 - phi3) for the coupler."""
-    phi2 = np.atleast_1d(np.asarray(phi2, dtype=float))
-    kin = kinematics(system.mechanism, phi2)
-    zeros = np.zeros(phi2.size)
-    return {"crank": zeros, "coupler": -system.mechanism.crank.length * np.sin(phi2 - kin.phi3), "rocker": zeros}
-
-
-def _load_integrals(lm) -> tuple[np.ndarray, ...]:
-    """int rhoA N_u^T, int rhoA x N_u^T, int rhoA N_v^T, int rhoA x N_v^T over a link (Gauss
-    points of each element: exact, the integrands have at most the mass matrix's degree)."""
-    gauss_s, gauss_w = np.polynomial.legendre.leggauss(lm.element.quadrature_points)
-    le = lm.length / lm.n_elements
-    x = np.concatenate([e * le + 0.5 * (gauss_s + 1.0) * le for e in range(lm.n_elements)])
-    weight = np.tile(0.5 * gauss_w * le, lm.n_elements) * lm.link.mass_per_length
-    u, _, v, _, _ = lm.shape_functions(x)
-    return weight @ u, (weight * x) @ u, weight @ v, (weight * x) @ v
-
-
-def inertia_load(system: ReducedSystem, phi2) -> np.ndarray:
-    """The d'Alembert load of the rigid-body motion on the link DOFs, per w2^2: Fbar (N, n_full)
-    (module docstring)."""
-    phi2 = np.atleast_1d(np.asarray(phi2, dtype=float))
-    motion = link_motion(system, phi2)
-    normal = reference_normal_acceleration(system, phi2)
-    load = np.zeros((phi2.size, system.n_full))
-    for lm in system.links:
-        name = lm.name
-        rate2, g = motion.rate[name] ** 2, motion.acceleration[name]
-        axial, across = motion.axial_acceleration[name], normal[name]
-        fu0, fu1, fv0, fv1 = _load_integrals(lm)
-        part = -(np.outer(axial, fu0) - np.outer(rate2, fu1) + np.outer(across, fv0) + np.outer(g, fv1))
-        for pm in lm.point_masses:
-            n_u, n_v = lm.translation(pm.x)
-            part -= pm.mass * (np.outer(axial - rate2 * pm.x, n_u) + np.outer(across + g * pm.x, n_v))
-        load[:, system.link_slices[name]] = part
-    return load
-
-
-# ------------------------------------------------------------------------------ damping
-@dataclass(frozen=True)
-class ViscousDamping:
-    """A damping term of (R1) that scales with 1/w2: (1/w2) (velocity(phi2) f' + displacement(phi2) f),
-    both sampled (N, m, m) at the modal model's angles. ``beta``: the stiffness-proportional
-    beta (s) it stands for, where it is one (0 otherwise); ``label`` says what it is."""
-
-    velocity: np.ndarray
-    displacement: np.ndarray
-    label: str
-    beta: float = 0.0
-
-    @classmethod
-    def stiffness_proportional(cls, modal: ModalModel, beta: float) -> ViscousDamping:
-        """D = beta K on the link DOFs (docs/formulation.md section 15)."""
-        beta = float(beta)
-        if not (np.isfinite(beta) and beta >= 0.0):
-            raise FourbarInputError(f"damping = {beta!r}: must be zero or positive (s)")
-        return cls(beta * modal.damping_c, beta * modal.damping_p, f"beta K, beta = {beta:g} s", beta)
-
-    @classmethod
-    def modal_ratio(cls, modal: ModalModel, ratio) -> ViscousDamping:
-        """A damping ratio per retained mode (a scalar or one per mode): 2 zeta_j w_n,j(phi2) / w2 on
-        f_j' in (R1), w_n,j(phi2) the frozen-configuration frequency."""
-        ratio = np.broadcast_to(np.asarray(ratio, dtype=float), (modal.n_modes,))
-        if not np.all(np.isfinite(ratio) & (ratio >= 0.0)):
-            raise FourbarInputError(f"damping ratio = {ratio.tolist()!r}: must be zero or positive")
-        omega = np.sqrt(np.maximum(np.diagonal(modal.lam, axis1=1, axis2=2), 0.0))
-        velocity = np.zeros_like(modal.lam)
-        idx = np.arange(modal.n_modes)
-        velocity[:, idx, idx] = 2.0 * ratio * omega
-        return cls(velocity, np.zeros_like(velocity), f"modal damping ratio {ratio.tolist()}")
 
 
 # ------------------------------------------------------------------------------ the model
@@ -337,7 +260,7 @@ def response_model(
 
 
 # ------------------------------------------------------------------------------ harmonic balance
-def _series(samples: np.ndarray, h: int) -> np.ndarray:
+def series_coefficients(samples: np.ndarray, h: int) -> np.ndarray:
     """Complex Fourier coefficients m = -h..h (index m + h) of samples at 2 pi k / N along axis 0
     (h below the Nyquist order)."""
     spec = np.fft.fft(samples, axis=0) / samples.shape[0]
@@ -353,7 +276,7 @@ def _balance_matrices(model: ResponseModel, damping: ViscousDamping | None):
     h = model.harmonics
     j = np.arange(-h, h + 1, dtype=float)
     n = model.n_modes
-    q_small, q_small_inv = _real_basis(j, 1)
+    q_small, q_small_inv = real_basis(j, 1)
     size = j.size
     # Q = Q_1 (x) I_n with two entries per column: the change of basis costs O(size^2 n^2) as
     # sparse products (a dense triple product would cost size^3 n^2)
@@ -366,13 +289,14 @@ def _balance_matrices(model: ResponseModel, damping: ViscousDamping | None):
 
     jj = np.kron(j, np.ones(n))
     coef = {k: model.periodic.coefficients(k, 2 * h) for k in ("lam", "c", "p")}
-    a0 = to_real(np.kron(np.diag(-(j**2)), np.eye(n)) + _toeplitz(coef["p"], j) + _toeplitz(coef["c"], j) * (1j * jj))
-    ell = to_real(_toeplitz(coef["lam"], j))
+    motion = toeplitz_blocks(coef["p"], j) + toeplitz_blocks(coef["c"], j) * (1j * jj)
+    a0 = to_real(np.kron(np.diag(-(j**2)), np.eye(n)) + motion)
+    ell = to_real(toeplitz_blocks(coef["lam"], j))
     b_d = None
     if damping is not None:
-        velocity, displacement = (_series(a, 2 * h) for a in (damping.velocity, damping.displacement))
-        b_d = to_real(_toeplitz(displacement, j) + _toeplitz(velocity, j) * (1j * jj))
-    g = _series(model.forcing, h)  # (2h + 1, m)
+        velocity, displacement = (series_coefficients(a, 2 * h) for a in (damping.velocity, damping.displacement))
+        b_d = to_real(toeplitz_blocks(displacement, j) + toeplitz_blocks(velocity, j) * (1j * jj))
+    g = series_coefficients(model.forcing, h)  # (2h + 1, m)
     forcing = (q_small_inv @ g).real.reshape(-1)  # (a_0, a_1, b_1, ...) per mode, slot-major
     out = (a0, ell, b_d, forcing, q_small)
     if damping is None:
@@ -543,109 +467,3 @@ def _link_peaks(model: ResponseModel, speeds, coefficients) -> dict:
         d, dx, dphi, s, sx, sphi = (np.concatenate(a) for a in results[ls.name])
         out[ls.name] = LinkPeaks(ls.name, ls.length, d, dx, dphi, s, sx, sphi, ls.yield_strength)
     return out
-
-
-# ------------------------------------------------------------------------------ the monodromy route
-def _evaluate_series(samples: np.ndarray, h: int, phi: np.ndarray) -> np.ndarray:
-    """The trigonometric interpolant of ``samples`` (N, ...) truncated after h harmonics, at phi."""
-    coef = _series(samples, h)
-    basis = np.exp(1j * np.outer(phi, np.arange(-h, h + 1)))
-    return np.tensordot(basis, coef, axes=(1, 0)).real
-
-
-@single_threaded_blas
-def monodromy_state(model: ResponseModel, speed: float, n_steps: int = 2048, damping: ViscousDamping | None = None):
-    """The periodic solution's modal state (f, f') at phi2 = 0 (2m,) by the monodromy of the
-    augmented system (module docstring), ``n_steps`` sixth-order Magnus steps per revolution,
-    with the same truncated series as :func:`forced_response`; and the Floquet multipliers of
-    the homogeneous part (2m,)."""
-    (speed,) = checked_speeds([speed])
-    n, h = model.n_modes, model.harmonics
-    step = 2.0 * np.pi / n_steps
-    starts = np.arange(n_steps) * step
-    phi = np.concatenate([starts + c * step for c in GAUSS3])
-    lam, c, p = model.periodic.evaluate(phi)
-    stiffness, velocity = lam / speed**2 + p, c
-    if damping is not None:
-        velocity = velocity + _evaluate_series(damping.velocity, 2 * h, phi) / speed
-        stiffness = stiffness + _evaluate_series(damping.displacement, 2 * h, phi) / speed
-    g = _evaluate_series(model.forcing, h, phi)
-    size = 2 * n + 1
-    gen = np.zeros((phi.size, size, size))
-    gen[:, :n, n : 2 * n] = np.eye(n)
-    gen[:, n : 2 * n, :n] = -stiffness
-    gen[:, n : 2 * n, n : 2 * n] = -velocity
-    gen[:, n : 2 * n, 2 * n] = g
-    g1, g2, g3 = gen[:n_steps], gen[n_steps : 2 * n_steps], gen[2 * n_steps :]
-    steps = magnus_steps(*magnus_alphas(g1, g2, g3, step))
-    total = np.eye(size)
-    for e in steps:
-        total = e @ total
-    phi_t, y_p = total[: 2 * n, : 2 * n], total[: 2 * n, 2 * n]
-    state = np.linalg.solve(np.eye(2 * n) - phi_t, y_p)
-    return state, np.linalg.eigvals(phi_t)
-
-
-def harmonic_state(response: ForcedResponse, index: int = 0) -> np.ndarray:
-    """(f, f') at phi2 = 0 of the harmonic-balance solution at speed ``index``: (2m,)."""
-    x = response.coefficients[index]
-    j = np.arange(1, (x.shape[0] - 1) // 2 + 1)
-    f0 = x[0] + np.sum(x[1::2], axis=0)
-    df0 = np.sum(j[:, None] * x[2::2], axis=0)
-    return np.concatenate([f0, df0])
-
-
-# ------------------------------------------------------------------------------ stability of the solution
-@dataclass
-class ResponseStability:
-    """Floquet verdict on the periodic solution at each speed: ``max_multiplier`` (S,) (NaN where
-    not judged), ``verdicts`` ("stable", "unstable" or "not judged"), and ``reason`` for speeds
-    not judged (below the lowest speed Floquet resolves for this system)."""
-
-    speeds: np.ndarray
-    max_multiplier: np.ndarray
-    verdicts: tuple
-    tolerance: float
-    reason: str = ""
-
-    @property
-    def unstable(self) -> np.ndarray:
-        return np.array([v == "unstable" for v in self.verdicts])
-
-
-def response_stability(model: ResponseModel, speeds, damping: ViscousDamping | None = None) -> ResponseStability:
-    """The Floquet multipliers of the homogeneous part of (R1) (the same truncated series and
-    damping) at each speed, one integration per speed with the first-guess step count of
-    :meth:`Floquet.steps` as in the Floquet scan (docs/formulation.md section 12: the symplectic
-    step keeps stable multipliers on the unit circle, so away from a boundary the verdict does
-    not depend on the step). Speeds outside [:meth:`Floquet.min_speed`, :meth:`Floquet.max_speed`]
-    are not judged, as everywhere in the project."""
-    from .stability.scan import fixed_step_multipliers
-
-    speeds = checked_speeds(speeds)
-    periodic = model.periodic
-    beta = 0.0
-    if damping is not None:
-        periodic = PeriodicSystem(
-            periodic.lam, periodic.c, periodic.p, periodic.n_harmonics, damping.velocity, damping.displacement
-        )
-        beta = 1.0  # the damping matrices carry their own scale
-    floquet = Floquet()
-    floor, top = floquet.min_speed(periodic), floquet.max_speed(periodic)
-    judged = (speeds >= floor) & (speeds <= top)
-    mult = np.full(speeds.size, np.nan)
-    tolerance = stability_tolerance(periodic) if beta == 0.0 else GENERAL_STABILITY_TOLERANCE
-    if np.any(judged):
-        mu = fixed_step_multipliers(floquet, periodic, speeds[judged], 1.0, 1, damping=beta)
-        mult[judged] = np.max(np.abs(mu), axis=-1)
-    verdicts = tuple(
-        "not judged" if not ok else ("unstable" if m > 1.0 + tolerance else "stable")
-        for ok, m in zip(judged, mult, strict=True)
-    )
-    reason = ""
-    if not np.all(judged):
-        reason = (
-            f"Floquet resolves this system with {model.n_modes} modes from {floor:.4g} to {top:.4g} rad/s; "
-            "outside, the periodic solution's stability is not judged"
-        )
-    return ResponseStability(speeds, mult, verdicts, float(tolerance), reason)

@@ -122,14 +122,14 @@ class JudgedStability:
 
 
 def judge_with_fewer_modes_below(model, speeds, beta: float, build) -> JudgedStability:
-    """:func:`~fem_core.response.response_stability` of ``model``, and where that model cannot
+    """:func:`~fem_core.response_stability.response_stability` of ``model``, and where that model cannot
     judge a speed (below the lowest speed its Floquet integration resolves: more modes raise it,
     58 rad/s with 10 modes on a steel crank-rocker whose useful range lies below), the verdict of
     the largest model with 2, 4, ... fewer modes (``build(m)``, at least 2) that resolves it.
 
     Weak spot: fewer modes can miss a band of a higher mode, so such a verdict is weaker than
     the chosen model's; the reason says which speeds and how many modes."""
-    from .response import ResponseStability, response_stability
+    from .response_stability import ResponseStability, response_stability
 
     def judged(m):
         damping = ViscousDamping.stiffness_proportional(m.modal, beta) if beta else None

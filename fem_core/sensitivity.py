@@ -160,9 +160,9 @@ def _eigen_derivatives(hb: HarmonicBalance, systems: dict, period: str, speeds: 
     import scipy.linalg
 
     n2 = hb.n_harmonics
-    d0, b0, l0, _ = hb._matrices(systems["0"], period, n2)
-    _, bp, lp, _ = hb._matrices(systems["+"], period, n2)
-    _, bm, lm, _ = hb._matrices(systems["-"], period, n2)
+    d0, b0, l0, _ = hb.matrices(systems["0"], period, n2)
+    _, bp, lp, _ = hb.matrices(systems["+"], period, n2)
+    _, bm, lm, _ = hb.matrices(systems["-"], period, n2)
     db, dl = (bp - bm) / span, (lp - lm) / span
     a = d0 + b0  # e = 1
     lam, left, right = scipy.linalg.eig(a, -l0, left=True, right=True)

@@ -97,7 +97,8 @@ def test_design_map_figure_reads_the_thickness_in_mm(tmp_path):
 
 def test_chart_and_response_figures_from_the_models(tmp_path):
     from fem_core.modal import modal_model
-    from fem_core.response import forced_response, response_model, response_stability
+    from fem_core.response import forced_response, response_model
+    from fem_core.response_stability import response_stability
     from fem_core.stability import PeriodicSystem
     from fem_core.stability.chart import stability_chart
 

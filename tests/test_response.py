@@ -14,14 +14,8 @@ from closed_forms import quasi_static_chord_deflection
 from compare.cli import main
 from fem_core.assembly import ReducedSystem
 from fem_core.mechanism import load_mechanism
-from fem_core.response import (
-    ViscousDamping,
-    forced_response,
-    harmonic_state,
-    monodromy_state,
-    response_model,
-    response_stability,
-)
+from fem_core.response import ViscousDamping, forced_response, response_model
+from fem_core.response_stability import harmonic_state, monodromy_state, response_stability
 from fem_core.stability import Floquet, HarmonicBalance
 
 

@@ -95,7 +95,6 @@ def test_no_package_has_an_import_circle():
 #: Over the limits when the rule came to every package (issue 19 shrinks these lists): a new
 #: entry fails, and an entry back within the limits must leave the list.
 LONG_MODULES = {
-    "fem_core/response.py",
     "fem_core/substructure.py",
     "exudyn_models/multipliers.py",
 }

@@ -47,7 +47,7 @@ def _harmonic_indices(period: str, n2: int) -> np.ndarray:
     raise ValueError(f"period = {period!r}: '2pi' or '4pi'")
 
 
-def _toeplitz(coef: np.ndarray, j: np.ndarray) -> np.ndarray:
+def toeplitz_blocks(coef: np.ndarray, j: np.ndarray) -> np.ndarray:
     """Block matrix [A_(j - j')] for coefficients A_m, m = -H..H (index m + H), zero beyond H."""
     h = (coef.shape[0] - 1) // 2
     n = coef.shape[1]
@@ -58,7 +58,7 @@ def _toeplitz(coef: np.ndarray, j: np.ndarray) -> np.ndarray:
     return blocks.transpose(0, 2, 1, 3).reshape(j.size * n, j.size * n)
 
 
-def _real_basis(j: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+def real_basis(j: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     """Q with F = Q x for real coefficients x = (a_0, a_|j|, b_|j|, ...) of
     f = a_0 + sum a cos(|j| phi) + b sin(|j| phi); and Q^-1."""
     order = np.argsort(np.abs(j) + 0.25 * (j < 0), kind="stable")  # 0, +j1, -j1, +j2, ...
@@ -127,16 +127,20 @@ class HarmonicBalance:
         self.convergence_drop = int(convergence_drop)
         self.convergence_rtol = float(convergence_rtol)
 
-    def _matrices(self, system: PeriodicSystem, period: str, n2: int):
+    def matrices(self, system: PeriodicSystem, period: str, n2: int):
+        """The real matrices of eq. (33) for ``period`` ("2pi" or "4pi") with ``n2`` harmonics:
+        (D, B, L, j), D the diagonal of -j^2, B the motion terms, L the stiffness series (the
+        eigenproblem (D + B) x = -(1 / w^2) L x), j the harmonic indices; used by the critical
+        speeds and by their sensitivities."""
         j = _harmonic_indices(period, n2)
         n = system.n
         h = self.n_coef_harmonics
         lam_c, c_c, p_c = (system.coefficients(k, h) for k in ("lam", "c", "p"))
-        q, q_inv = _real_basis(j, n)
+        q, q_inv = real_basis(j, n)
         d = np.kron(np.diag(-(j**2)), np.eye(n))
-        ell = _toeplitz(lam_c, j)
+        ell = toeplitz_blocks(lam_c, j)
         jj = np.kron(j, np.ones(n))
-        b = _toeplitz(p_c, j) + _toeplitz(c_c, j) * (1j * jj)[None, :]
+        b = toeplitz_blocks(p_c, j) + toeplitz_blocks(c_c, j) * (1j * jj)[None, :]
         to_real = lambda m: (q_inv @ m @ q).real  # noqa: E731
         return to_real(d), to_real(b), to_real(ell), j
 
@@ -152,12 +156,12 @@ class HarmonicBalance:
         key = ("harmonic balance", period, n2, self.n_coef_harmonics)
         cache = system.solver_cache
         if key not in cache:
-            d, b, ell, j = self._matrices(system, period, n2)
+            d, b, ell, j = self.matrices(system, period, n2)
             # The real basis' a_0 columns have norm 1, its cos / sin columns 1 / sqrt(2): the
             # diagonal similarity W^-1 X W with w = 1 / sqrt(2) on a_0 makes the basis unitary up
             # to a scale, so that Hermitian B and L become symmetric (eigenvectors: F = W F').
             w = np.ones(d.shape[0])
-            if np.any(j == 0.0):  # the real basis lists a_0 first (see _real_basis)
+            if np.any(j == 0.0):  # the real basis lists a_0 first (see real_basis)
                 w[: system.n] = 1.0 / np.sqrt(2.0)
             d, b, ell = (m * (1.0 / w)[:, None] * w[None, :] for m in (d, b, ell))
             factor = _cholesky_if_symmetric_definite(b, ell)
@@ -320,9 +324,9 @@ class HarmonicBalance:
         j = _harmonic_indices("2pi", self.n_harmonics)
         h = self.n_coef_harmonics
         lam_c, c_c, p_c = (system.coefficients(k, h) for k in ("lam", "c", "p"))
-        ell = _toeplitz(lam_c, j)
-        cc = _toeplitz(c_c, j)
-        pp = _toeplitz(p_c, j)
+        ell = toeplitz_blocks(lam_c, j)
+        cc = toeplitz_blocks(c_c, j)
+        pp = toeplitz_blocks(p_c, j)
         jj = np.kron(j, np.ones(n))
         q1 = np.diag(2j * jj) + e * cc
         base = np.diag(-(jj**2)) + e * pp + e * cc * (1j * jj)[None, :]
