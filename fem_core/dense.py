@@ -90,3 +90,48 @@ def check_angles(phi2, name: str = "phi2") -> np.ndarray:
     if bad.size:
         raise FourbarInputError(f"{name} = {float(phi2[bad[0]])!r}: must be a finite crank angle (rad)")
     return phi2
+
+
+def ldlt_trace(a: np.ndarray, b: np.ndarray | None):
+    """Pivots of the LDL^T factorisation of symmetric A and tr(A^-1 B), entry-major; with
+    ``b`` None the pivots only.
+
+    ``a``, ``b``: (p, p, Q) stacks of symmetric matrices (entries first, so every operation
+    is a contiguous vector operation over the Q matrices). No pivoting: by Sylvester's law of
+    inertia the number of negative pivots is the number of negative eigenvalues; a zero pivot
+    (probability zero here) shows up as inf/nan, which the caller rejects.
+    """
+    p = a.shape[0]
+    work = np.array(a, copy=True)
+    lower = [[None] * p for _ in range(p)]
+    pivots = np.empty((p,) + a.shape[2:])
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for j in range(p):
+            pivots[j] = work[j, j]
+            inv_pivot = 1.0 / work[j, j]
+            for i in range(j + 1, p):
+                lower[i][j] = work[i, j] * inv_pivot
+            for i in range(j + 1, p):
+                for k in range(j + 1, i + 1):
+                    work[i, k] -= lower[i][j] * work[k, j]
+        if b is None:
+            return pivots
+        # X = L^-1 (unit lower triangular), row by row.
+        x = [[None] * p for _ in range(p)]
+        for i in range(p):
+            for k in range(i):
+                acc = -lower[i][k]
+                for jj in range(k + 1, i):
+                    acc = acc - lower[i][jj] * x[jj][k]
+                x[i][k] = acc
+        # tr(A^-1 B) = sum_i (X B X^T)_ii / d_i, with X_ii = 1.
+        trace = np.zeros(a.shape[2:])
+        for i in range(p):
+            row = [x[i][k] for k in range(i)] + [None]
+            quad = b[i, i].copy()
+            for k in range(i):
+                quad += 2.0 * row[k] * b[k, i]
+                for kk in range(i):
+                    quad += row[k] * row[kk] * b[k, kk]
+            trace += quad / pivots[i]
+    return pivots, trace

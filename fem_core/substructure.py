@@ -37,7 +37,7 @@ import numpy as np
 import scipy.linalg
 
 from .assembly import ReducedSystem
-from .dense import dense_solve
+from .dense import dense_solve, ldlt_trace
 from .energy import modal_energies
 
 _SERIES_TERMS = 16
@@ -246,10 +246,10 @@ class SubstructureSolver:
         stack = np.moveaxis(d, -1, 0).reshape(p, p, -1)
         if newton:
             dd *= cfg.scale[:, None, :]
-            pivots, trace = _ldlt_trace(stack, np.moveaxis(dd, -1, 0).reshape(p, p, -1))
+            pivots, trace = ldlt_trace(stack, np.moveaxis(dd, -1, 0).reshape(p, p, -1))
             trace = trace.reshape(shape)
         else:
-            pivots, trace = _ldlt_trace(stack, None), np.full(shape, np.nan)
+            pivots, trace = ldlt_trace(stack, None), np.full(shape, np.nan)
         pivots = pivots.reshape((p,) + shape)
         reliable = series_ok & np.all(np.isfinite(pivots) & (np.abs(pivots) > 1e-13), axis=0)
         count = self._below(lam) + np.count_nonzero(pivots < 0.0, axis=0)
@@ -289,12 +289,34 @@ class SubstructureSolver:
         angle = np.mod(phi2, 2 * np.pi)[order]  # solve in increasing angle, cyclically
         lam = np.full((n, n_est), np.nan)
         modes = np.zeros((n, self.system.n, n_modes))
-        known = np.zeros(n, dtype=bool)
         anchor_pos = np.unique(np.linspace(0, n, anchors, endpoint=False).astype(int))
         omega_a, modes_a = dense_solve(self.system, phi2[order][anchor_pos], n_est)
         cfg = self._configuration_data(phi2[order], lam_top=1.5 * float(np.max(omega_a[:, -1])) ** 2)
         lam[anchor_pos] = omega_a**2
         modes[anchor_pos] = modes_a[:, :, :n_modes]
+        fallback = self._solve_levels(lam, angle, anchor_pos, cfg, n_modes)
+        omega, psi = self._polished(lam[:, :n_modes].copy(), modes, fallback, anchor_pos, cfg, polished, link_vectors)
+        if np.any(fallback):
+            omega_b, modes_b = dense_solve(self.system, phi2[order][fallback], n_modes)
+            omega[fallback], modes[fallback] = omega_b, modes_b
+        self.fallbacks = int(np.count_nonzero(fallback))
+        if link_vectors:
+            redo = fallback.copy()
+            redo[anchor_pos] = True
+            psi[redo] = self.system.full_vectors(modes[redo], phi2[order][redo])
+        out = (omega, modes, psi) if link_vectors else (omega, modes)
+        if np.array_equal(order, np.arange(n)):  # angles given in increasing order (a sweep)
+            return out
+        inverse = np.empty_like(order)
+        inverse[order] = np.arange(n)
+        return tuple(a[inverse] for a in out)
+
+    def _solve_levels(self, lam, angle, anchor_pos, cfg: _Configurations, n_modes: int) -> np.ndarray:
+        """Fill ``lam`` (N, n_est; the anchors' rows solved) level by level: the midpoints of the
+        gaps between solved angles, each from its neighbours' interpolation by Newton
+        (:meth:`_find_roots`). Returns the rows whose roots failed (for the dense fallback)."""
+        n = angle.size
+        known = np.zeros(n, dtype=bool)
         known[anchor_pos] = True
         fallback = np.zeros(n, dtype=bool)
         steps = np.diff(np.concatenate([angle, [angle[0] + 2 * np.pi]]))
@@ -322,7 +344,13 @@ class SubstructureSolver:
             lam[mid] = np.where(good[:, None], roots, lam0)
             fallback[mid[~good]] = True
             known[mid] = True
-        lam_m = lam[:, :n_modes].copy()
+        return fallback
+
+    def _polished(self, lam_m, modes, fallback, anchor_pos, cfg: _Configurations, polished, link_vectors):
+        """The mode shapes of the rows Newton solved (written into ``modes``; a row whose shape
+        fails joins ``fallback``), each root replaced by its Rayleigh quotient for the first
+        ``polished`` modes. Returns omega (N, n_modes) and psi (N, n_full, n_modes) or None."""
+        n, n_modes = lam_m.shape
         solve_vec = ~fallback
         solve_vec[anchor_pos] = False
         rows = np.nonzero(solve_vec)[0]
@@ -344,21 +372,7 @@ class SubstructureSolver:
         if link_vectors:
             psi[rows] = np.swapaxes(q_full, 1, 2)
         fallback[rows[~vec_ok.all(axis=1)]] = True
-        omega = np.sqrt(lam_m)
-        if np.any(fallback):
-            omega_b, modes_b = dense_solve(self.system, phi2[order][fallback], n_modes)
-            omega[fallback], modes[fallback] = omega_b, modes_b
-        self.fallbacks = int(np.count_nonzero(fallback))
-        if link_vectors:
-            redo = fallback.copy()
-            redo[anchor_pos] = True
-            psi[redo] = self.system.full_vectors(modes[redo], phi2[order][redo])
-        out = (omega, modes, psi) if link_vectors else (omega, modes)
-        if np.array_equal(order, np.arange(n)):  # angles given in increasing order (a sweep)
-            return out
-        inverse = np.empty_like(order)
-        inverse[order] = np.arange(n)
-        return tuple(a[inverse] for a in out)
+        return np.sqrt(lam_m), psi
 
     def _find_roots(self, lam0, cfg: _Configurations, n_wanted):
         """Eigenvalue j of every configuration: Newton's method on the characteristic
@@ -482,48 +496,3 @@ class SubstructureSolver:
         q_full = amplitudes @ self._recovery_t  # (N, m, n_full)
         modes = np.swapaxes(q_full[..., system.independent], 1, 2)
         return modes, ok, q_full
-
-
-def _ldlt_trace(a: np.ndarray, b: np.ndarray | None):
-    """Pivots of the LDL^T factorisation of symmetric A and tr(A^-1 B), entry-major; with
-    ``b`` None the pivots only.
-
-    ``a``, ``b``: (p, p, Q) stacks of symmetric matrices (entries first, so every operation
-    is a contiguous vector operation over the Q matrices). No pivoting: by Sylvester's law of
-    inertia the number of negative pivots is the number of negative eigenvalues; a zero pivot
-    (probability zero here) shows up as inf/nan, which the caller rejects.
-    """
-    p = a.shape[0]
-    work = np.array(a, copy=True)
-    lower = [[None] * p for _ in range(p)]
-    pivots = np.empty((p,) + a.shape[2:])
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        for j in range(p):
-            pivots[j] = work[j, j]
-            inv_pivot = 1.0 / work[j, j]
-            for i in range(j + 1, p):
-                lower[i][j] = work[i, j] * inv_pivot
-            for i in range(j + 1, p):
-                for k in range(j + 1, i + 1):
-                    work[i, k] -= lower[i][j] * work[k, j]
-        if b is None:
-            return pivots
-        # X = L^-1 (unit lower triangular), row by row.
-        x = [[None] * p for _ in range(p)]
-        for i in range(p):
-            for k in range(i):
-                acc = -lower[i][k]
-                for jj in range(k + 1, i):
-                    acc = acc - lower[i][jj] * x[jj][k]
-                x[i][k] = acc
-        # tr(A^-1 B) = sum_i (X B X^T)_ii / d_i, with X_ii = 1.
-        trace = np.zeros(a.shape[2:])
-        for i in range(p):
-            row = [x[i][k] for k in range(i)] + [None]
-            quad = b[i, i].copy()
-            for k in range(i):
-                quad += 2.0 * row[k] * b[k, i]
-                for kk in range(i):
-                    quad += row[k] * row[kk] * b[k, kk]
-            trace += quad / pivots[i]
-    return pivots, trace

@@ -95,10 +95,9 @@ def test_no_package_has_an_import_circle():
 #: Over the limits when the rule came to every package (issue 19 shrinks these lists): a new
 #: entry fails, and an entry back within the limits must leave the list.
 LONG_MODULES = {
-    "fem_core/substructure.py",
     "exudyn_models/multipliers.py",
 }
-LONG_FUNCTIONS = {"fem_core/substructure.py:solve"}
+LONG_FUNCTIONS: set = set()
 
 
 def test_no_module_over_500_lines_and_no_function_over_80_in_any_package():
