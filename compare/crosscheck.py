@@ -19,7 +19,7 @@ import numpy as np
 
 from exudyn_models.growth import STABLE_GROWTH, RunSettings
 from exudyn_models.records import SpeedRecord
-from exudyn_models.tasks import SpeedTask, run_task, task_key
+from exudyn_models.tasks import SpeedTask, run_task
 from fem_core.assembly import ReducedSystem
 from fem_core.eigen import eigen_sweep, natural_frequencies
 from fem_core.mechanism import Mechanism
@@ -235,7 +235,7 @@ def growth_crosscheck(
     settings = settings or RunSettings()
     values = [s.speed for s in speeds]
     tasks = [SpeedTask(mech, w, settings) for w in values]
-    records = run_sweep(run_task, tasks, task_key, results, executor, progress)
+    records = run_sweep(run_task, tasks, results=results, executor=executor, progress=progress)
     ref = reference_growth(mech, values, settings.damping)
     paper = Floquet().stability(analysis.system, values, damping=0.0).growth_per_revolution
     return [

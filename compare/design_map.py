@@ -48,10 +48,6 @@ class MapTask:
         }
 
 
-def task_key(task: MapTask) -> dict:
-    return task.key()
-
-
 def run_map_task(task: MapTask) -> dict:
     """A worker's job: the varied design's map column as a JSON record (an invalid design is a
     failed column naming the reason; the sweep goes on)."""
@@ -278,7 +274,7 @@ def design_maps(
         for v in first_values:
             changes = ((first, float(v)),) + (((second, v2),) if second else ())
             tasks.append(MapTask(mech, changes, speeds, settings or MapSettings()))
-    records = run_sweep(run_map_task, tasks, task_key, results, executor, progress=progress)
+    records = run_sweep(run_map_task, tasks, results=results, executor=executor, progress=progress)
     maps = []
     n = len(first_values)
     for k, (second, v2) in enumerate(outer):

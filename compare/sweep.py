@@ -283,10 +283,14 @@ class SweepRecords(list):
         return note
 
 
+def _own_key(item) -> dict:
+    return item.key()
+
+
 def run_sweep(
     fn: Callable[[object], dict],
     items: Iterable,
-    key: Callable[[object], dict],
+    key: Callable[[object], dict] | None = None,
     results: Path | None = None,
     executor: Executor | None = None,
     progress: str | None = None,
@@ -297,10 +301,11 @@ def run_sweep(
     Parameters
     ----------
     fn : picklable; returns a JSON-serialisable dict per item
-    key : the identifying fields of an item as a dict: everything that determines its result
-        (e.g. :meth:`exudyn_models.tasks.SpeedTask.key`: case, speed and the fingerprints of the
-        whole mechanism and every setting); each record carries them, and their canonical JSON
-        text as ``task``, by which a rerun recognises the items already done
+    key : the identifying fields of an item as a dict: everything that determines its result;
+        default the item's own ``key()`` (e.g. :meth:`exudyn_models.tasks.SpeedTask.key`: case,
+        speed and the fingerprints of the whole mechanism and every setting); each record
+        carries them, and their canonical JSON text as ``task``, by which a rerun recognises the
+        items already done
     results : JSONL file: records already in it are reused, new ones appended as they finish
     executor : default :class:`SerialExecutor`
     progress : label of a progress bar on stderr (None: no bar)
@@ -309,6 +314,7 @@ def run_sweep(
         :class:`SweepStopped` is raised
     """
     items = list(items)
+    key = key or _own_key
     executor = executor or SerialExecutor()
     done = {record["task"]: record for record in read_results(results) if isinstance(record.get("task"), str)}
     keys = [key_text(key(item)) for item in items]

@@ -16,7 +16,8 @@ description and the rigid-body position analysis (the loop-closure angles).
 from .builder import FourBarModel, Motion, build_fourbar
 from .frequencies import exudyn_frequencies, mesh_convergence
 from .growth import GrowthResult, GrowthRun, growth_rate, run_growth
-from .multipliers import ExudynMultipliers, MultiplierSettings, exudyn_multipliers
+from .multiplier_records import ExudynMultipliers
+from .multipliers import MultiplierSettings, exudyn_multipliers
 from .tasks import MultiplierTask, SpeedTask, run_task
 from .validity import ValidityPoint, validity_point
 

@@ -43,12 +43,11 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from fem_core.mechanism import Mechanism
-from fem_core.stability.scan import multiplier_kind
 
 from .benettin import NOMINAL_DRIFT, IntegratedModel
 from .builder import build_fourbar
@@ -56,6 +55,7 @@ from .cancellation import update_load_variables
 from .exact import exact_state
 from .frequencies import constrained_modes
 from .integrator import SPECTRAL_RADIUS, simulation_mechanism
+from .multiplier_records import ExudynMultipliers
 from .settings import RunSettings
 from .solver import message, set_state, solve
 
@@ -76,12 +76,6 @@ BASIS_CUTOFF = 1e-5
 #: load, tests/test_exudyn_multipliers.py: the Mathieu multipliers come out with residuals of
 #: 1e-5, the one or two left over with 0.8; the four-bar's between 1e-6 and 4e-2).
 RESIDUAL_LIMIT = 0.05
-#: The smallest growth per revolution a verdict resolves (added to what the step halving moves
-#: ln max|mu| by): at the stable cross-check speeds of the default report the multipliers of the
-#: undamped model come out within 2e-5 of the unit circle (1 - max|mu| from -7.8e-6 to +1.6e-5
-#: where the step halving agrees), and the Benettin loop's own threshold (STABLE_GROWTH) is ten
-#: times this.
-RESOLUTION_FLOOR = 1e-3
 #: Largest coordinate of a copy's separation between two renormalisations, in units of the
 #: initial perturbation: a hundredfold perturbation moves the Benettin runs' growth by 2e-3 per
 #: revolution at most (case 1 at 331.7 rad/s; 5e-4 at 181.2), so the motion is linear there.
@@ -349,97 +343,6 @@ def _ritz(starts: np.ndarray, images: np.ndarray):
 
 
 # ---------------------------------------------------------------------------- the four-bar
-@dataclass
-class ExudynMultipliers:
-    """The Floquet multipliers of the Exudyn model at one crank speed (rad/s).
-
-    ``multipliers``: complex, largest modulus first (at most 2 ``modes``, those whose Ritz
-    residual is within RESIDUAL_LIMIT), per revolution; ``residuals``: each one's relative Ritz
-    residual; ``revolutions``: the Krylov revolutions integrated; ``spread``: how much halving
-    the step moved ln max|mu| (per revolution; NaN without the study); ``runs``: each run of
-    the study by name. A failed run (``status`` not "ok") has no verdict."""
-
-    speed: float
-    modes: int
-    revolutions: int
-    steps_per_revolution: int
-    multipliers: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=complex))
-    residuals: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    spread: float = float("nan")
-    renormalisations: int = 0
-    peak_drift_ratio: float = 0.0
-    runs: dict = field(default_factory=dict)
-    status: str = "ok"
-    wall_time: float = 0.0
-
-    @property
-    def failed(self) -> bool:
-        return self.status != "ok"
-
-    @property
-    def max_multiplier(self) -> float:
-        return float(np.abs(self.multipliers[0])) if self.multipliers.size else float("nan")
-
-    @property
-    def growth_per_revolution(self) -> float:
-        """ln max|mu|, the quantity the Benettin loop measures."""
-        return math.log(self.max_multiplier) if self.multipliers.size else float("nan")
-
-    @property
-    def leading_kind(self) -> str | None:
-        """'2pi', '4pi' or 'combination' (:func:`fem_core.stability.scan.multiplier_kind`) of
-        the largest multiplier; None for a failed run."""
-        return multiplier_kind(complex(self.multipliers[0])) if self.multipliers.size else None
-
-    @property
-    def numerical_damping(self) -> float:
-        """1 - max|mu|: at a stable speed, where every multiplier of the undamped linear system
-        lies on the unit circle, how far inside it the integration (generalized-alpha's
-        numerical damping, and what the estimate leaves out) puts the largest one; negative:
-        outside. At an unstable speed it is no damping, just 1 - max|mu|."""
-        return 1.0 - self.max_multiplier
-
-    @property
-    def resolution(self) -> float:
-        """The growth per revolution this estimate resolves, measured at this speed: what
-        halving the step moved ln max|mu| by, plus RESOLUTION_FLOOR (NaN without the study). A
-        multiplier that only the finer step brings out of the unit circle (a high mode that
-        generalized-alpha damps at the coarser one) moves it by its own growth, so its verdict
-        stays within the resolution."""
-        return self.spread + RESOLUTION_FLOOR if math.isfinite(self.spread) else float("nan")
-
-    @property
-    def verdict(self) -> str:
-        """'unstable' where ln max|mu| exceeds the resolution (without the study: the floor),
-        'stable' otherwise; no verdict: 'failed' for a failed run, 'no estimate' where no Ritz
-        value converged."""
-        if self.failed:
-            return "failed"
-        if not self.multipliers.size:
-            return "no estimate"
-        limit = self.resolution if math.isfinite(self.resolution) else RESOLUTION_FLOOR
-        return "unstable" if self.growth_per_revolution > limit else "stable"
-
-    def as_dict(self) -> dict:
-        out = asdict(self)
-        out["multipliers"] = pairs(self.multipliers)
-        out["residuals"] = [float(r) for r in self.residuals]
-        out.update(
-            max_multiplier=self.max_multiplier,
-            growth_per_revolution=self.growth_per_revolution,
-            leading_kind=self.leading_kind,
-            numerical_damping=self.numerical_damping,
-            resolution=self.resolution,
-            verdict=self.verdict,
-        )
-        return out
-
-
-def pairs(multipliers) -> list[list[float]]:
-    """Complex multipliers as [re, im] pairs (JSON has no complex numbers)."""
-    return [[float(m.real), float(m.imag)] for m in np.asarray(multipliers, dtype=complex)]
-
-
 def exudyn_multipliers(
     mech: Mechanism, speed: float, settings: MultiplierSettings | None = None, **changes
 ) -> ExudynMultipliers:

@@ -11,7 +11,8 @@ from dataclasses import asdict, dataclass, field
 from fem_core.mechanism import Mechanism
 
 from .growth import RunSettings, growth_rate
-from .multipliers import MultiplierSettings, exudyn_multipliers, pairs
+from .multiplier_records import pairs
+from .multipliers import MultiplierSettings, exudyn_multipliers
 from .records import SpeedRecord
 from .validity import validity_point
 
@@ -79,10 +80,6 @@ def _key(task: SpeedTask | MultiplierTask, settings_sha256: str) -> dict:
         "settings_sha256": settings_sha256,
         "record_format": RECORD_FORMAT,
     }
-
-
-def task_key(task: SpeedTask | MultiplierTask) -> dict:
-    return task.key()
 
 
 def run_task(task: SpeedTask | MultiplierTask) -> dict:

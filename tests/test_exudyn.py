@@ -12,7 +12,7 @@ from compare.sweep import SerialExecutor, SweepStopped, read_results, run_sweep
 from exudyn_models import build_fourbar, exudyn_frequencies, growth_rate, run_growth
 from exudyn_models.growth import RunSettings
 from exudyn_models.rigid import normal_acceleration, rigid_state
-from exudyn_models.tasks import SpeedTask, run_task, task_key
+from exudyn_models.tasks import SpeedTask, run_task
 from fem_core.assembly import ReducedSystem
 from fem_core.eigen import natural_frequencies
 from fem_core.forces import force_analysis
@@ -176,7 +176,7 @@ def test_a_sweep_records_solver_and_task_failures_and_goes_on(case4, monkeypatch
     full = RunSettings(linear_stability=False, revolutions=3)
     items = [SpeedTask(case4, w, full) for w in (40.0, 77.0, 120.0)]
     path = tmp_path / "sweep.jsonl"
-    records = run_sweep(tasks.run_task, items, task_key, path, SerialExecutor())
+    records = run_sweep(tasks.run_task, items, results=path, executor=SerialExecutor())
     assert [r["speed_rad_s"] for r in records] == [40.0, 77.0, 120.0]
     assert records[0]["status"] == "ok" and records[0]["bounded"]
     assert records[1]["status"].startswith("error: RuntimeError: injected failure")
@@ -202,7 +202,7 @@ def test_a_sweep_resumes_from_a_partial_results_file(case4, tmp_path):
         calls.append(task.speed)
         return {"status": "ok", "growth_per_revolution": task.speed / 1000.0}
 
-    records = run_sweep(fake, items, task_key, path, SerialExecutor())
+    records = run_sweep(fake, items, results=path, executor=SerialExecutor())
     assert sorted(calls) == [50.0, 70.0]  # 60 rad/s came from the file
     assert [r["growth_per_revolution"] for r in records] == [0.05, 0.125, 0.07]
     assert len(read_results(path)) == 3
@@ -214,11 +214,11 @@ def test_a_dask_local_cluster_of_two_workers_gives_the_serial_results(case4):
 
     short = RunSettings(revolutions=2, max_revolutions=2)
     items = [SpeedTask(case4, w, short, check_convergence=False) for w in (110.0, 120.0)]
-    serial = run_sweep(run_task, items, task_key)
+    serial = run_sweep(run_task, items)
     executor = DaskExecutor("local", workers=2)
     try:
         assert executor.workers == 2
-        parallel = run_sweep(run_task, items, task_key, executor=executor)
+        parallel = run_sweep(run_task, items, executor=executor)
     finally:
         executor.close()
     for a, b in zip(serial, parallel, strict=True):
@@ -240,7 +240,7 @@ def test_a_worker_that_dies_is_reported_and_the_sweep_goes_on(case4):
     items = [SpeedTask(case4, w) for w in (50.0, 77.0, 90.0)]
     executor = ProcessExecutor(2)
     try:
-        records = run_sweep(_crash_on_77, items, task_key, executor=executor)
+        records = run_sweep(_crash_on_77, items, executor=executor)
     finally:
         executor.close()
     assert [r["status"] for r in records[::2]] == ["ok", "ok"]

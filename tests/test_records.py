@@ -4,7 +4,7 @@ import json
 
 from compare.sweep import SerialExecutor, read_results, run_sweep
 from exudyn_models.records import SpeedRecord
-from exudyn_models.tasks import SpeedTask, task_key
+from exudyn_models.tasks import SpeedTask
 from fem_core.mechanism import load_mechanism
 
 
@@ -27,7 +27,7 @@ def test_a_linear_stability_record_round_trips_through_a_results_file(tmp_path):
         converged=True,
         runs={"base": {"steps_per_revolution": 300}},
     )
-    records = run_sweep(lambda task: written.to_json(), [SpeedTask(steel, 250.0)], task_key, tmp_path / "r.jsonl")
+    records = run_sweep(lambda task: written.to_json(), [SpeedTask(steel, 250.0)], results=tmp_path / "r.jsonl")
     on_disk = SpeedRecord.from_json(read_results(tmp_path / "r.jsonl")[0])
     assert (
         on_disk.growth_per_revolution == 0.246
@@ -37,5 +37,7 @@ def test_a_linear_stability_record_round_trips_through_a_results_file(tmp_path):
     # the key run_sweep added: what a rerun matches on
     assert on_disk.mechanism_sha256 == steel.fingerprint() and on_disk.task == records[0]["task"]
     assert "bounded" not in on_disk.to_json()  # full-model fields stay out of a linear record
-    again = run_sweep(lambda task: {}, [SpeedTask(steel, 250.0)], task_key, tmp_path / "r.jsonl", SerialExecutor())
+    again = run_sweep(
+        lambda task: {}, [SpeedTask(steel, 250.0)], results=tmp_path / "r.jsonl", executor=SerialExecutor()
+    )
     assert again.reused == 1 and SpeedRecord.from_json(again[0]).growth_per_revolution == 0.246

@@ -92,15 +92,8 @@ def test_no_package_has_an_import_circle():
             visit(node, [])
 
 
-#: Over the limits when the rule came to every package (issue 19 shrinks these lists): a new
-#: entry fails, and an entry back within the limits must leave the list.
-LONG_MODULES = {
-    "exudyn_models/multipliers.py",
-}
-LONG_FUNCTIONS: set = set()
-
-
 def test_no_module_over_500_lines_and_no_function_over_80_in_any_package():
+    # Every package within the limits since issue 19 emptied the list of exceptions.
     long_modules, long_functions = set(), set()
     for package in PACKAGES:
         for path in sorted((ROOT / package).rglob("*.py")):
@@ -111,8 +104,8 @@ def test_no_module_over_500_lines_and_no_function_over_80_in_any_package():
             for node in ast.walk(ast.parse(text)):
                 if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and node.end_lineno - node.lineno + 1 > 80:
                     long_functions.add(f"{name}:{node.name}")
-    assert long_modules == LONG_MODULES
-    assert long_functions == LONG_FUNCTIONS
+    assert long_modules == set()
+    assert long_functions == set()
 
 
 def test_stability_methods_are_interchangeable():

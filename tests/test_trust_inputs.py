@@ -9,7 +9,7 @@ import pytest
 from compare.cli import main
 from compare.sweep import SerialExecutor, read_results, run_sweep
 from exudyn_models.growth import RunSettings
-from exudyn_models.tasks import SpeedTask, task_key
+from exudyn_models.tasks import SpeedTask
 from fem_core.errors import MechanismError
 from fem_core.mechanism import load_mechanism
 
@@ -53,13 +53,15 @@ def test_a_changed_design_under_the_same_name_is_recomputed_not_reused(tmp_path)
     path = tmp_path / "s.jsonl"
     four = load_mechanism(STEEL)
     five = four.replace_link("coupler", thickness=5.0e-3)
-    first = run_sweep(_fake_growth, [SpeedTask(four, 250.0)], task_key, path, SerialExecutor())
+    first = run_sweep(_fake_growth, [SpeedTask(four, 250.0)], results=path, executor=SerialExecutor())
     assert first[0]["growth_per_revolution"] == pytest.approx(0.4) and first.reused == 0
-    second = run_sweep(_fake_growth, [SpeedTask(five, 250.0)], task_key, path, SerialExecutor())
+    second = run_sweep(_fake_growth, [SpeedTask(five, 250.0)], results=path, executor=SerialExecutor())
     assert second[0]["growth_per_revolution"] == pytest.approx(0.5)  # the 5 mm design's own result
     assert second.reused == 0 and second.stale == 1
     assert "different mechanism or settings" in second.reuse_note(path)
-    again = run_sweep(_fake_growth, [SpeedTask(four, 250.0), SpeedTask(five, 250.0)], task_key, path, SerialExecutor())
+    again = run_sweep(
+        _fake_growth, [SpeedTask(four, 250.0), SpeedTask(five, 250.0)], results=path, executor=SerialExecutor()
+    )
     assert again.reused == 2 and [r["growth_per_revolution"] for r in again] == pytest.approx([0.4, 0.5])
     assert len(read_results(path)) == 2
 

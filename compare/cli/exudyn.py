@@ -74,11 +74,11 @@ def run_exudyn_tasks(args, tasks, label: str):
     matches and appending the new ones."""
     from compare.sweep import make_executor, run_sweep
     from exudyn_models.records import SpeedRecord
-    from exudyn_models.tasks import run_task, task_key
+    from exudyn_models.tasks import run_task
 
     executor = make_executor(args.workers, args.scheduler)
     try:
-        records = run_sweep(run_task, tasks, task_key, args.results, executor, progress=label)
+        records = run_sweep(run_task, tasks, results=args.results, executor=executor, progress=label)
     except KeyboardInterrupt:
         executor.terminate()
         raise

@@ -81,7 +81,7 @@ def multipliers_exudyn(args) -> int:
 
 def _multipliers_json(mech, settings, speeds, records, reference, compared) -> dict:
     from compare.crosscheck import REFERENCE_COEF_HARMONICS, REFERENCE_MODES
-    from exudyn_models.multipliers import pairs
+    from exudyn_models.multiplier_records import pairs
 
     return {
         "case": mech.name,
@@ -163,7 +163,7 @@ def _print_multipliers(args, mech, settings, rows, compared) -> None:
 def _multiplier_text(mu) -> str:
     """|mu| / arg mu (deg) / its type where it lies outside the unit circle by more than
     RESOLUTION_FLOOR ('circle' within it, 'inside' below)."""
-    from exudyn_models.multipliers import RESOLUTION_FLOOR
+    from exudyn_models.multiplier_records import RESOLUTION_FLOOR
     from fem_core.stability.scan import multiplier_kind
 
     if mu is None:

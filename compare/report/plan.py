@@ -104,10 +104,6 @@ def run_item(item) -> dict:
     return run_task(item)
 
 
-def item_key(item) -> dict:
-    return item.key()
-
-
 def task_key(item) -> str:
     """The text a record is looked up by."""
     return key_text(item.key())
@@ -224,9 +220,8 @@ def run_growth_sweep(report, sweep: GrowthSweep, progress: bool, stop: threading
     sweep.records = run_sweep(
         run_item,
         sweep.items,
-        item_key,
-        sweep.results,
-        report.executor,
+        results=sweep.results,
+        executor=report.executor,
         progress="Exudyn runs and Floquet curves" if progress else None,
         stop=stop,
     )

@@ -26,7 +26,7 @@ def _response_rows(report, name: str, points) -> list[ForcedResponseRow]:
     from compare.crosscheck import exudyn_nodes, forced_comparison, forced_settings
     from compare.sweep import run_sweep
     from exudyn_models.records import SpeedRecord
-    from exudyn_models.tasks import SpeedTask, run_task, task_key
+    from exudyn_models.tasks import SpeedTask, run_task
     from fem_core.assembly import ReducedSystem
     from fem_core.mechanism import load_mechanism
     from fem_core.response import ViscousDamping, forced_response, response_model
@@ -40,7 +40,9 @@ def _response_rows(report, name: str, points) -> list[ForcedResponseRow]:
         for beta in {b for _, b in points}
     }
     tasks = [SpeedTask(mech, float(w), settings[beta]) for w, beta in points]
-    records = run_sweep(run_task, tasks, task_key, report.writer.results_file("designer_sweep.jsonl"), report.executor)
+    records = run_sweep(
+        run_task, tasks, results=report.writer.results_file("designer_sweep.jsonl"), executor=report.executor
+    )
     rows = []
     for (w, beta), record in zip(points, records, strict=True):
         damping = ViscousDamping.stiffness_proportional(model.modal, beta) if beta else None

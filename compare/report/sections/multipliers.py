@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 from exudyn_models.growth import STABLE_GROWTH
-from exudyn_models.multipliers import RESOLUTION_FLOOR
+from exudyn_models.multiplier_records import RESOLUTION_FLOOR
 from exudyn_models.records import SpeedRecord
 from exudyn_models.tasks import MultiplierTask, SpeedTask
 
