@@ -117,15 +117,15 @@ def table5_at_scales(mech: Mechanism, scales=(1.0,)) -> dict:
         modal = modal_model(system, PAPER.modes, PAPER.n_fft, sweep=sweep, force_analysis_scale=s)
         analysis = stability_analysis(system, modal=modal, scan=False, speed_range=(27.0, 49.0))
         table = table5_comparison(analysis)
-        diffs_paper = [r["diff_paper_percent"] for r in table["rows"]]
-        diffs_cleghorn = [r["diff_cleghorn_percent"] for r in table["rows"]]
+        diffs_paper = [r.diff_paper_percent for r in table.rows]
+        diffs_cleghorn = [r.diff_cleghorn_percent for r in table.rows]
         out[f"{s:.6g}"] = {
             "force_analysis_scale": float(s),
-            "max_diff_paper_percent": table["max_diff_paper_percent"],
-            "max_diff_cleghorn_percent": table["max_diff_cleghorn_percent"],
+            "max_diff_paper_percent": table.max_diff_paper_percent,
+            "max_diff_cleghorn_percent": table.max_diff_cleghorn_percent,
             "diff_paper_percent_range": [min(diffs_paper), max(diffs_paper)],
             "diff_cleghorn_percent_range": [min(diffs_cleghorn), max(diffs_cleghorn)],
-            "rows": table["rows"],
+            "rows": table.as_dict()["rows"],
         }
     return out
 

@@ -372,6 +372,8 @@ def jsonable(value):
     containers recursively."""
     if isinstance(value, np.generic):
         value = value.item()
+    if hasattr(value, "as_dict") and not isinstance(value, type):  # a typed record: its JSON
+        return jsonable(value.as_dict())
     if isinstance(value, float) and not math.isfinite(value):
         return None
     if isinstance(value, dict):

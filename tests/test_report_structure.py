@@ -175,15 +175,16 @@ def test_table7_row_is_a_paper_difference(tmp_path, monkeypatch):
     """Table 7's summary row cannot fail: it is written as kind "paper", not as a check without
     a verdict (the section runs on stand-ins for the analysis, no computation)."""
     import fem_core.stability.diagnostics as diagnostics
+    from compare.paper import PaperStableGap, Table7Comparison
     from compare.report.core import Report
     from compare.report.sections import critical_speeds
 
-    gaps = [{"paper_stable_gap_rad_s": (50.0, 60.0), "fraction_unstable_ours": 0.75, "max_multiplier_ours": 1.5}]
-    monkeypatch.setattr(critical_speeds.paper, "table7_comparison", lambda an: {"ranges": [], "stable_gaps": gaps})
+    t7 = Table7Comparison((), (PaperStableGap((50.0, 60.0), 0.75, 1.5),))
     margin = SimpleNamespace(peak_compression_per_w2=1.0, euler_load=2.0, euler_speed=3.0)
     monkeypatch.setattr(diagnostics, "axial_force_margin", lambda mech: margin)
     monkeypatch.setattr(diagnostics, "mathieu_parameters", lambda modal, w: (np.ones(len(w)), np.ones(len(w))))
     report = SimpleNamespace(
+        table7=lambda: t7,
         analyses={"case4": SimpleNamespace(modal=None)},
         cases=("case2", "case4"),
         mechs={"case4": None},

@@ -23,15 +23,15 @@ def test_table5_critical_speeds(analyses):
     t5 = table5_comparison(analyses["case2"])
     # The goals: every printed value within 0.6 % (paper) and 0.15 % (Cleghorn et al.).
     # Measured: 0.53 % and 0.074 % (a uniform +0.07 % against Cleghorn et al.).
-    assert t5["max_diff_paper_percent"] < 0.6
-    assert t5["max_diff_cleghorn_percent"] < 0.15
-    diffs = np.array([r["diff_cleghorn_percent"] for r in t5["rows"]])
+    assert t5.max_diff_paper_percent < 0.6
+    assert t5.max_diff_cleghorn_percent < 0.15
+    diffs = np.array([r.diff_cleghorn_percent for r in t5.rows])
     # one systematic offset, not scatter: the twenty differences spread over less than a fifth
     # of the 0.15 % tolerance
     assert np.ptp(diffs) < 0.03
     # all twenty are bounds of 2 pi periodic solutions of even order 12..22
-    assert {r["period"] for r in t5["rows"]} == {"2pi"}
-    assert sorted({r["order"] for r in t5["rows"]}) == [12, 14, 16, 18, 20, 22]
+    assert {r.period for r in t5.rows} == {"2pi"}
+    assert sorted({r.order for r in t5.rows}) == [12, 14, 16, 18, 20, 22]
 
 
 @pytest.mark.parametrize("name", BUILTIN_CASES)

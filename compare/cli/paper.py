@@ -108,36 +108,36 @@ def is_paper_case(mech, name: str) -> bool:
 
 def print_table5(t5) -> None:
     print(
-        f"\nTable 5 (case 2): all 20 values matched within {t5['max_diff_paper_percent']:.2f} % (paper) and "
-        f"{t5['max_diff_cleghorn_percent']:.3f} % (Cleghorn et al.)"
+        f"\nTable 5 (case 2): all 20 values matched within {t5.max_diff_paper_percent:.2f} % (paper) and "
+        f"{t5.max_diff_cleghorn_percent:.3f} % (Cleghorn et al.)"
     )
     print(f"{'paper':>9} {'Cleghorn':>9} {'ours':>10} {'period':>6} {'order':>5} {'d paper %':>9} {'d Clegh. %':>10}")
-    for r in t5["rows"]:
+    for r in t5.rows:
         print(
-            f"{r['paper_rad_s']:9.4f} {r['cleghorn_rad_s']:9.4f} {r['ours_rad_s']:10.5f} {r['period']:>6} "
-            f"{r['order']:5d} {r['diff_paper_percent']:9.3f} {r['diff_cleghorn_percent']:10.3f}"
+            f"{r.paper_rad_s:9.4f} {r.cleghorn_rad_s:9.4f} {r.ours_rad_s:10.5f} {r.period:>6} "
+            f"{r.order:5d} {r.diff_paper_percent:9.3f} {r.diff_cleghorn_percent:10.3f}"
         )
     counts = {}
-    for o in t5["others_in_window"]:
-        counts[o["period"]] = counts.get(o["period"], 0) + 1
+    for o in t5.others_in_window:
+        counts[o.period] = counts.get(o.period, 0) + 1
     detail = ", ".join(f"{k} of period {p}" for p, k in sorted(counts.items()))
-    print(f"also in that window, not in the table: {len(t5['others_in_window'])} critical speeds ({detail})")
+    print(f"also in that window, not in the table: {len(t5.others_in_window)} critical speeds ({detail})")
 
 
 def print_table7(t7) -> None:
     print("\nTable 7 (case 4), the paper's unstable ranges and our Floquet multiplier at their midpoints:")
     print(f"{'order':>5} {'paper lower':>11} {'paper upper':>11} {'our max|mu|':>12} {'our nearest bounds':>24}")
-    for r in t7["ranges"]:
-        hi = "unbounded" if r["paper_upper_rad_s"] is None else f"{r['paper_upper_rad_s']:11.3f}"
-        near_hi = fmt(r["our_nearest_to_upper_rad_s"], ".3f")
+    for r in t7.ranges:
+        hi = "unbounded" if r.paper_upper_rad_s is None else f"{r.paper_upper_rad_s:11.3f}"
+        near_hi = fmt(r.our_nearest_to_upper_rad_s, ".3f")
         print(
-            f"{r['order']:5d} {r['paper_lower_rad_s']:11.3f} {hi:>11} {r['our_multiplier_at_paper_midpoint']:12.5g} "
-            f"{r['our_nearest_to_lower_rad_s']:11.3f} / {near_hi:>10}"
+            f"{r.order:5d} {r.paper_lower_rad_s:11.3f} {hi:>11} {r.our_multiplier_at_paper_midpoint:12.5g} "
+            f"{r.our_nearest_to_lower_rad_s:11.3f} / {near_hi:>10}"
         )
     print("the paper's stable gaps, as our Floquet analysis sees them:")
-    for g in t7["stable_gaps"]:
-        lo, hi = g["paper_stable_gap_rad_s"]
+    for g in t7.stable_gaps:
+        lo, hi = g.paper_stable_gap_rad_s
         print(
-            f"  {lo:8.3f} - {hi:8.3f} rad/s: {100 * g['fraction_unstable_ours']:5.1f} % unstable, "
-            f"max|mu| {g['max_multiplier_ours']:.4g}"
+            f"  {lo:8.3f} - {hi:8.3f} rad/s: {100 * g.fraction_unstable_ours:5.1f} % unstable, "
+            f"max|mu| {g.max_multiplier_ours:.4g}"
         )

@@ -57,6 +57,17 @@ class Report:
         self.writer.figure_formats = self.figure_formats.with_png()
         self.mechs = {name: load_mechanism(name) for name in self.cases}
         self.analyses = {}
+        self._table7 = None
+
+    def table7(self):
+        """Table 7 against case 4's analysis (:func:`compare.paper.table7_comparison`), computed
+        once: section 3 shows it and the sweep's plan takes speeds from its stable gaps, in
+        whichever order they ask."""
+        if self._table7 is None:
+            from ..paper import table7_comparison
+
+            self._table7 = table7_comparison(self.analyses["case4"])
+        return self._table7
 
     @property
     def files(self) -> list[str]:

@@ -131,13 +131,14 @@ def curve_tasks(profile, mech, speeds) -> list[FloquetCurveTask]:
 
 
 def paper_gap_speeds(gaps, count):
-    """Midpoints of the paper's case-4 stable gaps that fem_core's reference finds unstable."""
+    """Midpoints of the paper's case-4 stable gaps (:class:`compare.paper.PaperStableGap`) that
+    fem_core finds mostly unstable."""
     out = []
     for g in gaps:
-        lo, hi = g["paper_stable_gap_rad_s"]
+        lo, hi = g.paper_stable_gap_rad_s
         mid = 0.5 * (lo + hi)
-        if g["fraction_unstable_ours"] > 0.5 and len(out) < count:
-            out.append(crosscheck.SelectedSpeed(mid, "paper's stable gap", lo, hi, 0, g["max_multiplier_ours"]))
+        if g.fraction_unstable_ours > 0.5 and len(out) < count:
+            out.append(crosscheck.SelectedSpeed(mid, "paper's stable gap", lo, hi, 0, g.max_multiplier_ours))
     return out
 
 
@@ -154,7 +155,7 @@ def case_plan(report, name: str) -> CasePlan:
         reference=lambda w, m=mech: crosscheck.reference_growth_where_resolved(m, w),
     )
     if name == "case4" and prof.paper_gap_speeds:
-        chosen += paper_gap_speeds(report.data.get("case4_paper_gaps", []), prof.paper_gap_speeds)
+        chosen += paper_gap_speeds(report.table7().stable_gaps, prof.paper_gap_speeds)
     chosen.sort(key=lambda s: s.speed)
     values = [s.speed for s in chosen]
     # from a quarter of the mean first natural frequency (below it the tongues are of

@@ -17,14 +17,14 @@ MATHIEU_PROBE_SPEEDS = (40.0, 60.0, 90.0, 120.0, 200.0)
 
 def _table5_markdown(report, t5, rows, an) -> list[str]:
     counts = {}
-    for o in t5["others_in_window"]:
-        counts[o["period"]] = counts.get(o["period"], 0) + 1
+    for o in t5.others_in_window:
+        counts[o.period] = counts.get(o.period, 0) + 1
     md = [
         "### Table 5: critical running speeds of case 2 (rad/s)",
         "",
-        f"All 20 of the paper's values are matched one to one within {t5['max_diff_paper_percent']:.2f} % "
-        f"(Cleghorn et al.'s column within {t5['max_diff_cleghorn_percent']:.3f} %). All are of period 2 pi; "
-        f"in the same window we find {len(t5['others_in_window'])} more critical speeds that the table does "
+        f"All 20 of the paper's values are matched one to one within {t5.max_diff_paper_percent:.2f} % "
+        f"(Cleghorn et al.'s column within {t5.max_diff_cleghorn_percent:.3f} %). All are of period 2 pi; "
+        f"in the same window we find {len(t5.others_in_window)} more critical speeds that the table does "
         f"not list ({', '.join(f'{k} of period {p}' for p, k in sorted(counts.items()))}).",
         "",
         "| paper | Cleghorn et al. | ours | period | order | link (paper) | d paper % | d Cleghorn % |",
@@ -59,31 +59,31 @@ def table5(report) -> None:
     t5 = paper.table5_comparison(an)
     rows = [
         Table5Row(
-            paper_rad_s=r["paper_rad_s"],
-            cleghorn_rad_s=r["cleghorn_rad_s"],
-            ours_rad_s=r["ours_rad_s"],
-            period=r["period"],
-            order=r["order"],
-            paper_link=r["paper_link"],
-            d_paper_pct=r["diff_paper_percent"],
-            d_cleghorn_pct=r["diff_cleghorn_percent"],
+            paper_rad_s=r.paper_rad_s,
+            cleghorn_rad_s=r.cleghorn_rad_s,
+            ours_rad_s=r.ours_rad_s,
+            period=r.period,
+            order=r.order,
+            paper_link=r.paper_link,
+            d_paper_pct=r.diff_paper_percent,
+            d_cleghorn_pct=r.diff_cleghorn_percent,
         )
-        for r in t5["rows"]
+        for r in t5.rows
     ]
     report.writer.write_csv("table5.csv", Table5Row, rows)
-    report.writer.write_json("table5.json", t5)
+    report.writer.write_json("table5.json", t5.as_dict())
     report.check(
         "Table 5 (case 2), 20 critical speeds",
         "0.6 %",
-        f"max {t5['max_diff_paper_percent']:.2f} %",
-        t5["max_diff_paper_percent"] <= 0.6,
+        f"max {t5.max_diff_paper_percent:.2f} %",
+        t5.max_diff_paper_percent <= 0.6,
         NUMBER,
     )
     report.check(
         "Table 5, Cleghorn et al.'s column",
         "0.15 %",
-        f"max {t5['max_diff_cleghorn_percent']:.3f} %",
-        t5["max_diff_cleghorn_percent"] <= 0.15,
+        f"max {t5.max_diff_cleghorn_percent:.3f} %",
+        t5.max_diff_cleghorn_percent <= 0.15,
         NUMBER,
     )
     md = _table5_markdown(report, t5, rows, an)
@@ -122,19 +122,19 @@ def _table7_markdown(t7, margin, a, q) -> list[str]:
         "| order | paper lower | paper upper | our max abs(mu) at the paper's midpoint | our nearest bounds |",
         "|---:|---:|---:|---:|---|",
     ]
-    for r in t7["ranges"]:
-        hi = "unbounded" if r["paper_upper_rad_s"] is None else f"{r['paper_upper_rad_s']:.3f}"
-        near_hi = "-" if r["our_nearest_to_upper_rad_s"] is None else f"{r['our_nearest_to_upper_rad_s']:.3f}"
+    for r in t7.ranges:
+        hi = "unbounded" if r.paper_upper_rad_s is None else f"{r.paper_upper_rad_s:.3f}"
+        near_hi = "-" if r.our_nearest_to_upper_rad_s is None else f"{r.our_nearest_to_upper_rad_s:.3f}"
         md.append(
-            f"| {r['order']} | {r['paper_lower_rad_s']:.3f} | {hi} | {r['our_multiplier_at_paper_midpoint']:.4g} | "
-            f"{r['our_nearest_to_lower_rad_s']:.3f} / {near_hi} |"
+            f"| {r.order} | {r.paper_lower_rad_s:.3f} | {hi} | {r.our_multiplier_at_paper_midpoint:.4g} | "
+            f"{r.our_nearest_to_lower_rad_s:.3f} / {near_hi} |"
         )
     md += ["", "The paper's stable gaps as our Floquet analysis sees them:", ""]
-    for g in t7["stable_gaps"]:
-        lo, hi = g["paper_stable_gap_rad_s"]
+    for g in t7.stable_gaps:
+        lo, hi = g.paper_stable_gap_rad_s
         md.append(
-            f"- {lo:.2f} to {hi:.2f} rad/s: {100 * g['fraction_unstable_ours']:.0f} % of the gap unstable, "
-            f"max abs(mu) {g['max_multiplier_ours']:.4g}"
+            f"- {lo:.2f} to {hi:.2f} rad/s: {100 * g.fraction_unstable_ours:.0f} % of the gap unstable, "
+            f"max abs(mu) {g.max_multiplier_ours:.4g}"
         )
     probe = MATHIEU_PROBE_SPEEDS
     md += [
@@ -159,16 +159,14 @@ def table7(report) -> None:
     an = report.analyses["case4"]
     if "case2" not in report.cases:
         ranges_csv(report, "case4")
-    t7 = paper.table7_comparison(an)
-    report.writer.write_json("table7.json", t7)
+    t7 = report.table7()
+    report.writer.write_json("table7.json", t7.as_dict())
     margin = axial_force_margin(report.mechs["case4"])
     a, q = mathieu_parameters(an.modal, np.array(MATHIEU_PROBE_SPEEDS))
-    gaps = t7["stable_gaps"]
-    report.data["case4_paper_gaps"] = gaps
     report.paper_difference(
         "Table 7 (case 4): the paper's stable gaps",
         "reproduced?",
-        "unstable fractions " + ", ".join(f"{100 * g['fraction_unstable_ours']:.0f} %" for g in gaps),
+        "unstable fractions " + ", ".join(f"{100 * g.fraction_unstable_ours:.0f} %" for g in t7.stable_gaps),
         NUMBER,
     )
     report.writer.add(TITLE, "\n".join(_table7_markdown(t7, margin, a, q)))
