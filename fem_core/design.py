@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .assembly import ReducedSystem
+from .elements import DEFAULT_ELEMENT, get_element
 from .errors import FourbarInputError, ModeTrackingError
 from .mechanism import LINK_NAMES, Link, Mechanism, PinMasses
 from .modal import modal_model
@@ -122,9 +123,11 @@ class MapSettings:
     step_factor: int = 1
     max_fft: int = 16384
     damping_ratio: float = 0.0  # modal damping ratio zeta of every retained mode (section 22)
+    element: str = DEFAULT_ELEMENT  # the fem_core element formulation of every design
 
     def __post_init__(self):
         check_damping_ratio(self.damping_ratio)
+        get_element(self.element)  # an unknown name is refused here, by name
 
     def as_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -217,7 +220,7 @@ def map_column(mech: Mechanism, speeds, settings: MapSettings | None = None, val
     speeds = np.asarray(speeds, dtype=float)
     settings = settings or MapSettings()
     try:
-        system = ReducedSystem(mech)
+        system = ReducedSystem(mech, settings.element)
         modal, n1, periodic, floor = _judging_model(system, settings, float(np.min(speeds)))
         floquet = Floquet()
         critical = HarmonicBalance(settings.n_harmonics, n1).critical_speeds(periodic)
@@ -417,7 +420,14 @@ def sampled_designs(vary: list) -> list[tuple]:
 
 
 def converge_map_modes(
-    mech: Mechanism, vary: list, speeds, settings=None, n_fft: int = 1024, damping_ratio=0.0, progress=None
+    mech: Mechanism,
+    vary: list,
+    speeds,
+    settings=None,
+    n_fft: int = 1024,
+    damping_ratio=0.0,
+    progress=None,
+    element: str = DEFAULT_ELEMENT,
 ):
     """The model sequence (docs/formulation.md section 12.2) at each of :func:`sampled_designs`
     on the map's ``speeds`` (rad/s) with ``settings`` (:class:`ConvergenceSettings`; it ends at the
@@ -434,7 +444,7 @@ def converge_map_modes(
             design = mech
             for name, value in changes:
                 design = DesignParameter.parse(name).apply(design, value)
-            family = ModelFamily(ReducedSystem(design), n_fft)
+            family = ModelFamily(ReducedSystem(design, element), n_fft)
             convergence, _ = converge_modes(family, settings=settings, progress=progress, speeds=speeds)
         except FourbarInputError as exc:
             designs.append(DesignConvergence(changes, error=str(exc)))

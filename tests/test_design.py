@@ -70,6 +70,22 @@ def test_map_column_matches_adaptive_floquet(steel):
     assert column.growth_per_revolution[2] == pytest.approx(0.0505, abs=5e-4)  # the trust issue's band
 
 
+def test_a_map_column_uses_the_element_of_its_settings(steel):
+    # The element reaches every design: the two-node Hermite element's column equals the
+    # adaptive Floquet of a modal model built on that element (1e-6, as above), and differs from
+    # the paper element's by the discretisation difference, not by nothing.
+    speeds = np.array([150.0, 333.5])
+    hermite = map_column(steel, speeds, MapSettings(element="hermite-2node"))
+    modal = modal_model(ReducedSystem(steel, "hermite-2node"), 2, 1024)
+    direct = Floquet().stability(PeriodicSystem.from_modal(modal, 16), speeds)
+    assert np.allclose(hermite.growth_per_revolution, np.log(direct.max_multiplier), atol=1e-6)
+    paper_element = map_column(steel, speeds, MapSettings())
+    assert not np.array_equal(hermite.critical_2pi, paper_element.critical_2pi)
+    assert np.allclose(hermite.critical_2pi[:4], paper_element.critical_2pi[:4], rtol=1e-3)
+    with pytest.raises(FourbarInputError, match="timoshenko"):
+        MapSettings(element="timoshenko")
+
+
 def test_a_sharp_veering_is_refined_not_misjudged(steel):
     # Coupler 5.6 mm: modes 1 and 2 nearly cross. At N_FFT 1024 and N1 16, Floquet said
     # max|mu| = 11.8 at 100 rad/s, a silent wrong answer: 13 % of the coefficients' content

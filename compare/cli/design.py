@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from compare.sweep import jsonable
+from fem_core.elements import DEFAULT_ELEMENT
 from fem_core.errors import FourbarInputError
 
 from .args import (
@@ -25,6 +26,7 @@ from .args import (
     case_output_dir,
     checked,
     figure_formats,
+    given,
     load_case,
     parse_range,
     results_file,
@@ -52,7 +54,7 @@ def register(sub) -> None:
         exit_status="0 the map was computed (failed designs are listed), 2 bad input, 130 interrupted",
     )
     add_case(p)
-    add_model(p, element=False)
+    add_model(p)
     p.add_argument(
         "--vary",
         action="append",
@@ -142,6 +144,7 @@ def cmd_design_map(args) -> int:
         n_fft=args.nfft,
         n_coef_harmonics=choice.coef_harmonics,
         damping_ratio=args.damping_ratio or 0.0,
+        element=given(args, "element", DEFAULT_ELEMENT),
     )
     executor = make_executor(args.workers, args.scheduler)
     try:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fem_core.elements import DEFAULT_ELEMENT
 from fem_core.errors import FourbarInputError
 from fem_core.stability.modal_convergence import (
     FIRST_MODES,
@@ -255,6 +256,7 @@ def map_model(args, mech, vary, speeds):
             args.nfft,
             args.damping_ratio or 0.0,
             progress=lambda _what, total: bar.start(total),
+            element=given(args, "element", DEFAULT_ELEMENT),
         )
     choice = choice or ModelChoice("converged", result.modes, result.coef_harmonics)
     args.modes = choice.modes
