@@ -84,6 +84,9 @@ def test_chart_writes_files(tmp_path, capsys):
     )
     data = json.loads(out)
     assert rc == 0 and data["e_steps"] == 6
+    # the chart names its model and says that its modal convergence is not checked
+    assert data["model"]["modes"] == 2 and data["model"]["coef_harmonics"] == 16
+    assert data["model"]["modal_convergence"].startswith("whether more modes change this chart is not checked")
     rows = open(data["files"]["intervals_csv"]).read().splitlines()
     assert rows[0] == "e,lower_rad_s,upper_rad_s,max_multiplier,state"
     states = {line.rsplit(",", 1)[1] for line in rows[1:]}

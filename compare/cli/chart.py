@@ -29,6 +29,12 @@ from .model_options import (
 )
 from .output import Progress, print_json, write_csv
 
+#: What the chart says about its modal truncation.
+CHART_CONVERGENCE = (
+    "whether more modes change this chart is not checked (`fourbar critical-speeds CASE` chooses its modes by "
+    "convergence at e = 1 and says which ranges more modes add)"
+)
+
 
 def register(sub) -> None:
     p = add_command(
@@ -100,6 +106,15 @@ def cmd_chart(args) -> int:
         "speed_range_rad_s": list(window),
         "checked": "each interval at e judged by the Floquet multiplier at its midpoint (a chart, not a scan: "
         "use critical-speeds for the scanned ranges at e = 1)",
+        "model": {
+            "modes": args.modes,
+            "coef_harmonics": args.coef_harmonics,
+            "nfft": args.nfft,
+            "element": system.element_name,
+            # the chart is the paper's construction over e, at a given model; its convergence in
+            # modes is not checked (critical-speeds converges its modes at e = 1)
+            "modal_convergence": CHART_CONVERGENCE,
+        },
         "files": {
             "critical_csv": str(crit_csv),
             "intervals_csv": str(iv_csv),
@@ -116,6 +131,7 @@ def cmd_chart(args) -> int:
         f"stability chart of {mech.name}, {e_values.size} values of e, {window[0] * u:.4g} to {window[1] * u:.4g} "
         f"{args.units}{knobs_text(args)}"
     )
+    print(f"model: {args.modes} modes, N1 = {args.coef_harmonics}, N_FFT {args.nfft}; {CHART_CONVERGENCE}")
     print(f"checked: {summary['checked']}")
     print(f"wrote {', '.join(map(str, [crit_csv, iv_csv, *formats.paths(png)]))}")
     return 0
