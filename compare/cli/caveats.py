@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from compare.sweep import read_results
+from exudyn_models.records import SpeedRecord
 
 from .args import UNITS
 from .output import note
@@ -59,11 +60,12 @@ def validity_warning(mech, speeds_rad_s, units: str, files) -> None:
     for path in files:
         if path is None or not Path(path).is_file():
             continue
-        for rec in read_results(path):
-            if not isinstance(rec, dict) or rec.get("mechanism_sha256") != fingerprint or rec.get("model") != "full":
+        for data in read_results(path):  # a sweep file holds other records too (Floquet curves)
+            if not isinstance(data, dict) or data.get("model") != "full":
                 continue
-            if rec.get("status") == "ok" and rec.get("small") is False:  # large or unbounded; failures: no verdict
-                beyond.append((float(rec["speed_rad_s"]), rec.get("peak_deflection_ratio"), rec.get("bounded")))
+            rec = SpeedRecord.from_json(data)
+            if rec.mechanism_sha256 == fingerprint and rec.ok and rec.small is False:  # failures: no verdict
+                beyond.append((float(rec.speed_rad_s), rec.peak_deflection_ratio, rec.bounded))
     below = [b for b in beyond if b[0] <= top]
     if below:
         w, ratio, bounded = min(below)
