@@ -1,8 +1,8 @@
 """The code's structure (issue 10, section 2; issue 19): numerics load neither matplotlib nor
 Exudyn, every module is importable by its dotted name, no package's modules import each other in
 a circle (function-local imports included), no module is over 500 lines and no function over 80
-(except the listed ones, which may only leave the list), and the stability methods are
-interchangeable behind one interface."""
+(no exceptions since issue 19), and the stability methods are interchangeable behind one
+interface."""
 
 import ast
 import importlib

@@ -42,8 +42,6 @@ from .model_options import (
 )
 from .output import note, print_json, print_table, write_csv
 
-GROWTH_METHODS = ("floquet-modal", "floquet-nodal", "exudyn", "exudyn-multipliers")
-
 
 def register(sub) -> None:
     p = add_command(
@@ -63,7 +61,7 @@ def register(sub) -> None:
     add_units(p)
     p.add_argument(
         "--method",
-        choices=GROWTH_METHODS,
+        choices=tuple(GROWTH_METHODS),
         default="floquet-modal",
         help="floquet-modal: the paper's reduced equations; floquet-nodal: every nodal DOF (slow); "
         "exudyn: ANCF time integration; exudyn-multipliers: the ANCF model's leading Floquet multipliers, next "
@@ -94,28 +92,42 @@ def register(sub) -> None:
 
 
 def cmd_growth(args) -> int:
-    if args.method == "exudyn":
-        from .exudyn import growth_exudyn
+    return GROWTH_METHODS[args.method](args)
 
-        return growth_exudyn(args)
-    if args.method == "exudyn-multipliers":
-        from .exudyn_multipliers import multipliers_exudyn
 
-        return multipliers_exudyn(args)
-    why = f"by --method {args.method} (Exudyn options: for --method exudyn or exudyn-multipliers)"
-    refuse_unused(args, EXUDYN_ONLY, why)
-    if args.method == "floquet-modal":
-        refuse_unused(args, ["--max-seconds"], "by --method floquet-modal (the nodal route's budget)")
-    if args.method == "floquet-nodal":
-        refuse_unused(args, MODAL_ONLY, "by --method floquet-nodal (it integrates every nodal DOF, no modes)")
+def _exudyn(args) -> int:
+    from .exudyn import growth_exudyn
+
+    return growth_exudyn(args)
+
+
+def _exudyn_multipliers(args) -> int:
+    from .exudyn_multipliers import multipliers_exudyn
+
+    return multipliers_exudyn(args)
+
+
+def _floquet_modal(args) -> int:
+    refuse_unused(args, ["--max-seconds"], "by --method floquet-modal (the nodal route's budget)")
+    return _fem_core_growth(args, _modal_growth)
+
+
+def _floquet_nodal(args) -> int:
+    refuse_unused(args, MODAL_ONLY, "by --method floquet-nodal (it integrates every nodal DOF, no modes)")
+    return _fem_core_growth(args, _nodal_growth)
+
+
+def _fem_core_growth(args, compute) -> int:
+    """A fem_core method's table, CSV and JSON; ``compute(args, mech, system, speeds, zeta)``
+    gives (StabilityResult, ModelChoice or None, modal check or None, damping equivalent or None)."""
+    refuse_unused(
+        args, EXUDYN_ONLY, f"by --method {args.method} (Exudyn options: for --method exudyn or exudyn-multipliers)"
+    )
     mech, system = model_inputs(args)
     writable_file(args.csv, "csv")
     speeds = sampled_speeds(args, default_count=11)
     zeta = damping_ratio(args)
-    if args.method == "floquet-modal":
-        result, choice, check, equivalent = _modal_growth(args, mech, system, speeds, zeta)
-    else:
-        (result, equivalent), choice, check = _nodal_growth(args, system, speeds, zeta), None, None
+    result, choice, check, equivalent = compute(args, mech, system, speeds, zeta)
     u = UNITS[args.units]
     key = f"speed_{args.units.replace('/', '_')}"
     r = result
@@ -152,9 +164,9 @@ def _modal_growth(args, mech, system, speeds, zeta):
     return result, choice, growth_check(args, system, speeds, result, choice), None
 
 
-def _nodal_growth(args, system, speeds, zeta):
-    """(StabilityResult, the damping ratio's stiffness-proportional equivalent or None) of
-    --method floquet-nodal."""
+def _nodal_growth(args, mech, system, speeds, zeta):
+    """(StabilityResult, None, None, the damping ratio's stiffness-proportional equivalent or
+    None) of --method floquet-nodal (no modes, so no model choice and no modal check)."""
     from fem_core.stability.nodal import NodalFloquet
 
     nodal = NodalFloquet(
@@ -170,7 +182,7 @@ def _nodal_growth(args, system, speeds, zeta):
     if zeta:
         equivalent = {"beta_s": nodal.equivalent_beta, "reference_frequency_rad_s": nodal.reference_frequency}
         note(describe_equivalent(zeta, nodal.equivalent_beta, nodal.reference_frequency, args.units))
-    return _nodal_stability(nodal, speeds), equivalent
+    return _nodal_stability(nodal, speeds), None, None, equivalent
 
 
 def _growth_json(args, mech, speeds, result, zeta, equivalent, check, choice) -> dict:
@@ -228,3 +240,13 @@ def _nodal_stability(nodal, speeds):
         f"(largest: {max(costs, key=lambda c: c.seconds).describe()})"
     )
     return nodal.stability(speeds)
+
+
+#: ``--method`` -> the function that answers it (args -> exit status): a new method is one entry
+#: here and its function, in this module or its own.
+GROWTH_METHODS = {
+    "floquet-modal": _floquet_modal,
+    "floquet-nodal": _floquet_nodal,
+    "exudyn": _exudyn,
+    "exudyn-multipliers": _exudyn_multipliers,
+}
