@@ -1,8 +1,7 @@
 """The code's structure (issue 10, section 2; issue 19): numerics load neither matplotlib nor
 Exudyn, every module is importable by its dotted name, no package's modules import each other in
 a circle (function-local imports included), no module is over 500 lines and no function over 80
-(no exceptions since issue 19), and the stability methods are interchangeable behind one
-interface."""
+(no exceptions since issue 19), and Hill's method and Floquet answer in the same result type."""
 
 import ast
 import importlib
@@ -108,8 +107,8 @@ def test_no_module_over_500_lines_and_no_function_over_80_in_any_package():
     assert long_functions == set()
 
 
-def test_stability_methods_are_interchangeable():
-    from fem_core.stability import Floquet, HarmonicBalance, PeriodicSystem, StabilityMethod
+def test_hill_and_floquet_answer_alike_on_mathieu():
+    from fem_core.stability import Floquet, HarmonicBalance, PeriodicSystem
     from fem_core.stability.results import StabilityResult
 
     # the Mathieu equation y'' + (a - 2 q cos 2t) y = 0 in the form of eq. (32), q = 1
@@ -121,7 +120,6 @@ def test_stability_methods_are_interchangeable():
     speeds = [1.0, 2.5**-0.5]
     results = []
     for method in (HarmonicBalance(), Floquet()):
-        assert isinstance(method, StabilityMethod)
         result = method.stability(system, speeds)
         assert isinstance(result, StabilityResult)
         results.append(result.growth_per_revolution)

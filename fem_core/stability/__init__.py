@@ -20,7 +20,7 @@ import numpy as np
 from .floquet import Floquet
 from .harmonic_balance import HarmonicBalance
 from .periodic import PeriodicSystem
-from .results import STABILITY_TOLERANCE, CriticalSpeeds, StabilityMethod, StabilityResult
+from .results import STABILITY_TOLERANCE, CriticalSpeeds, StabilityResult
 
 
 def critical_speeds(
@@ -63,7 +63,6 @@ __all__ = [
     "Floquet",
     "HarmonicBalance",
     "PeriodicSystem",
-    "StabilityMethod",
     "StabilityResult",
     "critical_speeds",
     "floquet_multipliers",

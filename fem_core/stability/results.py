@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
 
 import numpy as np
 
@@ -136,21 +135,3 @@ class StabilityResult:
     @property
     def stable(self) -> np.ndarray:
         return self.max_multiplier <= 1.0 + self.tolerance
-
-
-@runtime_checkable
-class StabilityMethod(Protocol):
-    """What a stability method of a :class:`~fem_core.stability.periodic.PeriodicSystem` offers:
-    :class:`~fem_core.stability.harmonic_balance.HarmonicBalance` (Hill's method for growth)
-    and :class:`~fem_core.stability.floquet.Floquet` (critical speeds by scanning) are
-    interchangeable behind it, each returning the same result types."""
-
-    name: str
-
-    def stability(self, system, speeds, e: float = 1.0) -> StabilityResult:
-        """Multipliers over one revolution at ``speeds`` (rad/s)."""
-        ...
-
-    def critical_speeds(self, system, e: float = 1.0) -> CriticalSpeeds:
-        """Speeds at which a 2 pi- or 4 pi-periodic solution exists."""
-        ...
