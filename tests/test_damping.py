@@ -146,7 +146,7 @@ def test_critical_speeds_suppression_and_damping_ratio_on_the_command_line(capsy
     (entry,) = [r for r in data["damped"]["ranges"] if r["lower_rad_s"] == band["lower_rad_s"]]
     (part,) = entry["surviving"]
     assert band["lower_rad_s"] < part["lower_rad_s"] < band["suppression_speed_rad_s"] < part["upper_rad_s"]
-    assert part["lower_bound"] == part["upper_bound"] == "damped"
+    assert part["lower_period"] == part["upper_period"] == "damped"
     # at the threshold and its speed the damped growth is zero (dg/dzeta = 2 pi w1 / w2, about 9 per rev)
     rc, out, _ = run(
         [

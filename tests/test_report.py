@@ -35,7 +35,7 @@ def test_quick_report_scans_every_interval_and_lists_combination_bands(quick_rep
     text = (out / "report.md").read_text()
     assert "every interval scanned by Floquet at 0.05 % of speed" in text
     header = (out / "critical_speeds_case3.csv").read_text().splitlines()[0].split(",")
-    assert {"state", "type", "max_multiplier_scanned", "peak_rad_s"} <= set(header)
+    assert {"state", "type", "max_multiplier_scanned", "peak_speed_rad_s"} <= set(header)
 
 
 def test_quick_report_runs_and_every_check_passes(quick_report):

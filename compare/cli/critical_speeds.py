@@ -369,17 +369,4 @@ def _band_row(iv, u: float, units: str, thresholds=None, suppression: bool = Fal
     if suppression:
         th = (thresholds or {}).get(id(iv))
         extra["suppression_damping_ratio"] = None if th is None else th.damping_ratio
-    return {
-        "state": "unstable" if iv.unstable else "stable",
-        "type": iv.kind,
-        f"lower_{tag}": iv.lower * u,
-        f"upper_{tag}": None if iv.upper is None else iv.upper * u,
-        "lower_bound": iv.lower_period,
-        "upper_bound": iv.upper_period,
-        "order": iv.order,
-        "predominant_link": iv.predominant_link,
-        "max_multiplier": iv.max_multiplier,
-        f"peak_{tag}": iv.peak_speed * u,
-        f"scanned_to_{tag}": None if iv.scanned_to is None else iv.scanned_to * u,
-        **extra,
-    }
+    return {"state": "unstable" if iv.unstable else "stable", **iv.fields(tag, u), **extra}

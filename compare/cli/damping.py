@@ -103,14 +103,7 @@ def critical_speeds_damping(args, mech, analysis, out: dict) -> dict:
 
 
 def _part(band) -> dict:
-    return {
-        "lower_rad_s": band.lower,
-        "upper_rad_s": band.upper,
-        "lower_bound": band.lower_period,
-        "upper_bound": band.upper_period,
-        "max_multiplier": band.max_multiplier,
-        "peak_speed_rad_s": band.peak_speed,
-    }
+    return band.fields()
 
 
 def threshold_text(th) -> str:

@@ -96,7 +96,7 @@ class CriticalSpeedRow(Row):
     state: str
     type: str
     max_multiplier_scanned: float
-    peak_rad_s: float
+    peak_speed_rad_s: float
 
 
 @dataclass(frozen=True)

@@ -80,22 +80,32 @@ class SpeedInterval:
         mu = self.peak_multiplier if np.isfinite(self.peak_multiplier) else None
         return multiplier_kind(mu) if mu is not None else ""
 
-    def as_dict(self) -> dict:
+    def fields(self, unit: str = "rad_s", scale: float = 1.0) -> dict:
+        """The band's record in the one vocabulary every table, CSV and JSON of a band uses:
+        speeds as ``<name>_<unit>`` times ``scale`` (rad/s by default; the CLI passes its
+        --units), the bounds' kinds as ``lower_period`` / ``upper_period``."""
+
+        def speed(value):
+            return None if value is None else float(value) * scale
+
         return {
             "order": int(self.order),
-            "lower_rad_s": float(self.lower),
-            "upper_rad_s": None if self.upper is None else float(self.upper),
+            f"lower_{unit}": speed(self.lower),
+            f"upper_{unit}": speed(self.upper),
             "lower_period": self.lower_period,
             "upper_period": self.upper_period,
             "type": self.kind,
-            "width_rad_s": None if self.upper is None else float(self.width),
+            f"width_{unit}": speed(self.width),
             "predominant_link": self.predominant_link,
-            "midpoint_rad_s": float(self.midpoint),
+            f"midpoint_{unit}": speed(self.midpoint),
             "midpoint_multiplier": float(self.midpoint_multiplier),
             "max_multiplier_scanned": float(self.max_multiplier),
-            "peak_speed_rad_s": float(self.peak_speed),
-            "scanned_to_rad_s": None if self.scanned_to is None else float(self.scanned_to),
+            f"peak_speed_{unit}": speed(self.peak_speed),
+            f"scanned_to_{unit}": speed(self.scanned_to),
         }
+
+    def as_dict(self) -> dict:
+        return self.fields()
 
 
 @dataclass

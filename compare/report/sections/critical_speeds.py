@@ -108,7 +108,7 @@ def ranges_csv(report, name: str) -> None:
             state="unstable" if iv.unstable else "stable",
             type=iv.kind,
             max_multiplier_scanned=iv.max_multiplier,
-            peak_rad_s=iv.peak_speed,
+            peak_speed_rad_s=iv.peak_speed,
         )
         for iv in report.analyses[name].intervals
     ]
