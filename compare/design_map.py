@@ -47,6 +47,10 @@ class MapTask:
             "record_format": MAP_RECORD_FORMAT,
         }
 
+    def run(self) -> dict:
+        """This design's column as a record (:func:`run_map_task`)."""
+        return run_map_task(self)
+
 
 def run_map_task(task: MapTask) -> dict:
     """A worker's job: the varied design's map column as a JSON record (an invalid design is a

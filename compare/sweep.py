@@ -287,6 +287,12 @@ def _own_key(item) -> dict:
     return item.key()
 
 
+def run_own(item) -> dict:
+    """A sweep task's own record: every task of this project has ``key()`` (everything that
+    determines its result) and ``run()`` (its JSON record); picklable for the workers."""
+    return item.run()
+
+
 def run_sweep(
     fn: Callable[[object], dict],
     items: Iterable,

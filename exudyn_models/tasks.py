@@ -51,6 +51,10 @@ class SpeedTask:
         record is reused only if all of them match."""
         return _key(self, settings_fingerprint(self.settings, {"check_convergence": self.check_convergence}))
 
+    def run(self) -> dict:
+        """The record of this speed (:func:`run_task`)."""
+        return run_task(self)
+
 
 @dataclass(frozen=True)
 class MultiplierTask:
@@ -67,6 +71,10 @@ class MultiplierTask:
         """As :meth:`SpeedTask.key`: readable fields and the fingerprints of the whole mechanism
         and every setting, with the record format."""
         return _key(self, settings_fingerprint(self.settings))
+
+    def run(self) -> dict:
+        """The record of this speed (:func:`run_task`)."""
+        return run_task(self)
 
 
 def _key(task: SpeedTask | MultiplierTask, settings_sha256: str) -> dict:

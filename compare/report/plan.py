@@ -13,14 +13,51 @@ from pathlib import Path
 
 import numpy as np
 
-from exudyn_models.tasks import RECORD_FORMAT, MultiplierTask, SpeedTask, run_task, settings_fingerprint
+from exudyn_models.tasks import RECORD_FORMAT, MultiplierTask, SpeedTask, settings_fingerprint
 from fem_core.assembly import ReducedSystem
 from fem_core.mechanism import Mechanism
 from fem_core.stability.moduli import GROWTH_TOL, growth_stability
 from fem_core.stability.presets import PAPER
 
 from .. import crosscheck, reference_check
-from ..sweep import SweepRecords, key_text, run_sweep
+from ..sweep import SweepRecords, key_text, run_own, run_sweep
+
+
+@dataclass(frozen=True)
+class FloquetCurveRecord:
+    """A Floquet curve chunk's record: per speed the reference's and the paper setting's growth
+    per revolution and the reference's multipliers (complex, largest modulus first); empty lists
+    where the chunk failed (``status`` says why)."""
+
+    reference: tuple = ()
+    paper_method: tuple = ()
+    reference_multipliers: tuple = ()
+    status: str = "ok"
+    wall_time_s: float = 0.0
+
+    def to_json(self) -> dict:
+        return {
+            "reference": list(self.reference),
+            "reference_multipliers": [
+                [[float(m.real), float(m.imag)] for m in row] for row in self.reference_multipliers
+            ],
+            "paper_method": list(self.paper_method),
+            "status": self.status,
+            "wall_time_s": self.wall_time_s,
+        }
+
+    @classmethod
+    def from_json(cls, data: dict, n_speeds: int) -> FloquetCurveRecord:
+        """The record, or NaN growth and multipliers at all ``n_speeds`` speeds where the chunk failed."""
+        nan = (float("nan"),) * n_speeds
+        rows = data.get("reference_multipliers") or [[[float("nan"), 0.0]]] * n_speeds
+        return cls(
+            tuple(data.get("reference") or nan),
+            tuple(data.get("paper_method") or nan),
+            tuple(np.array([complex(*m) for m in row]) for row in rows),
+            str(data.get("status", "ok")),
+            float(data.get("wall_time_s") or 0.0),
+        )
 
 
 @dataclass
@@ -50,6 +87,28 @@ class FloquetCurveTask:
             "record_format": RECORD_FORMAT,
         }
 
+    def run(self) -> dict:
+        """The reference's and the paper setting's growth at the chunk's speeds (moduli
+        converged) and the reference's multipliers, as a :class:`FloquetCurveRecord`."""
+        from fem_core.modal import modal_model
+        from fem_core.stability import Floquet, PeriodicSystem
+
+        t0 = time.perf_counter()
+        ref = crosscheck.reference_growth(self.mechanism, self.speeds)
+        paper_setting = PeriodicSystem.from_modal(
+            modal_model(ReducedSystem(self.mechanism), PAPER.modes, PAPER.n_fft), PAPER.coef_harmonics
+        )
+        pm = growth_stability(Floquet(), paper_setting, np.asarray(self.speeds)).growth_per_revolution
+        leading = crosscheck.largest_first(ref.multipliers)
+        record = FloquetCurveRecord(
+            tuple(ref.growth_per_revolution.tolist()),
+            tuple(pm.tolist()),
+            tuple(leading),
+            "ok",
+            time.perf_counter() - t0,
+        )
+        return record.to_json()
+
 
 @dataclass
 class ReferenceCheckTask:
@@ -75,33 +134,10 @@ class ReferenceCheckTask:
             "record_format": RECORD_FORMAT,
         }
 
-
-def run_item(item) -> dict:
-    """One sweep item in a worker: a Floquet curve chunk or a reference check here, an Exudyn
-    run in exudyn_models."""
-    if isinstance(item, ReferenceCheckTask):
+    def run(self) -> dict:
         t0 = time.perf_counter()
-        check = reference_check.reference_mode_check(item.mechanism, item.speeds)
+        check = reference_check.reference_mode_check(self.mechanism, self.speeds)
         return {"check": check.as_dict(), "status": "ok", "wall_time_s": time.perf_counter() - t0}
-    if isinstance(item, FloquetCurveTask):
-        from fem_core.modal import modal_model
-        from fem_core.stability import Floquet, PeriodicSystem
-
-        t0 = time.perf_counter()
-        ref = crosscheck.reference_growth(item.mechanism, item.speeds)
-        paper_setting = PeriodicSystem.from_modal(
-            modal_model(ReducedSystem(item.mechanism), PAPER.modes, PAPER.n_fft), PAPER.coef_harmonics
-        )
-        pm = growth_stability(Floquet(), paper_setting, np.asarray(item.speeds)).growth_per_revolution
-        leading = crosscheck.largest_first(ref.multipliers)
-        return {
-            "reference": ref.growth_per_revolution.tolist(),
-            "reference_multipliers": [[[m.real, m.imag] for m in row] for row in leading.tolist()],
-            "paper_method": pm.tolist(),
-            "status": "ok",
-            "wall_time_s": time.perf_counter() - t0,
-        }
-    return run_task(item)
 
 
 def task_key(item) -> str:
@@ -219,7 +255,7 @@ def run_growth_sweep(report, sweep: GrowthSweep, progress: bool, stop: threading
     a background thread: it touches nothing of the report but its results file."""
     t0 = time.perf_counter()
     sweep.records = run_sweep(
-        run_item,
+        run_own,
         sweep.items,
         results=sweep.results,
         executor=report.executor,

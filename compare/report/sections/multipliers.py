@@ -6,15 +6,13 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from exudyn_models.growth import STABLE_GROWTH
 from exudyn_models.multiplier_records import RESOLUTION_FLOOR
 from exudyn_models.records import SpeedRecord
 from exudyn_models.tasks import MultiplierTask, SpeedTask
 
 from ... import crosscheck
-from ..plan import curve_tasks, task_key
+from ..plan import FloquetCurveRecord, curve_tasks, task_key
 from ..rows import MultiplierRow
 
 NUMBER = "5"
@@ -25,12 +23,10 @@ def floquet_curves(report, name, p, by_task) -> tuple[dict, dict, dict]:
     (complex, largest modulus first; NaN where the chunk failed), from the curve chunks' records."""
     reference, paper_method, multipliers = {}, {}, {}
     for t in curve_tasks(report.profile, report.mechs[name], p.floquet_speeds()):
-        rec = by_task[task_key(t)]
-        nan = [float("nan")] * len(t.speeds)
-        reference.update(zip(t.speeds, rec.get("reference") or nan, strict=True))
-        paper_method.update(zip(t.speeds, rec.get("paper_method") or nan, strict=True))
-        rows = rec.get("reference_multipliers") or [[[math.nan, 0.0]]] * len(t.speeds)
-        multipliers.update((w, np.array([complex(*m) for m in row])) for w, row in zip(t.speeds, rows, strict=True))
+        rec = FloquetCurveRecord.from_json(by_task[task_key(t)], len(t.speeds))
+        reference.update(zip(t.speeds, rec.reference, strict=True))
+        paper_method.update(zip(t.speeds, rec.paper_method, strict=True))
+        multipliers.update(zip(t.speeds, rec.reference_multipliers, strict=True))
     return reference, paper_method, multipliers
 
 
