@@ -24,18 +24,22 @@ from . import plan as growth_plan
 from .background import Background
 from .checks import Check
 from .profile import PROFILES, Profile
-from .sections import (
-    SECTION_TITLES,
-    chart,
-    critical_speeds,
-    damping,
-    designer,
-    exudyn_crosscheck,
-    frequencies,
-    mode_shapes,
-    paper_computed,
-)
+from .sections import SECTION_TITLES, runs_of
 from .writer import ReportWriter, dumps
+
+#: The stages behind stage 1's progress bar (with one step per case's analysis).
+STAGE1 = ("paper", "paper-fit")
+
+
+@dataclass
+class StageContext:
+    """What a stage hands its runs besides the report: stage 1's progress bar (or stage 2's,
+    which its run moves per case), the paper's tables, the sweep and its records by task key."""
+
+    bar: object = None
+    tables: dict | None = None
+    sweep: growth_plan.GrowthSweep | None = None
+    by_task: dict | None = None
 
 
 @dataclass
@@ -87,37 +91,25 @@ class Report:
         self.checks.append(Check.paper_difference(name, tolerance, measured, section))
 
     # ------------------------------------------------------------------ stages
+    def run_stage(self, stage: str, context: StageContext) -> None:
+        """The sections' runs of ``stage`` (:data:`compare.report.sections.RUNS`), each where the
+        cases it needs are in the report; ``context.bar`` (stage 1's) moves once per run."""
+        for run in runs_of(stage):
+            if set(run.needs) <= set(self.cases):
+                run.run(self, context)
+            if context.bar is not None and stage in STAGE1:
+                context.bar.update(1)
+
     def paper_tables(self, bar) -> None:
         """Stage 1, first part: the analyses, Tables 3-5 and 7, Figs. 5-7 (sections 1-4)."""
-        tables = paper_tables()
         for name in self.cases:
             self.analyses[name] = stability_analysis(ReducedSystem(self.mechs[name]), **PAPER.analysis_arguments())
             bar.update(1)
-        if "case1" in self.cases:
-            frequencies.table3(self, tables)
-            bar.update(1)
-            frequencies.table4(self, tables)
-            bar.update(1)
-        frequencies.fig5(self)
-        bar.update(1)
-        if "case3" in self.cases:
-            mode_shapes.fig7(self)
-        bar.update(1)
-        if "case2" in self.cases:
-            critical_speeds.table5(self)
-            chart.fig6(self)
-        bar.update(1)
-        if "case4" in self.cases:
-            critical_speeds.table7(self)  # before the plan: it reads the paper's case-4 gaps
-        bar.update(1)
+        self.run_stage("paper", StageContext(bar=bar, tables=paper_tables()))
 
     def paper_fit_and_damping(self, bar) -> None:
         """Stage 1, second part: what the paper computed (section 7), damping survival (8)."""
-        if {"case2", "case3", "case4"} <= set(self.cases):
-            paper_computed.what_the_paper_computed(self)
-        bar.update(1)
-        damping.survival(self)
-        bar.update(1)
+        self.run_stage("paper-fit", StageContext(bar=bar))
 
     def start_growth_sweep(self, progress: bool) -> Background:
         """Stage 3's plan, here; its sweep in the background where the executor has workers of
@@ -130,7 +122,7 @@ class Report:
 
     def exudyn_frequencies(self, bar) -> None:
         """Stage 2: Exudyn's frequencies against fem_core's (section 5)."""
-        exudyn_crosscheck.frequencies(self, bar)
+        self.run_stage("exudyn-frequencies", StageContext(bar=bar))
 
     def exudyn_growth(self, sweep: growth_plan.GrowthSweep) -> None:
         """Stage 3's sections from the sweep's records: growth rates (section 5), validity (6)."""
@@ -138,17 +130,12 @@ class Report:
         self.data["sweep_tasks"] = len(sweep.items)
         self.data["sweep_tasks_reused"] = sweep.records.reused
         self.data["sweep_tasks_stale"] = sweep.records.stale
-        by_task = sweep.by_task()
-        exudyn_crosscheck.growth(self, sweep.plan, by_task)
-        if "case4" in self.cases:
-            exudyn_crosscheck.damping_check(self, by_task)
+        self.run_stage("sweep", StageContext(sweep=sweep, by_task=sweep.by_task()))
 
     def designer(self) -> None:
         """Stage 4: for the designer (section 9): the forced response against the full model, a
         design map, the ranges that survive damping."""
-        designer.forced_response_check(self)
-        designer.design_map(self)
-        designer.surviving_ranges(self)
+        self.run_stage("designer", StageContext())
 
     # ------------------------------------------------------------------ output
     def _reuse_note(self) -> str:
@@ -230,7 +217,10 @@ def run_report(
     timings = report.data.setdefault("timings_s", {})
     hidden = None if progress else True  # tqdm's None: shown on a terminal only, not in a log file
     with tqdm(
-        total=len(report.cases) + 8, desc="fem_core: paper tables and figures", disable=hidden, leave=False
+        total=len(report.cases) + sum(len(runs_of(s)) for s in STAGE1),
+        desc="fem_core: paper tables and figures",
+        disable=hidden,
+        leave=False,
     ) as bar:
         report.paper_tables(bar)
         t1 = time.perf_counter()
