@@ -23,6 +23,19 @@ from .. import crosscheck, reference_check
 from ..sweep import SweepRecords, key_text, run_own, run_sweep
 
 
+def _chunk_key(mechanism: Mechanism, model: str, speeds, settings: dict) -> dict:
+    """A fem_core task's key over a chunk of speeds: readable fields and the fingerprints of the
+    whole mechanism, of every setting and of the record format."""
+    return {
+        "case": mechanism.name,
+        "model": model,
+        "speeds_rad_s": list(speeds),
+        "mechanism_sha256": mechanism.fingerprint(),
+        "settings_sha256": settings_fingerprint(settings),
+        "record_format": RECORD_FORMAT,
+    }
+
+
 @dataclass(frozen=True)
 class FloquetCurveRecord:
     """A Floquet curve chunk's record: per speed the reference's and the paper setting's growth
@@ -78,14 +91,7 @@ class FloquetCurveTask:
             # the moduli are converged in the step count, not the monodromy matrix
             "converged": ["moduli", GROWTH_TOL],
         }
-        return {
-            "case": self.mechanism.name,
-            "model": "floquet-curve",
-            "speeds_rad_s": list(self.speeds),
-            "mechanism_sha256": self.mechanism.fingerprint(),
-            "settings_sha256": settings_fingerprint(settings),
-            "record_format": RECORD_FORMAT,
-        }
+        return _chunk_key(self.mechanism, "floquet-curve", self.speeds, settings)
 
     def run(self) -> dict:
         """The reference's and the paper setting's growth at the chunk's speeds (moduli
@@ -125,14 +131,7 @@ class ReferenceCheckTask:
             "fallback_modes": list(reference_check.FALLBACK_MODES),
             "converged": ["moduli", GROWTH_TOL],
         }
-        return {
-            "case": self.mechanism.name,
-            "model": "reference-mode-check",
-            "speeds_rad_s": list(self.speeds),
-            "mechanism_sha256": self.mechanism.fingerprint(),
-            "settings_sha256": settings_fingerprint(settings),
-            "record_format": RECORD_FORMAT,
-        }
+        return _chunk_key(self.mechanism, "reference-mode-check", self.speeds, settings)
 
     def run(self) -> dict:
         t0 = time.perf_counter()
