@@ -124,10 +124,10 @@ class DesignMap:
         if self.deflection_ratio is not None:
             ratios = self.deflection_ratio[col]
             worst = np.nanmax(ratios) if np.any(np.isfinite(ratios)) else np.nan
-            over = int(np.sum(self.too_deflected[col]))
+            over = int(np.sum(self.resolved[col] & self.too_deflected[col]))  # a failed design: no verdict
             parts.append(f"{over} deflect too far (up to {100 * worst:.3g} % of length)")
         if self.stress_ratio is not None:
-            parts.append(f"{int(np.sum(self.above_yield[col]))} above yield")
+            parts.append(f"{int(np.sum(self.resolved[col] & self.above_yield[col]))} above yield")
         return f"of {self.values.size} designs " + ", ".join(parts)
 
     def why_not_safe(self, design: int, speed_index: int) -> str:

@@ -205,10 +205,6 @@ def test_the_euler_warning_names_the_first_link_to_buckle_whichever_it_is(tmp_pa
             ["growth", STEEL, "--method", "floquet-nodal", "--speeds", "600", "--max-seconds", "1e-3"],
             "max_seconds = 0.001",
         ),
-        (
-            ["growth", STEEL, "--speeds", "600", "--max-seconds", "10"],
-            "--max-seconds 10: not used by --method floquet-modal",
-        ),
         (["growth", STEEL, "--method", "exudyn", "--speeds", "100", "--scheduler", "bogus"], "scheduler = 'bogus'"),
         (["frequencies", STEEL, "--engine", "exudyn", "--modes", "500", "--phi2", "0"], "the Exudyn model has only"),
         (["growth", STEEL, "--method", "exudyn", "--speeds", "100", "--results", STEEL], "not a results file"),
@@ -267,3 +263,12 @@ def test_every_flexible_links_euler_load_is_in_the_diagnostics_and_chart_warns(t
     assert links["rocker"]["euler_load_N"] == pytest.approx(math.pi**2 * 200e9 * 0.02 * 2.5e-3**3 / 12 / 0.30**2)
     rc, _, err = run(["chart", thin, "--e-steps", "2", "--speed-range", "100:200", "--out", str(tmp_path)], capsys)
     assert rc == 0 and f"warning: above {rocker.euler_speed:.4g} rad/s the rocker's" in err
+
+
+def test_growth_max_seconds_is_the_model_sequence_budget(capsys):
+    # --max-seconds with the default method bounds its model sequence (it was refused, against
+    # its help): a budget below the 4-mode model's estimate ends the sequence at 2 and says so
+    rc, out, err = run(["growth", STEEL, "--speeds", "150", "250", "--max-seconds", "0.001", "--json"], capsys)
+    assert rc == 0, err
+    notes = json.loads(out)["modal_convergence"]["notes"]
+    assert any("over the 0.001 s budget; the sequence ends at 2" in n for n in notes)

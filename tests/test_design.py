@@ -214,6 +214,19 @@ def test_a_failed_design_is_said_to_have_failed_in_the_safe_line(tmp_path, capsy
     line = next(x for x in out.splitlines() if "safe from the lowest speed" in x)
     assert "-0.003 m: failed (no verdict, see below)" in line and "0.005 m: " in line
     assert "coupler.thickness = -0.003: failed:" in out
+    # said before any computation, and the failed design counts only as without a verdict, not
+    # as deflecting too far or above yield (it has no deflection)
+    assert "note: 1 of 2 designs cannot be built, listed as failed (first: coupler.thickness = -0.003" in err
+    said = next(x for x in out.splitlines() if "safe means" in x)
+    assert "of 2 designs" in said and "1 without a verdict" in said
+    assert "2 deflect too far" not in said and "2 above yield" not in said
+
+
+def test_design_map_refuses_a_range_of_designs_none_of_which_can_be_built(tmp_path, capsys):
+    argv = ["design-map", STEEL, "--vary", "coupler.thickness=-3e-3:-1e-3:3", "--speed-range", "100:200:5"]
+    rc, _, err = run(argv + ["--out", str(tmp_path)], capsys)
+    assert rc == 2 and "vary: none of the 3 designs can be built (first: coupler.thickness = -0.003" in err
+    assert "Traceback" not in err
 
 
 @pytest.mark.parametrize(

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import os
 import sys
+from pathlib import Path
 
 from fem_core.errors import FourbarInputError
 
@@ -67,7 +68,11 @@ def main(argv=None) -> int:
         return 2
     except KeyboardInterrupt:
         results = getattr(args, "results", None)
-        kept = f"; results written so far are kept in {results}" if results else ""
+        kept = ""
+        if results and Path(results).is_file() and Path(results).stat().st_size > 0:
+            kept = f"; results written so far are kept in {results}"
+        elif results:
+            kept = f"; no result had finished, so {results} holds none from this run"
         print(f"{prog}: interrupted{kept}", file=sys.stderr)
         return 130
     except BrokenPipeError:

@@ -131,7 +131,10 @@ def cmd_chart(args) -> int:
         f"stability chart of {mech.name}, {e_values.size} values of e, {window[0] * u:.4g} to {window[1] * u:.4g} "
         f"{args.units}{knobs_text(args)}"
     )
-    print(f"model: {args.modes} modes, N1 = {args.coef_harmonics}, N_FFT {args.nfft}; {CHART_CONVERGENCE}")
+    print(
+        f"model: {args.modes} modes, N1 = {args.coef_harmonics}, N_FFT {args.nfft}, element {system.element_name}; "
+        f"{CHART_CONVERGENCE}"
+    )
     print(f"checked: {summary['checked']}")
     print(f"wrote {', '.join(map(str, [crit_csv, iv_csv, *formats.paths(png)]))}")
     return 0

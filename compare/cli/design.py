@@ -116,6 +116,29 @@ def parse_vary(text: str) -> tuple[str, np.ndarray]:
     return parameter.name, np.linspace(lo, hi, n)
 
 
+def _check_designs(mech, vary) -> None:
+    """Before any computation: every design of ``vary`` built from the mechanism. Designs that
+    cannot be (a negative thickness, a crank that cannot turn) are named in a note and listed
+    as failed in the map; if none can be, the command is refused."""
+    import itertools
+
+    from fem_core.design import DesignParameter
+
+    failures, total = [], 0
+    for changes in itertools.product(*[[(name, float(v)) for v in values] for name, values in vary]):
+        total += 1
+        try:
+            design = mech
+            for name, value in changes:
+                design = DesignParameter.parse(name).apply(design, value)
+        except FourbarInputError as exc:
+            failures.append(str(exc))
+    if failures and len(failures) == total:
+        raise FourbarInputError(f"vary: none of the {total} designs can be built (first: {failures[0]})")
+    if failures:
+        note(f"note: {len(failures)} of {total} designs cannot be built, listed as failed (first: {failures[0]})")
+
+
 def cmd_design_map(args) -> int:
     from compare import plots
     from compare.design_map import design_maps
@@ -128,6 +151,7 @@ def cmd_design_map(args) -> int:
     if len(vary) == 2 and vary[0][0] == vary[1][0]:
         raise FourbarInputError(f"--vary: {vary[0][0]} given twice")
     mech = load_case(args)
+    _check_designs(mech, vary)
     lo, hi, n = parse_range(args.speed_range, count=True)
     if n > MAX_MAP_SPEEDS:
         raise FourbarInputError(f"speed-range = {args.speed_range!r}: at most {MAX_MAP_SPEEDS} speeds")
@@ -197,7 +221,7 @@ def _print_maps(args, mech, maps, settings, choice, map_model_result, checked_te
     zeta = f", modal damping ratio {settings.damping_ratio:g}" if settings.damping_ratio else ", undamped"
     print(
         f"{mech.name}: {designs} designs x {speeds.size} speeds, {speeds[0] * u:g} to {speeds[-1] * u:g} {args.units}, "
-        f"{args.modes} modes{zeta}"
+        f"{args.modes} modes, element {settings.element}{zeta}"
     )
     print(f"checked: {checked_text}")
     print_map_model(choice, map_model_result, args.units, u)

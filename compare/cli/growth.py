@@ -107,8 +107,7 @@ def _exudyn_multipliers(args) -> int:
     return multipliers_exudyn(args)
 
 
-def _floquet_modal(args) -> int:
-    refuse_unused(args, ["--max-seconds"], "by --method floquet-modal (the nodal route's budget)")
+def _floquet_modal(args) -> int:  # --max-seconds: the model sequence's time budget
     return _fem_core_growth(args, _modal_growth)
 
 
