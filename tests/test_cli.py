@@ -62,3 +62,20 @@ def test_output_piped_into_a_reader_that_stops_early_is_not_an_error():
     assert first.startswith(b"case1")
     assert rc == 0, stderr
     assert "Traceback" not in stderr
+
+
+def test_ctrl_c_before_any_result_says_none_was_kept(tmp_path, monkeypatch, capsys):
+    # a Ctrl-C before the first run finished: the message must not claim kept results
+    from compare.cli import growth
+
+    def interrupted(args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setitem(growth.GROWTH_METHODS, "exudyn", interrupted)
+    results = tmp_path / "r.jsonl"
+    rc = main(["growth", "case1", "--speeds", "100", "--method", "exudyn", "--results", str(results)])
+    err = capsys.readouterr().err
+    assert rc == 130 and f"interrupted; no result had finished, so {results} holds none from this run" in err
+    results.write_text('{"case": "case1"}\n')
+    assert main(["growth", "case1", "--speeds", "100", "--method", "exudyn", "--results", str(results)]) == 130
+    assert f"interrupted; results written so far are kept in {results}" in capsys.readouterr().err
