@@ -205,6 +205,10 @@ def test_the_euler_warning_names_the_first_link_to_buckle_whichever_it_is(tmp_pa
             ["growth", STEEL, "--method", "floquet-nodal", "--speeds", "600", "--max-seconds", "1e-3"],
             "max_seconds = 0.001",
         ),
+        (  # the step limit binds, not the time budget: the refusal says so instead of "raise the budget"
+            ["growth", STEEL, "--method", "floquet-nodal", "--speeds", "20", "--max-seconds", "8000"],
+            "262144 steps per revolution are above max_steps, which a larger --max-seconds does not lift",
+        ),
         (["growth", STEEL, "--method", "exudyn", "--speeds", "100", "--scheduler", "bogus"], "scheduler = 'bogus'"),
         (["frequencies", STEEL, "--engine", "exudyn", "--modes", "500", "--phi2", "0"], "the Exudyn model has only"),
         (["growth", STEEL, "--method", "exudyn", "--speeds", "100", "--results", STEEL], "not a results file"),

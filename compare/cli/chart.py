@@ -127,8 +127,9 @@ def cmd_chart(args) -> int:
         print_json(summary)
         return 0
     u = UNITS[args.units]
+    values = f"{e_values.size} value{'s' if e_values.size != 1 else ''} of e"
     print(
-        f"stability chart of {mech.name}, {e_values.size} values of e, {window[0] * u:.4g} to {window[1] * u:.4g} "
+        f"stability chart of {mech.name}, {values}, {window[0] * u:.4g} to {window[1] * u:.4g} "
         f"{args.units}{knobs_text(args)}"
     )
     print(

@@ -261,8 +261,8 @@ def _print_safe_limits(dmap, units: str, u: float) -> None:
             return "not safe at the lowest speed"
         after = int(np.searchsorted(dmap.speeds, limit, side="right"))
         if after >= dmap.speeds.size:
-            return f"up to {limit * u:.4g} (the map's top)"
-        return f"up to {limit * u:.4g} ({dmap.speeds[after] * u:.4g}: {dmap.why_not_safe(i, after)})"
+            return f"up to {limit * u:.4g} {units} (the map's top)"
+        return f"up to {limit * u:.4g} {units} ({dmap.speeds[after] * u:.4g}: {dmap.why_not_safe(i, after)})"
 
     limits = dmap.safe_limits()
     parts = [f"{v:.6g} {unit}: {text(i, v, lim)}" for i, (v, lim) in enumerate(zip(dmap.values, limits, strict=True))]

@@ -180,11 +180,18 @@ class NodalFloquet:
             budget = f"max_steps = {self.max_steps}" + (
                 f", max_seconds = {self.max_seconds:g}" if self.max_seconds is not None else ""
             )
+            # name the limit that binds: a larger time budget cannot lift the step limit
+            remedy = (
+                "use the modal route, rigid = true for stiff links, or raise the time budget (max_seconds, "
+                "`fourbar growth --max-seconds`)"
+                if not over_steps
+                else f"use the modal route or rigid = true for stiff links ({cost.steps} steps per revolution are "
+                "above max_steps, which a larger --max-seconds does not lift)"
+            )
             raise ResourceLimitError(
                 f"speed = {speed:g} rad/s: the nodal Floquet route needs {cost.describe()}, above the budget "
                 f"({budget}; w_max = {self.w_max:.3g} rad/s); the lowest speed within it is {self.min_speed():.3g} "
-                "rad/s: use the modal route, rigid = true for stiff links, or raise the budget (max_seconds, "
-                "`fourbar growth --max-seconds`)"
+                f"rad/s: {remedy}"
             )
         return cost
 
