@@ -407,9 +407,15 @@ class Floquet:
         mult = self.multipliers(
             system, speeds, e, n_steps=n_steps, rtol=rtol, damping=damping, damping_ratio=damping_ratio
         )
+        return self.result(system, speeds, mult, e, damping, damping_ratio)
+
+    def result(self, system: PeriodicSystem, speeds, multipliers, e=1.0, damping=0.0, damping_ratio=0.0):
+        """The :class:`StabilityResult` of ``multipliers`` at ``speeds``, with the verdict's
+        tolerance of the form they were integrated in (exact symplectic: tight; damped or the
+        (f, f') form: the general one)."""
         canonical = self.canonical is not False and not damping and not np.any(np.asarray(damping_ratio) > 0.0)
         tolerance = stability_tolerance(system) if canonical else GENERAL_STABILITY_TOLERANCE
-        return StabilityResult(speeds=speeds, multipliers=mult, e=e, method=self.name, tolerance=tolerance)
+        return StabilityResult(speeds=speeds, multipliers=multipliers, e=e, method=self.name, tolerance=tolerance)
 
     # ------------------------------------------------------------------ boundaries by scanning
     def critical_speeds(

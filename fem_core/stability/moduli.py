@@ -27,9 +27,9 @@ import numpy as np
 from ..errors import FourbarInputError
 from ..threads import single_threaded_blas
 from .floquet import Floquet
-from .floquet_inputs import damping_terms, select_terms
 from .periodic import PeriodicSystem
-from .results import GENERAL_STABILITY_TOLERANCE, StabilityResult, stability_tolerance
+from .results import StabilityResult
+from .scan import multipliers_at_steps
 
 #: Accepted change of ln|mu| (per revolution) between two step counts.
 GROWTH_TOL = 1e-7
@@ -64,15 +64,17 @@ def moduli_converged_multipliers(
     if not (np.isfinite(growth_tol) and growth_tol > 0.0):
         raise FourbarInputError(f"growth_tol = {growth_tol!r}: must be positive (per revolution)")
     speeds = floquet.check_speeds(system, speeds, e)
-    terms = damping_terms(system, speeds, damping, damping_ratio)
-    e_max = float(np.max(np.abs(e)))
-    steps = np.maximum(floquet.steps(system, speeds, e_max) // 2, floquet.min_steps)
-    previous = _at_steps(floquet, system, speeds, e, steps, terms)
+    e = np.broadcast_to(np.asarray(e, dtype=float), speeds.shape)
+    ratio = np.broadcast_to(np.asarray(damping_ratio, dtype=float), speeds.shape)
+    steps = np.maximum(floquet.steps(system, speeds, float(np.max(np.abs(e)))) // 2, floquet.min_steps)
+    previous = multipliers_at_steps(floquet, system, speeds, steps, e, ratio, damping)
     out = previous.copy()
     pending = np.arange(speeds.size)
     while pending.size:
         steps[pending] = np.minimum(2 * steps[pending], floquet.max_steps)
-        out[pending] = _at_steps(floquet, system, speeds[pending], e, steps[pending], select_terms(terms, pending))
+        out[pending] = multipliers_at_steps(
+            floquet, system, speeds[pending], steps[pending], e[pending], ratio[pending], damping
+        )
         change = _change(out[pending], previous[pending])
         converged = change <= growth_tol
         failed = ~converged & (steps[pending] >= floquet.max_steps)
@@ -86,17 +88,6 @@ def moduli_converged_multipliers(
         previous[pending] = out[pending]
         pending = pending[~converged]
     return out, steps
-
-
-def _at_steps(floquet, system, speeds, e, steps, terms) -> np.ndarray:
-    """Multipliers at ``speeds``, each with its own fixed step count (one batch per count)."""
-    out = np.empty((speeds.size, 2 * system.n), dtype=complex)
-    e = np.broadcast_to(np.asarray(e, dtype=float), speeds.shape)
-    for count in np.unique(steps):
-        sel = np.nonzero(steps == count)[0]
-        mono = floquet._batched(system, speeds[sel], e[sel], int(count), select_terms(terms, sel))
-        out[sel] = np.linalg.eigvals(mono)
-    return out
 
 
 def growth_stability(
@@ -113,7 +104,4 @@ def growth_stability(
     tenth of the cost, the phases coarser."""
     speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
     mult, _ = moduli_converged_multipliers(floquet, system, speeds, e, growth_tol, damping, damping_ratio)
-    damped = bool(damping) or np.any(np.asarray(damping_ratio) > 0.0)
-    canonical = floquet.canonical is not False and not damped
-    tolerance = stability_tolerance(system) if canonical else GENERAL_STABILITY_TOLERANCE
-    return StabilityResult(speeds=speeds, multipliers=mult, e=e, method=floquet.name, tolerance=tolerance)
+    return floquet.result(system, speeds, mult, e, damping, damping_ratio)

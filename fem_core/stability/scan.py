@@ -142,9 +142,12 @@ def multiplier_kind(mu: complex, tolerance: float = 1e-6) -> str:
     return "combination"
 
 
-def multipliers_at_steps(floquet: Floquet, system: PeriodicSystem, speeds, steps, e, damping_ratio=0.0) -> np.ndarray:
+def multipliers_at_steps(
+    floquet: Floquet, system: PeriodicSystem, speeds, steps, e, damping_ratio=0.0, damping: float = 0.0
+) -> np.ndarray:
     """Multipliers (S, 2n) at ``speeds``, each integrated with its own fixed step count
-    ``steps`` (grouped by count: one batched integration per distinct count)."""
+    ``steps`` (grouped by count: one batched integration per distinct count); ``damping``: beta
+    of the system's damping matrices, as in :meth:`Floquet.monodromy`."""
     speeds = np.asarray(speeds, dtype=float)
     steps = np.asarray(steps, dtype=int)
     e = np.broadcast_to(np.asarray(e, dtype=float), speeds.shape)
@@ -152,7 +155,9 @@ def multipliers_at_steps(floquet: Floquet, system: PeriodicSystem, speeds, steps
     out = np.empty((speeds.size, 2 * system.n), dtype=complex)
     for count in np.unique(steps):
         sel = np.nonzero(steps == count)[0]
-        out[sel] = floquet.multipliers(system, speeds[sel], e[sel], n_steps=int(count), damping_ratio=ratio[sel])
+        out[sel] = floquet.multipliers(
+            system, speeds[sel], e[sel], n_steps=int(count), damping=damping, damping_ratio=ratio[sel]
+        )
     return out
 
 
