@@ -69,9 +69,10 @@ def compare_verdicts(exudyn_verdict: str, reference_growth_per_revolution: float
 
 
 @functools.lru_cache(maxsize=8)
-def reference_system(mech: Mechanism):
-    """fem_core's converged linear reference (modes, coefficient harmonics) as a PeriodicSystem."""
-    return PeriodicSystem.from_modal(modal_model(ReducedSystem(mech), REFERENCE_MODES), REFERENCE_COEF_HARMONICS)
+def reference_system(mech: Mechanism, modes: int = REFERENCE_MODES):
+    """fem_core's converged linear reference (modes, coefficient harmonics) as a PeriodicSystem;
+    ``modes``: the same reference with another truncation (its modal check)."""
+    return PeriodicSystem.from_modal(modal_model(ReducedSystem(mech), modes), REFERENCE_COEF_HARMONICS)
 
 
 def reference_growth(mech: Mechanism, speeds, damping: float = 0.0):

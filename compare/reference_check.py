@@ -8,13 +8,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fem_core.assembly import ReducedSystem
+from fem_core.errors import FourbarInputError
 from fem_core.mechanism import Mechanism
-from fem_core.modal import modal_model
-from fem_core.stability import Floquet, PeriodicSystem
+from fem_core.stability import Floquet
 from fem_core.stability.moduli import growth_stability
 
-from .crosscheck import REFERENCE_COEF_HARMONICS, REFERENCE_MODES, reference_growth, reference_verdict
+from .crosscheck import REFERENCE_MODES, reference_growth, reference_system, reference_verdict
 
 #: Models the reference is checked against at the cross-check speeds: one and two more modes,
 #: and where neither can be built, one and two fewer (is the sequence still moving at 10?).
@@ -81,23 +80,22 @@ def reference_mode_check(mech: Mechanism, speeds) -> ReferenceModeCheck:
     tracked 2 pi-periodically, or that does not resolve a speed, is left out with its reason
     (a veering pair flips sign at 11 or 12 modes on cases 3 and 4): the check then covers only
     the models that can be built."""
-    from fem_core.errors import FourbarInputError
-
     speeds = tuple(float(w) for w in speeds)
     growth = {REFERENCE_MODES: tuple(reference_growth(mech, speeds).growth_per_revolution.tolist())}
     reasons = {}
     for modes in CHECK_MODES:
-        growth[modes], reasons[modes] = _model_growth(mech, modes, speeds, FourbarInputError)
+        growth[modes], reasons[modes] = _model_growth(mech, modes, speeds)
     if all(growth[m] is None for m in CHECK_MODES):
         for modes in FALLBACK_MODES:
-            growth[modes], reasons[modes] = _model_growth(mech, modes, speeds, FourbarInputError)
+            growth[modes], reasons[modes] = _model_growth(mech, modes, speeds)
     return ReferenceModeCheck(speeds, growth, {m: why for m, why in reasons.items() if why})
 
 
-def _model_growth(mech, modes, speeds, errors):
-    """(growth per revolution at ``speeds``, None) of a model of ``modes`` modes, or (None, why)."""
+def _model_growth(mech, modes, speeds):
+    """(growth per revolution at ``speeds``, None) of the reference with ``modes`` modes, or
+    (None, why)."""
     try:
-        system = PeriodicSystem.from_modal(modal_model(ReducedSystem(mech), modes), REFERENCE_COEF_HARMONICS)
-        return tuple(growth_stability(Floquet(), system, np.asarray(speeds)).growth_per_revolution.tolist()), None
-    except errors as exc:  # ModeTrackingError, a speed below the model's floor
+        result = growth_stability(Floquet(), reference_system(mech, modes), np.asarray(speeds))
+        return tuple(result.growth_per_revolution.tolist()), None
+    except FourbarInputError as exc:  # ModeTrackingError, a speed below the model's floor
         return None, str(exc).split(";")[0].removeprefix(f"modes = {modes}: ")
