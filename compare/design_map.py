@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fem_core.design import DesignParameter, MapColumn, MapSettings, map_column
+from fem_core.design import DesignParameter, MapColumn, MapSettings, apply_changes, map_column
 from fem_core.errors import FourbarInputError
 from fem_core.mechanism import Mechanism
 from fem_core.stability.results import STABILITY_TOLERANCE
@@ -57,9 +57,7 @@ def run_map_task(task: MapTask) -> dict:
     failed column naming the reason; the sweep goes on)."""
     value = float(task.changes[0][1])
     try:
-        mech = task.mechanism
-        for name, v in task.changes:
-            mech = DesignParameter.parse(name).apply(mech, v)
+        mech = apply_changes(task.mechanism, task.changes)
     except FourbarInputError as exc:
         column = MapColumn.failed(value, task.speeds, str(exc))
     else:

@@ -105,6 +105,14 @@ class DesignParameter:
         return mech.replace_link(self.group, **{self.field: value})
 
 
+def apply_changes(mech: Mechanism, changes) -> Mechanism:
+    """``mech`` with every (parameter name, value) of ``changes`` applied in turn
+    (:meth:`DesignParameter.apply`: MechanismError naming a value the description refuses)."""
+    for name, value in changes:
+        mech = DesignParameter.parse(name).apply(mech, value)
+    return mech
+
+
 @dataclass(frozen=True)
 class MapSettings:
     """What determines a map column besides the mechanism (all of it enters the resume key).
@@ -441,10 +449,7 @@ def converge_map_modes(
     designs = []
     for changes in sampled_designs(vary):
         try:
-            design = mech
-            for name, value in changes:
-                design = DesignParameter.parse(name).apply(design, value)
-            family = ModelFamily(ReducedSystem(design, element), n_fft)
+            family = ModelFamily(ReducedSystem(apply_changes(mech, changes), element), n_fft)
             convergence, _ = converge_modes(family, settings=settings, progress=progress, speeds=speeds)
         except FourbarInputError as exc:
             designs.append(DesignConvergence(changes, error=str(exc)))

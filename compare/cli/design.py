@@ -122,15 +122,13 @@ def _check_designs(mech, vary) -> None:
     as failed in the map; if none can be, the command is refused."""
     import itertools
 
-    from fem_core.design import DesignParameter
+    from fem_core.design import apply_changes
 
     failures, total = [], 0
     for changes in itertools.product(*[[(name, float(v)) for v in values] for name, values in vary]):
         total += 1
         try:
-            design = mech
-            for name, value in changes:
-                design = DesignParameter.parse(name).apply(design, value)
+            apply_changes(mech, changes)
         except FourbarInputError as exc:
             failures.append(str(exc))
     if failures and len(failures) == total:
