@@ -26,7 +26,9 @@ far below any change of formulation: a 0.1 % stiffer element moves the frequenci
 difference on the regression mesh; the two-node Hermite element measures 2.6e-4, 5.1e-5 Hz,
 1.0e-6 and 3.2e-5 against 3e-4, 1e-4 Hz, 1e-5 and 1e-4; no spread allowance: another
 formulation's difference is not round-off). A new element registered in :mod:`fem_core.elements`
-needs nothing else.
+needs nothing else. An element with other physics (shear deformation and rotary inertia) against
+an Euler-Bernoulli baseline is split: its Euler-Bernoulli limit is held to ``other``, and its
+move from that limit is reported as the physics' (:func:`regress`).
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from __future__ import annotations
 import contextlib
 import json
 import platform
+import re
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -212,9 +215,14 @@ def save_baseline(element: str = DEFAULT_ELEMENT, out: Path = DEFAULT_BASELINE_D
     }
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    path = out / f"{element}.json"
+    path = out / baseline_file_name(element)
     path.write_text(json.dumps(data, indent=1) + "\n")
     return path
+
+
+def baseline_file_name(element: str) -> str:
+    """``ELEMENT.json``, a plug-in's spec (``path/file.py:Name``) made a plain file name."""
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", element) + ".json"
 
 
 def packaged_baseline_dir():
@@ -231,7 +239,7 @@ def load_baseline(element: str, directory: Path | None = None) -> dict:
     packaged baselines, so that ``fourbar regress`` works from any folder; a given directory
     is the only place looked in."""
     folders = [Path(directory)] if directory is not None else [DEFAULT_BASELINE_DIR, packaged_baseline_dir()]
-    names = list(dict.fromkeys([f"{element}.json", f"{DEFAULT_ELEMENT}.json"]))
+    names = list(dict.fromkeys([baseline_file_name(element), baseline_file_name(DEFAULT_ELEMENT)]))
     for name in names:
         for folder in folders:
             candidate = folder / name
@@ -286,6 +294,9 @@ class Regression:
     differences: list = field(default_factory=list)
     provenance: dict = field(default_factory=dict)  # this machine's
     baseline_provenance: dict = field(default_factory=dict)  # empty for a baseline that has none
+    #: the Euler-Bernoulli limit compared with the baseline in place of a shear-deformable element
+    limit_element: str | None = None
+    physics_moves: list = field(default_factory=list)
 
     @property
     def regressions(self) -> int:
@@ -312,18 +323,18 @@ class Regression:
             "machine_differences": self.machine_differences(),
             "differences": [d.as_json() for d in self.differences],
             "regressions": self.regressions,
+            "limit_element": self.limit_element,
+            "physics_moves": [m.as_json() for m in self.physics_moves],
         }
 
 
-def regress(element: str = DEFAULT_ELEMENT, directory: Path | None = None) -> Regression:
-    """Recompute with ``element`` and compare with the baseline (its own, else the reference's)."""
-    base = load_baseline(element, directory)
-    kind = "same" if base["element"] == element else "other"
-    now = compute_quantities(element)
+def _differences(base: dict, now: dict, kind: str, cases=BUILTIN_CASES) -> list[Difference]:
     spreads = base.get("spread", {})
     diffs = []
     for quantity, (rel, abs_tol) in TOLERANCES[kind].items():
         for label, ref_values in base["quantities"].get(quantity, {}).items():
+            if label.split()[0] not in cases:
+                continue
             values = now[quantity].get(label, [])
             # a spread measured with the same element only: another formulation is not round-off
             spread = spreads.get(quantity, {}).get(label, []) if kind == "same" else []
@@ -335,13 +346,98 @@ def regress(element: str = DEFAULT_ELEMENT, directory: Path | None = None) -> Re
                     diffs.append(Difference(quantity, label, i, b, v, float("inf"), 0.0, sp))
                     continue
                 diffs.append(Difference(quantity, label, i, b, v, abs(v - b), abs_tol + rel * abs(b), sp))
+    return diffs
+
+
+@dataclass(frozen=True)
+class PhysicsMove:
+    """One value of a shear-deformable element against its own Euler-Bernoulli limit: the move
+    its physics (shear deformation, rotary inertia) makes, not a regression. None where the
+    limit and the element have different numbers of values (a critical speed appeared)."""
+
+    quantity: str
+    label: str
+    index: int
+    limit: float | None
+    now: float | None
+
+    @property
+    def case(self) -> str:
+        return self.label.split()[0]
+
+    @property
+    def change(self) -> float | None:
+        return None if self.limit is None or self.now is None else self.now - self.limit
+
+    @property
+    def relative(self) -> float | None:
+        change = self.change
+        return None if change is None or self.limit == 0.0 else change / abs(self.limit)
+
+    def as_json(self) -> dict:
+        return {**asdict(self), "change": self.change, "relative": self.relative}
+
+
+def _physics_moves(limit: dict, now: dict) -> list[PhysicsMove]:
+    out = []
+    for quantity, labels in limit.items():
+        for label, values in labels.items():
+            moved = now[quantity].get(label, [])
+            for i in range(max(len(values), len(moved))):
+                a = values[i] if i < len(values) else None
+                b = moved[i] if i < len(moved) else None
+                out.append(PhysicsMove(quantity, label, i, a, b))
+    return out
+
+
+def regress(element: str = DEFAULT_ELEMENT, directory: Path | None = None, cases=BUILTIN_CASES) -> Regression:
+    """Recompute with ``element`` and compare with the baseline (its own, else the reference's).
+
+    An element with shear deformation compared with an Euler-Bernoulli baseline is split in two
+    (docs/formulation.md 3.1): its Euler-Bernoulli limit (the same discretisation) against the
+    baseline, held to the tolerances of another formulation, and the element against its limit,
+    reported as the physics' move (``physics_moves``), never counted as a regression. The limit is
+    extrapolated from the element and its version with the shear and rotary effects / 10
+    (:class:`fem_core.timoshenko.EulerBernoulliLimit`)."""
+    base = load_baseline(element, directory)
+    kind = "same" if base["element"] == element else "other"
+    el = get_element(element)
+    split = el.shear_deformable and not _is_shear_deformable(base["element"])
+    now = compute_quantities(element, cases=cases)
+    softened = el.euler_bernoulli_limit() if split else None
+    compared = _extrapolated(now, compute_quantities(softened.name, cases=cases), softened.factor) if split else now
     return Regression(
         element=element,
         baseline=base["path"],
         baseline_element=base["element"],
         tolerance_set=kind,
         tolerances=TOLERANCES[kind],
-        differences=diffs,
+        differences=_differences(base, compared, kind, cases),
         provenance=provenance(),
         baseline_provenance=base.get("provenance", {}),
+        limit_element=softened.name if split else None,
+        physics_moves=_physics_moves(compared, now) if split else [],
     )
+
+
+def _extrapolated(now: dict, softened: dict, factor: float) -> dict:
+    """The Euler-Bernoulli limit (factor Q_softened - Q_now) / (factor - 1) of every value, from
+    the element and its version with the shear and rotary effects / factor (first order in
+    both); where the two have different numbers of values, the softened ones as they are."""
+    out = {}
+    for quantity, labels in softened.items():
+        out[quantity] = {}
+        for label, values in labels.items():
+            moved = now[quantity].get(label, [])
+            if len(moved) != len(values):
+                out[quantity][label] = list(values)
+                continue
+            out[quantity][label] = [(factor * a - b) / (factor - 1.0) for a, b in zip(values, moved, strict=True)]
+    return out
+
+
+def _is_shear_deformable(name: str) -> bool:
+    try:
+        return get_element(name).shear_deformable
+    except FourbarInputError:  # a baseline of an element not installed here: say Euler-Bernoulli
+        return False

@@ -77,30 +77,24 @@ class LinkModel:
         self.n_elements = 1 if link.rigid else link.elements
         self.section = Section.of(link)
         el = self.element
-        n_nodes_el = len(el.node_positions)
-        dofs_node = len(el.dofs_per_node[0])
         self._element_length = self.length / self.n_elements
-        if link.rigid:
-            self.n_dof = el.n_dof
-            self._element_dofs = [np.arange(el.n_dof)]
-        else:
-            self.n_dof = el.link_dof_count(self.n_elements)
-            self._element_dofs = [
-                np.arange(e * (n_nodes_el - 1) * dofs_node, (e * (n_nodes_el - 1) + n_nodes_el) * dofs_node)
-                for e in range(self.n_elements)
-            ]
+        self.n_dof, self._element_dofs = el.link_dofs(self.n_elements)
         self.node_x = self._node_coordinates()
         mats = [np.zeros((self.n_dof, self.n_dof)) for _ in range(6)]
+        rotary = None
         for e, dofs in enumerate(self._element_dofs):
             em = el.matrices(self._element_length, self.section, x_offset=e * self._element_length)
             for total, part in zip(mats, em.as_tuple(), strict=True):
                 total[np.ix_(dofs, dofs)] += part
+            if em.rotary_mass is not None:
+                rotary = np.zeros((self.n_dof, self.n_dof)) if rotary is None else rotary
+                rotary[np.ix_(dofs, dofs)] += em.rotary_mass
         self.point_masses = tuple(point_masses)
         for pm in self.point_masses:
             n_u, n_v = self.translation(pm.x)
             mats[0] += pm.mass * (np.outer(n_u, n_u) + np.outer(n_v, n_v))
             mats[1] += pm.mass * (np.outer(n_v, n_u) - np.outer(n_u, n_v))
-        self.matrices = ElementMatrices(*mats)
+        self.matrices = ElementMatrices(*mats, rotary_mass=rotary)
 
     def _node_coordinates(self) -> np.ndarray:
         if self.link.rigid:
@@ -109,37 +103,54 @@ class LinkModel:
         xs = [e * self._element_length + pos[:-1] * self._element_length for e in range(self.n_elements)]
         return np.concatenate(xs + [[self.length]])
 
+    def _rows(self, x) -> ShapeFunctions:
+        """Every row of :class:`~fem_core.elements.ShapeFunctions` over the link DOFs at link
+        coordinates ``x``, each of shape (len(x), n_dof)."""
+        x = np.atleast_1d(np.asarray(x, dtype=float))
+        le = self._element_length
+        e_idx = np.clip((x / le).astype(int), 0, self.n_elements - 1)
+        out = None
+        for e in np.unique(e_idx):
+            pts = np.nonzero(e_idx == e)[0]
+            sf = self.element.shape_functions((x[pts] - e * le) / le, le, self.section)
+            parts = _parts(sf)
+            if out is None:
+                out = [None if p is None else np.zeros((x.size, self.n_dof)) for p in parts]
+            for target, part in zip(out, parts, strict=True):
+                if part is not None:
+                    target[np.ix_(pts, self._element_dofs[e])] = part
+        return ShapeFunctions(*out)
+
     def shape_functions(self, x) -> tuple[np.ndarray, ...]:
         """(u, u_x, v, v_x, v_xx) rows over the link DOFs at link coordinates ``x``:
         each of shape (len(x), n_dof)."""
-        x = np.atleast_1d(np.asarray(x, dtype=float))
-        le = self._element_length
-        out = [np.zeros((x.size, self.n_dof)) for _ in range(5)]
-        e_idx = np.clip((x / le).astype(int), 0, self.n_elements - 1)
-        for e in np.unique(e_idx):
-            pts = np.nonzero(e_idx == e)[0]
-            sf = self.element.shape_functions((x[pts] - e * le) / le, le)
-            dofs = self._element_dofs[e]
-            for target, part in zip(out, (sf.u, sf.u_x, sf.v, sf.v_x, sf.v_xx), strict=True):
-                target[np.ix_(pts, dofs)] = part
-        return tuple(out)
+        return tuple(_parts(self._rows(x))[:5])
+
+    def section_rows(self, x) -> tuple[np.ndarray, np.ndarray]:
+        """(rotation, curvature) rows of the cross-section at link coordinates ``x``: psi and
+        psi_x for a shear-deformable element, v_x and v_xx for an Euler-Bernoulli one."""
+        sf = self._rows(x)
+        return sf.rotation, sf.curvature
 
     def element_samples(self, points_per_element: int) -> tuple[np.ndarray, ShapeFunctions]:
-        """Link coordinates x (P,) and the rows (u, u_x, v, v_x, v_xx), each (P, n_dof) over the
-        link DOFs, at ``points_per_element`` evenly spaced points of every element, its ends
-        included. A node shared by two elements appears once for each, so that a quantity that
-        is discontinuous there (the curvature of a C1 element) is seen from both sides."""
+        """Link coordinates x (P,) and the rows of :class:`~fem_core.elements.ShapeFunctions`,
+        each (P, n_dof) over the link DOFs, at ``points_per_element`` evenly spaced points of
+        every element, its ends included. A node shared by two elements appears once for each,
+        so that a quantity that is discontinuous there (the curvature of a C1 element) is seen
+        from both sides."""
         s = np.linspace(0.0, 1.0, int(points_per_element))
         le = self._element_length
-        xs, rows = [], [[] for _ in range(5)]
+        xs, rows = [], None
         for e, dofs in enumerate(self._element_dofs):
-            sf = self.element.shape_functions(s, le)
+            parts = _parts(self.element.shape_functions(s, le, self.section))
+            rows = rows or [None if p is None else [] for p in parts]
             xs.append(e * le + s * le)
-            for target, part in zip(rows, (sf.u, sf.u_x, sf.v, sf.v_x, sf.v_xx), strict=True):
-                full = np.zeros((s.size, self.n_dof))
-                full[:, dofs] = part
-                target.append(full)
-        return np.concatenate(xs), ShapeFunctions(*(np.vstack(r) for r in rows))
+            for target, part in zip(rows, parts, strict=True):
+                if part is not None:
+                    full = np.zeros((s.size, self.n_dof))
+                    full[:, dofs] = part
+                    target.append(full)
+        return np.concatenate(xs), ShapeFunctions(*(None if r is None else np.vstack(r) for r in rows))
 
     def translation(self, x: float) -> np.ndarray:
         """(2, n_dof): the rows giving (u, v) at link coordinate x."""
@@ -147,8 +158,13 @@ class LinkModel:
         return np.vstack([u[0], v[0]])
 
     def rotation(self, x: float) -> np.ndarray:
-        """(n_dof,): the row giving theta = dv/dx at link coordinate x."""
-        return self.shape_functions([x])[3][0]
+        """(n_dof,): the row giving the cross-section's rotation at link coordinate x (theta =
+        dv/dx for an Euler-Bernoulli element, psi for a shear-deformable one): what a clamp holds."""
+        return self.section_rows([x])[0][0]
+
+
+def _parts(sf: ShapeFunctions) -> tuple:
+    return (sf.u, sf.u_x, sf.v, sf.v_x, sf.v_xx, sf.psi, sf.psi_x)
 
 
 def _mesh_text(mech: Mechanism) -> str:

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .assembly import ReducedSystem
-from .elements import DEFAULT_ELEMENT, get_element
+from .elements import DEFAULT_ELEMENT, element_fingerprint, get_element
 from .errors import FourbarInputError, ModeTrackingError
 from .mechanism import LINK_NAMES, Link, Mechanism, PinMasses
 from .modal import modal_model
@@ -138,7 +138,9 @@ class MapSettings:
         get_element(self.element)  # an unknown name is refused here, by name
 
     def as_dict(self) -> dict:
-        return dataclasses.asdict(self)
+        """The settings as a plain dict, the element by :func:`element_fingerprint` (its name, and
+        for a plug-in the hash of its code): what a map's cache key is made from."""
+        return {**dataclasses.asdict(self), "element": element_fingerprint(self.element)}
 
 
 @dataclass

@@ -5,8 +5,8 @@ A :class:`Mechanism` is what flows unchanged from the CLI through ``fem_core``,
 package data and load by name (``case1`` .. ``case4``), as does a plain steel crank-rocker that
 is not the paper's (``steel-crank-rocker``); any other mechanism loads from a path.
 
-File format (all keys of a link are required except ``elements``, ``rigid`` and
-``yield_strength``)::
+File format (all keys of a link are required except ``elements``, ``rigid``,
+``yield_strength``, ``poisson_ratio`` and ``shear_correction``)::
 
     name = "case1"
     description = "..."
@@ -21,6 +21,8 @@ File format (all keys of a link are required except ``elements``, ``rigid`` and
     elements = 2                 # finite elements along the link
     rigid = false                # true: no elastic DOF, mass kept for the force analysis
     yield_strength = 250e6       # Pa, optional: the forced response's stress ratio (none if absent)
+    poisson_ratio = 0.3          # optional (default 0.3): G = E / (2 (1 + nu)), shear elements only
+    shear_correction = 0.8333    # optional (default 5/6, a rectangle): kappa in kappa G A
     [coupler]                    # link 3
     ...
     [rocker]                     # link 4, pinned to ground at O41
@@ -48,13 +50,17 @@ LINK_NAMES = ("crank", "coupler", "rocker")
 BRANCHES = ("open", "crossed")
 #: The paper's cases (Table 2), which the report, the baselines and the paper's checks iterate.
 BUILTIN_CASES = ("case1", "case2", "case3", "case4")
-#: Every case that ships with the package and loads by name: the paper's and a plain steel
-#: crank-rocker of the project's own (the trust issue's new-user trial, tests/data/steel.toml).
-SHIPPED_CASES = BUILTIN_CASES + ("steel-crank-rocker",)
+#: Every case that ships with the package and loads by name: the paper's, a plain steel
+#: crank-rocker of the project's own (the trust issue's new-user trial, tests/data/steel.toml) and
+#: a thick-link one where shear matters (docs/formulation.md 3.1).
+SHIPPED_CASES = BUILTIN_CASES + ("steel-crank-rocker", "thick-crank-rocker")
 DEFAULT_ELEMENTS = {"crank": 2, "coupler": 4, "rocker": 4}  # the paper's mesh 2
 
 _LINK_REQUIRED = ("length", "youngs_modulus", "density", "thickness", "width")
-_LINK_OPTIONAL = ("elements", "rigid", "yield_strength")
+_LINK_OPTIONAL = ("elements", "rigid", "yield_strength", "poisson_ratio", "shear_correction")
+#: The shear properties' defaults: a description that leaves them out (every one that predates
+#: them) has the fingerprint it had, and writes back without them.
+SHEAR_DEFAULTS = {"poisson_ratio": 0.3, "shear_correction": 5.0 / 6.0}
 _TOP_REQUIRED = ("name", "ground_length", "crank", "coupler", "rocker")
 _TOP_OPTIONAL = ("description", "branch", "pin_masses")
 _PIN_KEYS = ("crank_coupler", "coupler_rocker")
@@ -88,6 +94,10 @@ class Link:
         Yield strength of the material (Pa), used only for the forced response's ratio of peak
         bending stress to it (:mod:`fem_core.response`); None (absent from the TOML): no ratio is
         given (it is null in the output), nothing is assumed.
+    poisson_ratio, shear_correction : float
+        nu and kappa for the shear stiffness kappa G A, G = E / (2 (1 + nu)). Only an element
+        with shear deformation reads them (``timoshenko``); the defaults 0.3 and 5/6 are a
+        metal's Poisson ratio and the rectangle's factor.
     """
 
     length: float
@@ -98,6 +108,8 @@ class Link:
     elements: int = 1
     rigid: bool = False
     yield_strength: float | None = None
+    poisson_ratio: float = SHEAR_DEFAULTS["poisson_ratio"]
+    shear_correction: float = SHEAR_DEFAULTS["shear_correction"]
 
     @property
     def area(self) -> float:
@@ -123,6 +135,16 @@ class Link:
     def bending_stiffness(self) -> float:
         """E I (N m^2)."""
         return self.youngs_modulus * self.second_moment
+
+    @property
+    def shear_stiffness(self) -> float:
+        """kappa G A (N), G = E / (2 (1 + nu))."""
+        return self.shear_correction * self.youngs_modulus / (2.0 * (1.0 + self.poisson_ratio)) * self.area
+
+    @property
+    def rotary_inertia(self) -> float:
+        """rho I (kg m): the section's rotary inertia per length."""
+        return self.density * self.second_moment
 
     @property
     def mass(self) -> float:
@@ -220,6 +242,9 @@ class Mechanism:
         for name in LINK_NAMES:
             if data[name]["yield_strength"] is None:
                 del data[name]["yield_strength"]
+            for key, default in SHEAR_DEFAULTS.items():
+                if data[name][key] == default:
+                    del data[name][key]
         text = json.dumps(data, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()
 
@@ -237,6 +262,8 @@ class Mechanism:
             for f in dataclasses.fields(Link):
                 value = getattr(link, f.name)
                 if value is None:  # optional and absent (TOML has no null)
+                    continue
+                if f.name in SHEAR_DEFAULTS and value == SHEAR_DEFAULTS[f.name]:
                     continue
                 lines.append(f"{f.name} = {str(value).lower() if isinstance(value, bool) else repr(value)}")
         lines.append("\n[pin_masses]")
@@ -275,6 +302,10 @@ def _check_link(link_name: str, link: Link) -> None:
         raise MechanismError(f"{link_name}.rigid = {link.rigid!r}: must be true or false")
     if link.yield_strength is not None:
         _check_positive(f"{link_name}.yield_strength", link.yield_strength)
+    _check_number(f"{link_name}.poisson_ratio", link.poisson_ratio)
+    if not -1.0 < link.poisson_ratio < 0.5:
+        raise MechanismError(f"{link_name}.poisson_ratio = {link.poisson_ratio!r}: must lie between -1 and 0.5")
+    _check_positive(f"{link_name}.shear_correction", link.shear_correction)
 
 
 def _check_full_turn(mech: Mechanism) -> None:
@@ -307,6 +338,8 @@ def mechanism_from_dict(data: dict, source: str = "mechanism") -> Mechanism:
         kwargs["elements"] = table.get("elements", DEFAULT_ELEMENTS[link_name])
         kwargs["rigid"] = table.get("rigid", False)
         kwargs["yield_strength"] = table.get("yield_strength")
+        for key, default in SHEAR_DEFAULTS.items():
+            kwargs[key] = table.get(key, default)
         links[link_name] = Link(**kwargs)
     pins = data.get("pin_masses", {})
     if not isinstance(pins, dict):

@@ -86,7 +86,7 @@ def _link_terms(system: ReducedSystem, motion: LinkMotion, axial_force_scale: fl
             (s * (s_joint * motion.axial_force[name]), mats.geometric_force),
             (s * (s_acc * motion.axial_acceleration[name]), mats.geometric_acceleration),
             (-s * w**2, mats.geometric_centrifugal),
-            (-(w**2), mats.mass),
+            (-(w**2), mats.translational_mass),  # no centrifugal term on a section's rotation
             (g, mats.gyroscopic),
         ]
         out.append((system.link_slices[name], gbar, kbar))

@@ -57,11 +57,12 @@ linkage whatever m.
 
 **Deflection and stress.** In each flexible link, the deflection is the distance from the chord
 through the deformed ends, v(x) - (1 - x/L) v(0) - (x/L) v(L) to first order (what the full Exudyn
-model measures, section 18), and the bending stress is E (h/2) |v_xx| (axial stress, N/A, is not
-included). Both are evaluated at every crank angle of the sweep and at ``POINTS_PER_ELEMENT``
-points of every element (its ends from both sides); the peak over the cycle and the link, where it
-occurs, and for a link with a ``yield_strength`` the ratio of peak stress to it (no yield
-strength: no ratio, nothing is assumed).
+model measures, section 18), and the bending stress is E (h/2) |kappa|, kappa the element's
+curvature (v_xx, or psi_x with shear deformation; axial stress, N/A, is not included). Both are
+evaluated at every crank angle of the sweep and at ``POINTS_PER_ELEMENT`` points of every element
+(its ends from both sides); the peak over the cycle and the link, where it occurs, and for a link
+with a ``yield_strength`` the ratio of peak stress to it (no yield strength: no ratio, nothing is
+assumed).
 
 **Stability of that solution.** The periodic solution exists wherever the system matrix is
 regular, also inside unstable ranges, where it is unstable:
@@ -159,10 +160,11 @@ def _link_sampling(system: ReducedSystem, points_per_element: int, sample_points
             x = np.asarray(sample_points[lm.name], dtype=float)
             if x.ndim != 1 or not x.size or np.any((x < 0.0) | (x > lm.length)):
                 raise FourbarInputError(f"sample_points[{lm.name!r}]: link coordinates between 0 and {lm.length} m")
-            _, _, v, _, v_xx = lm.shape_functions(x)
+            v = lm.shape_functions(x)[2]
+            curvature = lm.section_rows(x)[1]
         else:
             x, sf = lm.element_samples(points_per_element)
-            v, v_xx = sf.v, sf.v_xx
+            v, curvature = sf.v, sf.curvature
         v0, vl = lm.translation(0.0)[1], lm.translation(lm.length)[1]
         s = (x / lm.length)[:, None]
         link = lm.link
@@ -173,7 +175,7 @@ def _link_sampling(system: ReducedSystem, points_per_element: int, sample_points
                 length=lm.length,
                 x=x,
                 deflection_rows=v - (1.0 - s) * v0[None, :] - s * vl[None, :],
-                curvature_rows=v_xx,
+                curvature_rows=curvature,
                 stress_factor=0.5 * link.youngs_modulus * link.thickness,
                 yield_strength=link.yield_strength,
             )

@@ -25,14 +25,19 @@ def reference_normal_acceleration(system: ReducedSystem, phi2) -> dict:
 
 
 def _load_integrals(lm) -> tuple[np.ndarray, ...]:
-    """int rhoA N_u^T, int rhoA x N_u^T, int rhoA N_v^T, int rhoA x N_v^T over a link (Gauss
-    points of each element: exact, the integrands have at most the mass matrix's degree)."""
+    """int rhoA N_u^T, int rhoA x N_u^T, int rhoA N_v^T, int rhoA x N_v^T and int rhoI N_psi^T
+    (None without a section rotation) over a link (Gauss points of each element: exact, the
+    integrands have at most the mass matrix's degree)."""
     gauss_s, gauss_w = np.polynomial.legendre.leggauss(lm.element.quadrature_points)
     le = lm.length / lm.n_elements
     x = np.concatenate([e * le + 0.5 * (gauss_s + 1.0) * le for e in range(lm.n_elements)])
-    weight = np.tile(0.5 * gauss_w * le, lm.n_elements) * lm.link.mass_per_length
+    weight = np.tile(0.5 * gauss_w * le, lm.n_elements)
+    rho_a = weight * lm.link.mass_per_length
     u, _, v, _, _ = lm.shape_functions(x)
-    return weight @ u, (weight * x) @ u, weight @ v, (weight * x) @ v
+    rotary = None
+    if lm.matrices.rotary_mass is not None:
+        rotary = (weight * lm.link.rotary_inertia) @ lm.section_rows(x)[0]
+    return rho_a @ u, (rho_a * x) @ u, rho_a @ v, (rho_a * x) @ v, rotary
 
 
 def inertia_load(system: ReducedSystem, phi2) -> np.ndarray:
@@ -46,8 +51,10 @@ def inertia_load(system: ReducedSystem, phi2) -> np.ndarray:
         name = lm.name
         rate2, g = motion.rate[name] ** 2, motion.acceleration[name]
         axial, across = motion.axial_acceleration[name], normal[name]
-        fu0, fu1, fv0, fv1 = _load_integrals(lm)
+        fu0, fu1, fv0, fv1, f_rotary = _load_integrals(lm)
         part = -(np.outer(axial, fu0) - np.outer(rate2, fu1) + np.outer(across, fv0) + np.outer(g, fv1))
+        if f_rotary is not None:  # the sections' rotary inertia under the link's angular acceleration
+            part -= np.outer(g, f_rotary)
         for pm in lm.point_masses:
             n_u, n_v = lm.translation(pm.x)
             part -= pm.mass * (np.outer(axial - rate2 * pm.x, n_u) + np.outer(across + g * pm.x, n_v))

@@ -26,12 +26,14 @@ found there gives it to about 1e-14, the same as the dense solver (docs/formulat
 Weak spots, handled by falling back to the dense solver for the configuration concerned: a
 natural frequency that coincides with a fixed-interface link frequency whose mode does not move
 the pins (the root is a pole of D, not a zero of det D), and Newton iterations that fail to
-converge within the iteration limit.
+converge within the iteration limit. For all configurations: fixed-interface eigenvalues that
+spread over more than :data:`SPREAD_LIMIT`, where eigh(K_ii, M_ii) loses the low modes' digits
+(a link's spread 4.5e10: frequencies off by 5e-13; 4.4e12: 2.5e-8; 4.6e14: 1.5e-3).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.linalg
@@ -41,6 +43,7 @@ from .dense import dense_solve, ldlt_trace
 from .energy import modal_energies
 
 _SERIES_TERMS = 16
+SPREAD_LIMIT = 1e11  # highest / lowest fixed-interface eigenvalue; above it: dense (docstring)
 
 
 @dataclass
@@ -58,17 +61,8 @@ class _Configurations:
     scale: np.ndarray  # congruence scaling s_i s_j, (N, n_z^2)
 
     def take(self, rows) -> _Configurations:
-        return _Configurations(
-            self.tb[rows],
-            self.a0[rows],
-            self.b0[rows],
-            self.g[rows],
-            self.theta_near,
-            self.kernel[rows],
-            self.theta_ref,
-            self.inv_series,
-            self.scale[rows],
-        )
+        """The configurations ``rows`` (the per-configuration arrays sliced, the rest shared)."""
+        return replace(self, **{f: getattr(self, f)[rows] for f in ("tb", "a0", "b0", "g", "kernel", "scale")})
 
 
 class SubstructureSolver:
@@ -141,6 +135,8 @@ class SubstructureSolver:
             recovery[np.ix_(rows, lk["b_offset"] + np.arange(lk["b"].size))] = lk["psi"]
             recovery[np.ix_(rows, n_b + lk["k_offset"] + np.arange(lk["phi"].shape[1]))] = lk["phi"]
         self._recovery_t = np.ascontiguousarray(recovery.T)
+        # the largest spread within one link: eigh(K_ii, M_ii) is solved link by link
+        self.spread = max((float(t.max() / t.min()) for t in thetas if t.size and t.min() > 0.0), default=1.0)
 
     # ------------------------------------------------------------------ per-configuration data
     def _boundary_map(self, phi2) -> np.ndarray:
@@ -279,7 +275,7 @@ class SubstructureSolver:
         """
         phi2 = np.atleast_1d(np.asarray(phi2, dtype=float))
         n = phi2.size
-        if self.n_z == 0 or n <= 2 * anchors:
+        if self.n_z == 0 or n <= 2 * anchors or self.spread > SPREAD_LIMIT:
             omega, modes = dense_solve(self.system, phi2, n_modes)
             if link_vectors:
                 return omega, modes, self.system.full_vectors(modes, phi2)

@@ -82,8 +82,8 @@ def test_a_map_column_uses_the_element_of_its_settings(steel):
     paper_element = map_column(steel, speeds, MapSettings())
     assert not np.array_equal(hermite.critical_2pi, paper_element.critical_2pi)
     assert np.allclose(hermite.critical_2pi[:4], paper_element.critical_2pi[:4], rtol=1e-3)
-    with pytest.raises(FourbarInputError, match="timoshenko"):
-        MapSettings(element="timoshenko")
+    with pytest.raises(FourbarInputError, match="no-such-element"):
+        MapSettings(element="no-such-element")
 
 
 def test_a_sharp_veering_is_refined_not_misjudged(steel):

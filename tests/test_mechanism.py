@@ -114,7 +114,7 @@ def test_bad_file_gives_one_clear_error(label, tmp_path, capsys):
         (["frequencies", "case7"], "case = 'case7': unknown case name"),
         (["frequencies", "case1", "--mesh", "2,0,4"], "coupler.elements = 0"),
         (["frequencies", "case1", "--mesh", "2,4"], "mesh = '2,4'"),
-        (["frequencies", "case1", "--element", "nope"], "invalid choice: 'nope' (choose from 'hermite-2node'"),
+        (["frequencies", "case1", "--element", "nope"], "element = 'nope': unknown element (registered: hermite-2node"),
         (["frequencies", "case1", "--modes", "0"], "modes = 0"),
         (["sweep", "case1", "--nfft", "x"], "nfft = 'x'"),
     ],

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fem_core.elements import DEFAULT_ELEMENT, element_names
+from fem_core.elements import DEFAULT_ELEMENT, element_names, get_element
 from fem_core.errors import FourbarInputError
 from fem_core.mechanism import Mechanism, load_mechanism
 
@@ -266,9 +266,27 @@ def add_model(p, element: bool = True) -> None:
         "--mesh", metavar="N2,N3,N4", help="fem_core elements per link (crank,coupler,rocker); default: the TOML's"
     )
     if element:
-        p.add_argument(
-            "--element", choices=element_names(), help=f"fem_core element formulation (default {DEFAULT_ELEMENT})"
-        )
+        add_element(p, None, f"fem_core element formulation (default {DEFAULT_ELEMENT})")
+
+
+def element_spec(text: str) -> str:
+    """An --element value: a registered name or package.module:Name, checked (and a plug-in
+    loaded) here, so that a bad one is refused before any work with the reason."""
+    try:
+        get_element(text)
+    except FourbarInputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
+def add_element(p, default: str | None, help_text: str) -> None:
+    p.add_argument(
+        "--element",
+        type=element_spec,
+        default=default,
+        metavar="NAME",
+        help=f"{help_text}: one of {', '.join(element_names())}, or package.module:Name of your own element",
+    )
 
 
 def add_units(p) -> None:

@@ -5,11 +5,20 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from fem_core.elements import DEFAULT_ELEMENT, element_names, get_element
+from fem_core.elements import DEFAULT_ELEMENT, get_element
 from fem_core.errors import FourbarInputError
 from fem_core.mechanism import BUILTIN_CASES
 
-from .args import Formatter, add_command, add_executor, add_figure_format, checked, figure_formats, writable_dir
+from .args import (
+    Formatter,
+    add_command,
+    add_element,
+    add_executor,
+    add_figure_format,
+    checked,
+    figure_formats,
+    writable_dir,
+)
 from .output import print_json
 
 
@@ -44,7 +53,7 @@ def register(sub) -> None:
         help="compute the baseline numbers of an element and write ELEMENT.json",
         formatter_class=Formatter,
     )
-    q.add_argument("--element", default=DEFAULT_ELEMENT, choices=element_names(), help="element formulation")
+    add_element(q, DEFAULT_ELEMENT, "element formulation")
     q.add_argument("--out", type=Path, metavar="DIR", default=Path("results") / "baseline", help="output folder")
     q.set_defaults(func=cmd_baseline_save)
 
@@ -55,7 +64,7 @@ def register(sub) -> None:
         ["fourbar regress", "fourbar regress --element hermite-2node --json"],
         exit_status="0 no regression, 1 a regression, 2 bad input",
     )
-    p.add_argument("--element", default=DEFAULT_ELEMENT, choices=element_names(), help="element formulation")
+    add_element(p, DEFAULT_ELEMENT, "element formulation")
     p.add_argument(
         "--baseline",
         type=Path,
@@ -134,6 +143,7 @@ def cmd_regress(args) -> int:
         f"tolerances '{result.tolerance_set}'; each value may also move by {SPREAD_FACTOR:g} x its stored "
         "round-off spread)"
     )
+    print(_tolerance_reason(result))
     moved = result.machine_differences()
     if not result.baseline_provenance:
         print("this machine: the baseline records no provenance")
@@ -160,8 +170,54 @@ def cmd_regress(args) -> int:
     for d in result.differences:
         if not d.passed:
             print(f"  MOVED {d.quantity} {d.label} [{d.index}]: {d.baseline} -> {d.now} (allowed {d.allowed:.3g})")
+    if result.limit_element:
+        _print_physics_moves(result)
     print("no regressions" if not result.regressions else f"{result.regressions} regressions")
     return 1 if result.regressions else 0
+
+
+def _tolerance_reason(result) -> str:
+    if result.limit_element:
+        return (
+            f"why: {result.element} models shear deformation and rotary inertia, which the baseline's "
+            f"{result.baseline_element} does not, so its numbers move for two reasons. Discretisation: its "
+            f"Euler-Bernoulli limit (extrapolated from it and {result.limit_element}, kappa G A x 10 and rho I / 10) "
+            "is held to the 'other' tolerances of a different formulation. Physics: the element against that "
+            "limit, listed below and never a regression."
+        )
+    if result.tolerance_set == "same":
+        return (
+            "why: the baseline's own element, so the tolerances are 'same': at least 100 times the round-off "
+            "measured across BLAS kernels and thread counts"
+        )
+    return (
+        f"why: another formulation than the baseline's {result.baseline_element}, so the tolerances are "
+        "'other': the discretisation difference two Euler-Bernoulli elements show on the regression mesh"
+    )
+
+
+def _print_physics_moves(result) -> None:
+    """Per case and quantity: the largest move of the element from its Euler-Bernoulli limit
+    (relative for frequencies and critical speeds, absolute for harmonics (Hz) and growth rates
+    (per revolution))."""
+    print(f"the physics' moves ({result.element} against its Euler-Bernoulli limit):")
+    print(f"{'case':>8} {'quantity':>16} {'largest move':>14} {'at':<30} {'values lower':>12}")
+    relative = ("frequencies", "critical_speeds")
+    cases = dict.fromkeys(m.case for m in result.physics_moves)
+    for case in cases:
+        for quantity in dict.fromkeys(m.quantity for m in result.physics_moves):
+            group = [m for m in result.physics_moves if m.case == case and m.quantity == quantity]
+            if not group:
+                continue
+            if any(m.change is None for m in group):
+                print(f"{case:>8} {quantity:>16} {'count changed':>14}")
+                continue
+            size = (lambda m: abs(m.relative or 0.0)) if quantity in relative else (lambda m: abs(m.change))
+            worst = max(group, key=size)
+            value = f"{worst.relative:+.3g} rel" if quantity in relative else f"{worst.change:+.3g}"
+            lower = sum(m.change < 0.0 for m in group)
+            at = f"{worst.label} [{worst.index}]"
+            print(f"{case:>8} {quantity:>16} {value:>14} {at:<30} {lower:>5} of {len(group)}")
 
 
 def cmd_bench(args) -> int:
