@@ -153,7 +153,7 @@ def _set_up(mech: Mechanism, speed: float, cfg: RunSettings) -> _Setup:
         linear_stability=cfg.linear_stability,
         transient=cfg.transient,
     )
-    omega_ref = float(modal_scales(mech, cfg.elements_per_link, cfg.phi2)[0])
+    omega_ref = float(modal_scales(mech, cfg.elements_per_link, cfg.phi2, cfg.beam)[0])
     norm = SeparationNorm(integrated.model, omega_ref)
     return _Setup(
         cfg,
@@ -188,7 +188,7 @@ class IntegratedModel:
     @classmethod
     def build(cls, mech: Mechanism, speed: float, cfg: RunSettings, copies: int) -> IntegratedModel:
         period = 2.0 * math.pi / speed
-        steps = cfg.steps_per_revolution or default_steps(mech, speed, cfg.elements_per_link, cfg.phi2)
+        steps = cfg.steps_per_revolution or default_steps(mech, speed, cfg.elements_per_link, cfg.phi2, cfg.beam)
         h = period / steps
         ramp = 0.0 if cfg.linear_stability else cfg.ramp_revolutions * period
         model = build_fourbar(
@@ -199,6 +199,7 @@ class IntegratedModel:
             cancel_forcing=cfg.linear_stability,
             damping=cfg.damping,
             copies=copies,
+            beam=cfg.beam,
         )
         model.set_step_size(h)
         recorder = Recorder(model)
@@ -355,7 +356,10 @@ def perturbation(model: FourBarModel, amplitude: float) -> np.ndarray:
             else:
                 shape, slope = math.sin(math.pi * s), math.pi / h.length * math.cos(math.pi * s)
             dq[idx : idx + 2] = amplitude * shape * n
-            dq[idx + 2 : idx + 4] = amplitude * slope * n
+            if model.beam.name == "ancf":
+                dq[idx + 2 : idx + 4] = amplitude * slope * n
+            else:  # the section turns with the lateral field's slope (no shear)
+                dq[idx + 2] = amplitude * slope
     return dq
 
 

@@ -3,7 +3,9 @@
 The model, straight at the rigid-body configuration of a crank angle phi2:
 
 * each flexible link as ``ObjectANCFCable2D`` elements (massPerLength = rho A, bendingStiffness
-  = E I, axialStiffness = E A, optional bendingDamping = beta E I, axialDamping = beta E A);
+  = E I, axialStiffness = E A, optional bendingDamping = beta E I, axialDamping = beta E A), or
+  with ``beam="geometrically-exact"`` as ``ObjectBeamGeometricallyExact2D`` elements (also
+  shearStiffness = kappa G A and crossSectionInertia = rho I; :mod:`exudyn_models.beams`);
   a link with ``rigid = true`` as an ``ObjectRigidBody2D`` (its node at the link's reference
   point, centre of mass at L/2, the line-mass inertia of the beam model, m L^2 / 12 about the
   centre of mass; the section's own rotary inertia m h^2 / 12, (h/L)^2 ~ 1e-4 of it, is
@@ -39,6 +41,7 @@ from exudyn.beams import GenerateBeamElementsAlongLine
 from fem_core.kinematics import link_angles
 from fem_core.mechanism import LINK_NAMES, Mechanism
 
+from .beams import DEFAULT_BEAM, BeamFamily, beam_family
 from .cancellation import add_cancellation_loads, update_load_variables
 from .exact import exact_configuration, exact_state
 from .model import FourBarModel, LinkHandles, Motion
@@ -64,6 +67,7 @@ def build_fourbar(
     cancel_forcing: bool = False,
     damping: float = 0.0,
     copies: int = 1,
+    beam: str = DEFAULT_BEAM,
 ) -> FourBarModel:
     """Build the four-bar in Exudyn, straight at the rigid-body configuration of ``phi2`` (rad).
 
@@ -77,9 +81,11 @@ def build_fourbar(
     damping : beta of the stiffness-proportional damping bendingDamping = beta E I,
         axialDamping = beta E A (0: none)
     copies : independent mechanisms in the same system, sharing shaft, motion and loads
+    beam : the flexible links' element family (:mod:`exudyn_models.beams`)
     """
     if elements_per_link < 1:
         raise ValueError(f"elements_per_link = {elements_per_link}: must be at least 1")
+    family = beam_family(beam)
     if cancel_forcing and (motion is None or motion.ramp_time > 0.0):
         raise ValueError("cancel_forcing needs a constant-speed motion (ramp_time = 0)")
     SC = exudyn.SystemContainer()
@@ -94,12 +100,14 @@ def build_fourbar(
     load_variables = {}
     for _copy in range(copies):
         links = {
-            name: _add_link(mbs, getattr(mech, name), name, angles[name], starts[name], elements_per_link, damping)
+            name: _add_link(
+                mbs, getattr(mech, name), name, angles[name], starts[name], elements_per_link, damping, family
+            )
             for name in LINK_NAMES
         }
         particles = _add_joints(mbs, mech, links, shaft)
         if cancel_forcing:
-            add_cancellation_loads(mbs, mech, links, load_variables, keep_alive)
+            add_cancellation_loads(mbs, mech, links, load_variables, keep_alive, family)
         all_links.append(links)
         all_particles.append(particles)
     model = FourBarModel(
@@ -116,6 +124,7 @@ def build_fourbar(
         pin_particles=all_particles,
         load_variables=load_variables,
         keep_alive=keep_alive,
+        beam=family,
     )
     _finish(model)
     return model
@@ -163,8 +172,10 @@ def _add_shaft(mbs, mech: Mechanism, phi2: float, motion: Motion | None, keep_al
     return _Shaft(node=shaft_node, constraint=shaft_constraint, marker=shaft_marker, ground_o41=ground_o41)
 
 
-def _add_link(mbs, link, name: str, angle: float, start: np.ndarray, elements_per_link: int, damping: float):
-    """One link of one copy, straight from ``start`` at ``angle``: ANCF cable elements, or a
+def _add_link(
+    mbs, link, name: str, angle: float, start: np.ndarray, elements_per_link: int, damping: float, family: BeamFamily
+):
+    """One link of one copy, straight from ``start`` at ``angle``: elements of ``family``, or a
     rigid body for a rigid link; markers at both ends."""
     h = LinkHandles(name=name, rigid=link.rigid, length=link.length, angle=angle, start=start)
     direction = np.array([math.cos(h.angle), math.sin(h.angle), 0.0])
@@ -191,14 +202,7 @@ def _add_link(mbs, link, name: str, angle: float, start: np.ndarray, elements_pe
         h.start_marker = mbs.AddMarker(ii.MarkerBodyPosition(bodyNumber=body, localPosition=[0.0, 0.0, 0.0]))
         h.end_marker = mbs.AddMarker(ii.MarkerBodyPosition(bodyNumber=body, localPosition=[link.length, 0.0, 0.0]))
         return h
-    template = ii.ObjectANCFCable2D(
-        massPerLength=link.mass_per_length,
-        bendingStiffness=link.bending_stiffness,
-        axialStiffness=link.axial_stiffness,
-        bendingDamping=damping * link.bending_stiffness,
-        axialDamping=damping * link.axial_stiffness,
-        visualization=ii.VObjectANCFCable2D(show=False),
-    )
+    template = family.template(link, damping)
     out = GenerateBeamElementsAlongLine(mbs, list(h.start), list(end), elements_per_link, template)
     h.nodes, h.elements = list(out["nodes"]), list(out["elements"])
     h.start_marker = mbs.AddMarker(ii.MarkerNodePosition(nodeNumber=h.nodes[0]))
@@ -269,5 +273,8 @@ def _finish(model: FourBarModel) -> None:
     for links in model.links:
         for h in links.values():
             h.coordinates = np.concatenate(
-                [mbs.GetNodeODE2Index(n) + np.arange(4 if not h.rigid else 3) for n in h.nodes]
+                [
+                    mbs.GetNodeODE2Index(n) + np.arange(3 if h.rigid else model.beam.coordinates_per_node)
+                    for n in h.nodes
+                ]
             )

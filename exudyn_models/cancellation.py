@@ -28,8 +28,9 @@ def _variable(store: dict, name: str):
     return store[name]
 
 
-def add_cancellation_loads(mbs, mech, links, store, keep_alive):
-    """Symbolic loads on the flexible links of one copy; the variables are shared by all copies."""
+def add_cancellation_loads(mbs, mech, links, store, keep_alive, family):
+    """Symbolic loads on the flexible links of one copy (elements of the beam ``family``); the
+    variables are shared by all copies."""
     for name, h in links.items():
         if h.rigid:
             continue
@@ -41,7 +42,8 @@ def add_cancellation_loads(mbs, mech, links, store, keep_alive):
             for s, weight in _GAUSS3:
                 x = (e + s) * le
                 scale = link.mass_per_length * weight * le
-                marker = mbs.AddMarker(ii.MarkerBodyPosition(bodyNumber=element, localPosition=[s * le, 0.0, 0.0]))
+                local = [family.local_x(s, le), 0.0, 0.0]
+                marker = mbs.AddMarker(ii.MarkerBodyPosition(bodyNumber=element, localPosition=local))
                 load = mbs.AddLoad(
                     ii.LoadForceVector(
                         markerNumber=marker, loadVector=[0.0, 0.0, 0.0], visualization=ii.VLoadForceVector(show=False)

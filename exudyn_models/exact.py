@@ -37,7 +37,7 @@ def exact_configuration(model: FourBarModel, t: float) -> np.ndarray:
     ref = mbs.systemData.GetODE2Coordinates(configuration=exudyn.ConfigurationType.Reference)
     q = np.zeros(ref.size)
     turn = {"crank": motion.angle(t)}  # the crank's rotation grows without bound: keep it continuous
-    nodal = {}  # per flexible link: (positions, slopes) of its nodes, the same in every copy
+    nodal = {}  # per flexible link: (positions, slope vectors) of its nodes, the same in every copy
     for name, h in model.links[0].items():
         if not h.rigid:
             x = h.node_x()
@@ -60,7 +60,10 @@ def exact_configuration(model: FourBarModel, t: float) -> np.ndarray:
             for i, node in enumerate(h.nodes):
                 idx = mbs.GetNodeODE2Index(node)
                 q[idx : idx + 2] = positions[i] - ref[idx : idx + 2]
-                q[idx + 2 : idx + 4] = slopes[i] - ref[idx + 2 : idx + 4]
+                if model.beam.name == "ancf":
+                    q[idx + 2 : idx + 4] = slopes[i] - ref[idx + 2 : idx + 4]
+                else:  # the section's rotation: the link's, no shear in the straight solution
+                    q[idx + 2] = turn.get(name, _wrap(angle[name] - h.angle))
         for joint, particle in model.pin_particles[copy].items():
             idx = mbs.GetNodeODE2Index(particle)
             q[idx : idx + 2] = (o23 if joint == "O23" else o34) - ref[idx : idx + 2]

@@ -15,18 +15,23 @@ from fem_core.errors import FourbarInputError
 from fem_core.mechanism import Mechanism
 from fem_core.threads import single_threaded_blas
 
+from .beams import DEFAULT_BEAM
 from .builder import build_fourbar
 
 
-def exudyn_frequencies(mech: Mechanism, phi2, n_modes: int = 10, elements_per_link: int = 8) -> np.ndarray:
+def exudyn_frequencies(
+    mech: Mechanism, phi2, n_modes: int = 10, elements_per_link: int = 8, beam: str = DEFAULT_BEAM
+) -> np.ndarray:
     """Natural frequencies (Hz), shape (len(phi2), n_modes), of the constrained Exudyn model
-    straight at the rigid-body configuration of each crank angle phi2 (rad)."""
+    straight at the rigid-body configuration of each crank angle phi2 (rad), its flexible links
+    made of ``beam`` elements (:mod:`exudyn_models.beams`)."""
     if n_modes < 1:
         raise FourbarInputError(f"modes = {n_modes}: must be at least 1")
     phi2 = np.atleast_1d(np.asarray(phi2, dtype=float))
     out = np.empty((phi2.size, n_modes))
     for i, angle in enumerate(phi2):
-        omega, _ = constrained_modes(build_fourbar(mech, float(angle), elements_per_link).mbs, f"phi2 = {angle:.4g}")
+        model = build_fourbar(mech, float(angle), elements_per_link, beam=beam)
+        omega, _ = constrained_modes(model.mbs, f"phi2 = {angle:.4g}")
         if omega.size < n_modes:
             raise FourbarInputError(f"modes = {n_modes}: the Exudyn model has only {omega.size} modes")
         out[i] = omega[:n_modes] / (2.0 * np.pi)
@@ -60,7 +65,7 @@ def constrained_modes(mbs, where: str = "") -> tuple[np.ndarray, np.ndarray]:
 
 
 def mesh_convergence(
-    mech: Mechanism, phi2: float = 0.0, n_modes: int = 10, elements=(2, 4, 8, 16)
+    mech: Mechanism, phi2: float = 0.0, n_modes: int = 10, elements=(2, 4, 8, 16), beam: str = DEFAULT_BEAM
 ) -> dict[int, np.ndarray]:
     """Frequencies (Hz) at one crank angle for several element counts per link: {count: row}."""
-    return {int(n): exudyn_frequencies(mech, [phi2], n_modes, int(n))[0] for n in elements}
+    return {int(n): exudyn_frequencies(mech, [phi2], n_modes, int(n), beam)[0] for n in elements}

@@ -159,7 +159,7 @@ def growth_rate(
 def _convergence_runs(mech: Mechanism, speed: float, cfg: RunSettings, check_convergence: bool, max_refinements: int):
     """The runs of the study, {name: GrowthRun}, the finest successful one, and how much the last
     step halving moved the growth per revolution (NaN without one)."""
-    steps = cfg.steps_per_revolution or default_steps(mech, speed, cfg.elements_per_link, cfg.phi2)
+    steps = cfg.steps_per_revolution or default_steps(mech, speed, cfg.elements_per_link, cfg.phi2, cfg.beam)
     runs = {"base": run_growth(mech, speed, cfg, steps_per_revolution=steps)}
     best, step_moved = runs["base"], float("nan")
     if check_convergence and not best.failed:

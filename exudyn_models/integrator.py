@@ -22,6 +22,7 @@ import numpy as np
 from fem_core.errors import FourbarInputError
 from fem_core.mechanism import LINK_NAMES, Mechanism
 
+from .beams import DEFAULT_BEAM
 from .frequencies import exudyn_frequencies
 from .model import FourBarModel
 
@@ -71,28 +72,34 @@ def simulation_mechanism(mech: Mechanism) -> Mechanism:
 
 
 @functools.lru_cache(maxsize=64)
-def modal_scales(mech: Mechanism, elements_per_link: int = 8, phi2: float = 0.0) -> np.ndarray:
+def modal_scales(
+    mech: Mechanism, elements_per_link: int = 8, phi2: float = 0.0, beam: str = DEFAULT_BEAM
+) -> np.ndarray:
     """The lowest MODES_RESOLVED constrained natural frequencies (rad/s) of the model that is
     integrated, at crank angle phi2 (cached: one eigenanalysis per mechanism and mesh)."""
-    hz = exudyn_frequencies(simulation_mechanism(mech), [phi2], MODES_RESOLVED, elements_per_link)[0]
+    hz = exudyn_frequencies(simulation_mechanism(mech), [phi2], MODES_RESOLVED, elements_per_link, beam)[0]
     return 2.0 * math.pi * hz
 
 
-def default_steps(mech: Mechanism, speed: float, elements_per_link: int = 8, phi2: float = 0.0) -> int:
+def default_steps(
+    mech: Mechanism, speed: float, elements_per_link: int = 8, phi2: float = 0.0, beam: str = DEFAULT_BEAM
+) -> int:
     """Steps per revolution: STEPS_PER_PERIOD per period of the highest of the first
     MODES_RESOLVED constrained modes (the integrator's relative frequency error (w h)^2 / 12 is
     then 8e-4 for that mode and less for the lower ones), at least MIN_STEPS."""
-    omega = float(modal_scales(mech, elements_per_link, phi2)[-1])
+    omega = float(modal_scales(mech, elements_per_link, phi2, beam)[-1])
     return int(max(MIN_STEPS, math.ceil(STEPS_PER_PERIOD * omega / speed)))
 
 
-def check_speeds(mech: Mechanism, speeds, elements_per_link: int = 8, phi2: float = 0.0) -> None:
+def check_speeds(
+    mech: Mechanism, speeds, elements_per_link: int = 8, phi2: float = 0.0, beam: str = DEFAULT_BEAM
+) -> None:
     """Refuse speeds whose default step count exceeds MAX_STEPS_PER_REVOLUTION (the step count
     grows as 1 / speed), with the lowest speed that fits, before any run starts."""
     lowest = float(min(speeds))
-    steps = default_steps(mech, lowest, elements_per_link, phi2)
+    steps = default_steps(mech, lowest, elements_per_link, phi2, beam)
     if steps > MAX_STEPS_PER_REVOLUTION:
-        omega = float(modal_scales(mech, elements_per_link, phi2)[-1])
+        omega = float(modal_scales(mech, elements_per_link, phi2, beam)[-1])
         floor = STEPS_PER_PERIOD * omega / MAX_STEPS_PER_REVOLUTION
         raise FourbarInputError(
             f"speed = {lowest:.6g} rad/s: an Exudyn run would need {steps:.3g} steps per revolution "

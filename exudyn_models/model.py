@@ -11,6 +11,8 @@ import numpy as np
 
 from fem_core.mechanism import Mechanism
 
+from .beams import BEAMS, DEFAULT_BEAM, BeamFamily
+
 esym = exudyn.symbolic
 
 
@@ -65,7 +67,7 @@ class LinkHandles:
     coordinates: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
 
     def node_x(self) -> np.ndarray:
-        """Link coordinate x of each ANCF node (empty for a rigid link)."""
+        """Link coordinate x of each beam node (empty for a rigid link)."""
         if self.rigid:
             return np.zeros(0)
         return np.linspace(0.0, self.length, len(self.nodes))
@@ -89,6 +91,7 @@ class FourBarModel:
     load_variables: dict = field(default_factory=dict)
     keep_alive: list = field(default_factory=list)  # symbolic functions must outlive the system
     step_size: float = 0.0
+    beam: BeamFamily = BEAMS[DEFAULT_BEAM]  # the flexible links' element family
 
     @property
     def copies(self) -> int:

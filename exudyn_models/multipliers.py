@@ -49,6 +49,7 @@ import numpy as np
 
 from fem_core.mechanism import Mechanism
 
+from .beams import DEFAULT_BEAM
 from .benettin import NOMINAL_DRIFT, IntegratedModel
 from .builder import build_fourbar
 from .cancellation import update_load_variables
@@ -99,7 +100,7 @@ class MultiplierSettings:
     check_convergence : also run with the step halved; the estimate is the finer run, its
         ``spread`` what the halving moved ln max|mu| by
     elements_per_link, damping, perturbation, steps_per_revolution, spectral_radius, phi2,
-    renormalisations, samples : as in :class:`~exudyn_models.settings.RunSettings`
+    renormalisations, samples, beam : as in :class:`~exudyn_models.settings.RunSettings`
     """
 
     modes: int = MODES
@@ -114,6 +115,7 @@ class MultiplierSettings:
     phi2: float = 0.0
     renormalisations: int = 4
     samples: int = 16
+    beam: str = DEFAULT_BEAM
 
     def __post_init__(self):
         if self.modes < 1:
@@ -137,6 +139,7 @@ class MultiplierSettings:
             phi2=self.phi2,
             samples=self.samples,
             renormalisations=self.renormalisations,
+            beam=self.beam,
         )
 
 
@@ -390,7 +393,7 @@ def _run_summary(run: ExudynMultipliers) -> dict:
 
 def _fourbar_basis(mech: Mechanism, cfg: MultiplierSettings) -> ModalBasis:
     """The constrained modes of one copy of the integrated model, straight at the start angle."""
-    single = build_fourbar(simulation_mechanism(mech), cfg.phi2, cfg.elements_per_link)
+    single = build_fourbar(simulation_mechanism(mech), cfg.phi2, cfg.elements_per_link, beam=cfg.beam)
     return ModalBasis.of(single.mbs, single.copy_coordinates(0))
 
 

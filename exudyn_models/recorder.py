@@ -81,7 +81,7 @@ class Recorder:
                 mbs.AddSensor(
                     ii.SensorBody(
                         bodyNumber=e,
-                        localPosition=[0.5 * le, 0.0, 0.0],
+                        localPosition=[model.beam.local_x(0.5, le), 0.0, 0.0],
                         outputVariableType=exudyn.OutputVariableType.ForceLocal,
                         storeInternal=True,
                         writeToFile=False,

@@ -4,8 +4,9 @@ result (:data:`STABLE_GROWTH`)."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
+from .beams import DEFAULT_BEAM, beam_family
 from .integrator import SPECTRAL_RADIUS
 
 #: Growth per revolution below which the motion counts as bounded (|mu| < 1.01): stable,
@@ -39,6 +40,8 @@ class RunSettings:
     samples : samples per revolution of the nominal copy's deflection and axial force
     renormalisations : renormalisations per revolution at the start (raised automatically when
         the growth per revolution exceeds ln 10 per renormalisation)
+    beam : the flexible links' element family, "ancf" or "geometrically-exact"
+        (:mod:`exudyn_models.beams`)
     """
 
     elements_per_link: int = 8
@@ -56,6 +59,7 @@ class RunSettings:
     phi2: float = 0.0
     samples: int = 16
     renormalisations: int = 4
+    beam: str = DEFAULT_BEAM
 
     @classmethod
     def full_model(cls, revolutions: int = 8, **changes) -> RunSettings:
@@ -74,3 +78,12 @@ class RunSettings:
             )
         if not (math.isfinite(self.damping) and self.damping >= 0.0):
             raise ValueError(f"damping = {self.damping!r}: must be zero or positive (s)")
+        beam_family(self.beam)
+
+    def key_fields(self) -> dict:
+        """The fields a task key is made of: all of them, the beam only when it is not the
+        default (the keys of ANCF runs are those they had before the beam could be chosen)."""
+        fields = asdict(self)
+        if fields["beam"] == DEFAULT_BEAM:
+            del fields["beam"]
+        return fields

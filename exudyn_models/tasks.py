@@ -24,7 +24,10 @@ RECORD_FORMAT = 2
 
 def settings_fingerprint(*parts) -> str:
     """SHA-256 of the canonical JSON of ``parts`` (dataclasses by their fields)."""
-    plain = [asdict(p) if hasattr(p, "__dataclass_fields__") else p for p in parts]
+    plain = [
+        p.key_fields() if hasattr(p, "key_fields") else asdict(p) if hasattr(p, "__dataclass_fields__") else p
+        for p in parts
+    ]
     text = json.dumps(plain, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()
 

@@ -42,6 +42,7 @@ def test_sections_are_listed_in_the_report_order():
         "7 What the paper computed",
         "8 Damping: the unstable ranges that survive",
         "9 For the designer",
+        "10 Thick links: shear deformation and rotary inertia",
     )
     assert [s.__name__.rsplit(".", 1)[1] for s in SECTIONS] == [
         "frequencies",
@@ -53,8 +54,9 @@ def test_sections_are_listed_in_the_report_order():
         "paper_computed",
         "damping",
         "designer",
+        "thick_links",
     ]
-    assert [s.NUMBER for s in SECTIONS] == ["1", "2", "3", "4", "5", "6", "7", "8", "9"]
+    assert [s.NUMBER for s in SECTIONS] == ["1", "2", "3", "4", "5", "6", "7", "8", "9", "10"]
     assert all(s.TITLE.startswith(s.NUMBER + " ") for s in SECTIONS)
 
 

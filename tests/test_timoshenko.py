@@ -192,7 +192,7 @@ def test_an_installed_entry_point_registers_its_element(monkeypatch):
 
 
 def test_regress_separates_the_shear_effect_from_the_discretisation():
-    # case 2 (slender links, h / L = 1/64 to 1/20): the element's Euler-Bernoulli limit passes the
+    # case 2 (slender links, L / h = 24 to 175): the element's Euler-Bernoulli limit passes the
     # 'other' tolerances of another formulation (it is the Hermite element's cubic: 0.0609 Hz and
     # 4.87e-5 relative, as hermite-2node), and shear and rotary inertia lower every frequency and
     # critical speed, by 1e-5 to 1e-3 (measured: up to 2.4e-4 and 6.1e-5)

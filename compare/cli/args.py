@@ -289,6 +289,20 @@ def add_element(p, default: str | None, help_text: str) -> None:
     )
 
 
+#: Exudyn's beam families (exudyn_models.beams.BEAMS, which a test holds this to; named here so
+#: that building the parser does not import Exudyn)
+BEAMS = ("ancf", "geometrically-exact")
+
+
+def add_beam(p) -> None:
+    p.add_argument(
+        "--beam",
+        choices=BEAMS,
+        help="Exudyn's element for the flexible links: ancf (ANCF cable, Euler-Bernoulli; the default) or "
+        "geometrically-exact (shear and rotary inertia, quadratic); Exudyn only",
+    )
+
+
 def add_units(p) -> None:
     p.add_argument("--units", choices=tuple(UNITS), default="rad/s", help="unit of the speeds given and printed")
 

@@ -48,6 +48,17 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_validity)
 
 
+def mesh_text(settings) -> str:
+    """'8 ANCF elements per flexible link' or the geometrically exact beam's."""
+    kind = "ANCF" if settings.beam == "ancf" else "quadratic geometrically exact beam"
+    return f"{settings.elements_per_link} {kind} elements per flexible link"
+
+
+def beam_field(settings) -> dict:
+    """The JSON's beam field: absent for ANCF (the output of an ANCF run is what it was)."""
+    return {} if settings.beam == "ancf" else {"beam": settings.beam}
+
+
 def exudyn_sweep(args, mech, speeds, linear_stability: bool, label: str, damping: float | None = None, **changes):
     """Run the Exudyn tasks of ``speeds`` on the executor of ``--workers`` / ``--scheduler``,
     reusing the records of ``--results`` whose whole key matches; ``damping``: beta (s), default
@@ -59,12 +70,18 @@ def exudyn_sweep(args, mech, speeds, linear_stability: bool, label: str, damping
 
     revolutions = given(args, "revolutions", 12 if linear_stability else 8)
     beta = args.damping if damping is None else damping
-    common = {"elements_per_link": given(args, "elements_per_link", 8), "damping": beta, **changes}
+    common = {
+        "elements_per_link": given(args, "elements_per_link", 8),
+        "damping": beta,
+        "beam": given(args, "beam", "ancf"),
+        **changes,
+    }
     if linear_stability:
         settings = RunSettings(revolutions=revolutions, max_revolutions=max(40, revolutions), **common)
     else:
         settings = RunSettings.full_model(revolutions, **common)
-    check_speeds(mech, speeds, settings.elements_per_link)  # refuse what would not finish, before starting
+    # refuse what would not finish, before starting
+    check_speeds(mech, speeds, settings.elements_per_link, beam=settings.beam)
     return run_exudyn_tasks(args, [SpeedTask(mech, float(w), settings) for w in speeds], label), settings
 
 
@@ -129,6 +146,7 @@ def growth_exudyn(args) -> int:
                 "method": "exudyn",
                 "model": "linear-stability",
                 "elements_per_link": settings.elements_per_link,
+                **beam_field(settings),
                 "damping": damping["beta"],
                 "damping_ratio": damping["damping_ratio"],
                 "damping_reference_frequency_rad_s": damping["reference_frequency"],
@@ -147,7 +165,7 @@ def growth_exudyn(args) -> int:
         report_failures(records)
         warn_where_doubtful(mech, speeds, args.units, [args.results])
         return 1 if failed else 0
-    print(f"{mech.name}: Exudyn linear-stability mode, {settings.elements_per_link} ANCF elements per flexible link")
+    print(f"{mech.name}: Exudyn linear-stability mode, {mesh_text(settings)}")
     print(
         f"verdict: unstable where the growth exceeds {STABLE_GROWTH:g} per revolution (what a run of this length "
         "resolves; fem_core's Floquet calls any growth unstable); converged False: the step halving or the larger "
@@ -213,7 +231,7 @@ def cmd_validity(args) -> int:
         report_failures(records)
         return 1 if failed else 0
     print(
-        f"{mech.name}: full Exudyn model ({settings.elements_per_link} ANCF elements per flexible link) next to "
+        f"{mech.name}: full Exudyn model ({mesh_text(settings)}) next to "
         f"fem_core's linear verdict ({REFERENCE_MODES} modes)"
     )
     print_table(
@@ -242,6 +260,7 @@ def _validity_json(mech, settings, speeds, rows, linear) -> dict:
         "case": mech.name,
         "model": "full",
         "elements_per_link": settings.elements_per_link,
+        **beam_field(settings),
         "speeds_rad_s": [float(w) for w in speeds],
         "state": get("state"),
         "peak_deflection_m": get("peak_deflection_m"),

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from .args import UNITS, given, load_case, refuse_unused, results_file, sampled_speeds, writable_file
-from .exudyn import report_failures, run_exudyn_tasks
+from .exudyn import beam_field, mesh_text, report_failures, run_exudyn_tasks
 from .output import note, print_json, print_table, write_csv
 
 
@@ -38,11 +38,12 @@ def multipliers_exudyn(args) -> int:
     revolutions = given(args, "revolutions", MultiplierSettings().revolutions)
     settings = MultiplierSettings(
         elements_per_link=given(args, "elements_per_link", 8),
+        beam=given(args, "beam", "ancf"),
         damping=args.damping,
         revolutions=revolutions,
         max_revolutions=max(MultiplierSettings().max_revolutions, revolutions),
     )
-    check_speeds(mech, speeds, settings.elements_per_link)
+    check_speeds(mech, speeds, settings.elements_per_link, beam=settings.beam)
     try:  # before the Exudyn runs: its failure must not cost them
         reference = reference_multipliers(mech, speeds, args.damping)
     except ModeTrackingError as exc:
@@ -88,6 +89,7 @@ def _multipliers_json(mech, settings, speeds, records, reference, compared) -> d
         "method": "exudyn-multipliers",
         "model": "linear-stability",
         "elements_per_link": settings.elements_per_link,
+        **beam_field(settings),
         "modes": settings.modes,
         "revolutions": [r.revolutions for r in records],  # per speed, of the finer run
         "damping": settings.damping,
@@ -124,7 +126,7 @@ def _print_multipliers(args, mech, settings, rows, compared) -> None:
 
     u, tag = UNITS[args.units], args.units.replace("/", "_")
     print(
-        f"{mech.name}: Exudyn linear-stability mode, {settings.elements_per_link} ANCF elements per flexible link, "
+        f"{mech.name}: Exudyn linear-stability mode, {mesh_text(settings)}, "
         f"2 x {settings.modes} perturbed copies, {settings.revolutions} to {settings.max_revolutions} revolutions; "
         "fem_core: modal Floquet, "
         f"{REFERENCE_MODES} modes, N1 = {REFERENCE_COEF_HARMONICS}"

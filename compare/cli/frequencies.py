@@ -9,6 +9,7 @@ import numpy as np
 from fem_core.elements import DEFAULT_ELEMENT
 
 from .args import (
+    add_beam,
     add_case,
     add_command,
     add_figure_format,
@@ -43,8 +44,9 @@ def register(sub) -> None:
     p.add_argument(
         "--elements-per-link",
         type=checked("elements-per-link", int, 1),
-        help="ANCF elements per flexible link (--engine exudyn only; default 8)",
+        help="beam elements per flexible link (--engine exudyn only; default 8)",
     )
+    add_beam(p)
     add_json_csv(p)
     p.set_defaults(func=cmd_frequencies)
 
@@ -91,14 +93,17 @@ def cmd_frequencies(args) -> int:
     if args.engine == "exudyn":
         from exudyn_models.frequencies import exudyn_frequencies
 
-        refuse_unused(args, ["--element", "--mesh"], "by --engine exudyn (it has its own ANCF mesh)")
-        per_link = given(args, "elements_per_link", 8)
-        freqs = exudyn_frequencies(mech, np.radians(args.phi2), args.modes, per_link)
+        refuse_unused(args, ["--element", "--mesh"], "by --engine exudyn (it has its own beam mesh)")
+        per_link, beam = given(args, "elements_per_link", 8), given(args, "beam", "ancf")
+        freqs = exudyn_frequencies(mech, np.radians(args.phi2), args.modes, per_link, beam)
         out["elements_per_link"] = per_link
-        out["mesh_check"] = _ancf_mesh_check(mech, args.phi2[0], freqs[0], per_link)
-        title = f"{mech.name}: Exudyn ANCF, {per_link} elements per flexible link"
+        if beam != "ancf":
+            out["beam"] = beam
+        out["mesh_check"] = _mesh_check(mech, args.phi2[0], freqs[0], per_link, beam)
+        kind = "ANCF" if beam == "ancf" else "geometrically exact beam (quadratic)"
+        title = f"{mech.name}: Exudyn {kind}, {per_link} elements per flexible link"
     else:
-        refuse_unused(args, ["--elements-per-link"], "by --engine fem_core (use --mesh)")
+        refuse_unused(args, ["--elements-per-link", "--beam"], "by --engine fem_core (use --mesh, --element)")
         system = ReducedSystem(mech, element)
         omega, _ = natural_frequencies(system, np.radians(args.phi2), args.modes)
         freqs = omega / (2 * np.pi)
@@ -126,17 +131,17 @@ def cmd_frequencies(args) -> int:
 MESH_CHANGE_LIMIT = 0.01
 
 
-def _ancf_mesh_check(mech, phi2_deg: float, freqs_hz, per_link: int) -> dict:
-    """The modes asked for, again with twice the ANCF elements at the first crank angle; a
+def _mesh_check(mech, phi2_deg: float, freqs_hz, per_link: int, beam: str) -> dict:
+    """The modes asked for, again with twice the beam elements at the first crank angle; a
     warning where one moves by more than MESH_CHANGE_LIMIT (one more eigen solve)."""
     from exudyn_models.frequencies import exudyn_frequencies
 
-    finer = exudyn_frequencies(mech, np.radians([phi2_deg]), freqs_hz.size, 2 * per_link)[0]
+    finer = exudyn_frequencies(mech, np.radians([phi2_deg]), freqs_hz.size, 2 * per_link, beam)[0]
     change = np.abs(freqs_hz / finer - 1.0)
     worst = int(np.argmax(change))
     if change[worst] > MESH_CHANGE_LIMIT:
         note(
-            f"warning: with {2 * per_link} ANCF elements per link mode {worst + 1} moves by "
+            f"warning: with {2 * per_link} elements per link mode {worst + 1} moves by "
             f"{100 * change[worst]:.1f} % ({freqs_hz[worst]:.5g} -> {finer[worst]:.5g} Hz at phi2 = {phi2_deg:g} deg): "
             f"{per_link} per link is too coarse for the modes asked (raise --elements-per-link until doubling it "
             f"moves no mode by more than {100 * MESH_CHANGE_LIMIT:g} %)"

@@ -7,11 +7,11 @@ from pathlib import Path
 
 from fem_core.errors import FourbarInputError
 
-from .args import add_executor, add_model, checked
+from .args import add_beam, add_executor, add_model, checked
 from .caveats import resolution_warning
 
 #: Options of the Exudyn growth runs, refused by fem_core's methods.
-EXUDYN_ONLY = ["--results", "--revolutions", "--workers", "--scheduler", "--elements-per-link"]
+EXUDYN_ONLY = ["--results", "--revolutions", "--workers", "--scheduler", "--elements-per-link", "--beam"]
 #: Options of the modal reduction, refused by the nodal route.
 MODAL_ONLY = ["--modes", "--nfft", "--coef-harmonics", "--derivative", "--check-modes", "--paper"]
 #: ... and fem_core's, refused by --method exudyn (its model is the ANCF mesh).
@@ -74,8 +74,9 @@ def add_exudyn_options(p, revolutions: int, multipliers: bool = False) -> None:
     p.add_argument(
         "--elements-per-link",
         type=checked("elements-per-link", int, 1),
-        help="ANCF elements per flexible link (Exudyn only; default 8)",
+        help="beam elements per flexible link (Exudyn only; default 8)",
     )
+    add_beam(p)
     p.add_argument(
         "--revolutions",
         type=checked("revolutions", int, 1),

@@ -236,3 +236,30 @@ class ForcedResponseRow(Row):
     difference_pct: float
     exudyn_deflection_pct_of_length: float
     status: str
+
+
+@dataclass(frozen=True)
+class ThickLinkFrequencyRow(Row):
+    """The thick-link case's frequencies (Hz) at phi2 = 0 in five models, and the shear effect
+    1 - f_shear / f_Euler-Bernoulli (%) on each engine's side."""
+
+    mode: int
+    paper_element_hz: float
+    hermite_hz: float
+    timoshenko_hz: float
+    exudyn_ancf_hz: float
+    exudyn_geometrically_exact_hz: float
+    shear_effect_fem_core_pct: float
+    shear_effect_exudyn_pct: float
+
+
+@dataclass(frozen=True)
+class ThickLinkTongueRow(Row):
+    """The thick-link case's first 2 pi tongue (rad/s) per fem_core element, and Floquet's growth
+    per revolution at its midpoint (2 modes, N1 = 16)."""
+
+    element: str
+    lower_rad_s: float
+    upper_rad_s: float
+    midpoint_rad_s: float
+    growth_per_revolution: float

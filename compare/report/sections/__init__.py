@@ -16,6 +16,7 @@ from . import (
     frequencies,
     mode_shapes,
     paper_computed,
+    thick_links,
     validity,
 )
 
@@ -30,6 +31,7 @@ SECTIONS = (
     paper_computed,
     damping,
     designer,
+    thick_links,
 )
 SECTION_TITLES = tuple(s.TITLE for s in SECTIONS)
 
@@ -61,6 +63,7 @@ RUNS = (
     Run("paper-fit", lambda report, ctx: paper_computed.what_the_paper_computed(report), ("case2", "case3", "case4")),
     Run("paper-fit", lambda report, ctx: damping.survival(report)),
     Run("exudyn-frequencies", lambda report, ctx: exudyn_crosscheck.frequencies(report, ctx.bar)),
+    Run("exudyn-frequencies", lambda report, ctx: thick_links.comparison(report)),
     Run("sweep", lambda report, ctx: exudyn_crosscheck.growth(report, ctx.sweep.plan, ctx.by_task)),
     Run("sweep", lambda report, ctx: exudyn_crosscheck.damping_check(report, ctx.by_task), ("case4",)),
     Run("designer", lambda report, ctx: designer.forced_response_check(report)),
