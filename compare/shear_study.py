@@ -8,9 +8,10 @@ the bounds of the first 2 pi tongue of each fem_core element (harmonic balance w
 settings, 2 modes and N1 = 16: a fast model stated as such, not the converged one) and Floquet's
 growth per revolution at each tongue's midpoint (the same model).
 
-Weak spot: no Exudyn growth rate here. The tongue is 2 rad/s wide with a growth of 0.09 per
-revolution, which a Benettin run resolves only over tens of revolutions of about 1800 steps;
-that is a study of its own, not a report check.
+Weak spot: no Exudyn growth rate here; each Exudyn run on this case takes 1.5 to 6 minutes.
+Measured once (docs/formulation.md 18.1): Exudyn's leading multipliers at the tongues' midpoints
+agree with fem_core's 4-mode ones to 6.3 % (ANCF) and 3.2 % (geometrically exact), while
+Benettin's growth there is too low by half: a weak instability among many neutral multipliers.
 """
 
 from __future__ import annotations

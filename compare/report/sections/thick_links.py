@@ -93,9 +93,10 @@ def _markdown(rows, tongues, shear_vs_exact, plain_vs_ancf, effect) -> list[str]
         "### What shear does to the first 2 pi tongue",
         "",
         "Harmonic balance with the paper's settings (2 modes, N1 = 16; a fast model, stated, not the converged one) "
-        "and Floquet's growth at each tongue's midpoint with the same model. No Exudyn growth here: the tongue is "
-        "2 rad/s wide with a growth of about 0.08 per revolution, which a Benettin run resolves only over tens of "
-        "revolutions.",
+        "and Floquet's growth at each tongue's midpoint with the same model. No Exudyn growth here (1.5 to 6 minutes "
+        "a run); measured once, Exudyn's leading multipliers at these midpoints agree with fem_core's 4-mode ones to "
+        "6.3 % (ANCF) and 3.2 % (geometrically exact), and Benettin's growth is too low by half there "
+        "(docs/formulation.md 18.1).",
         "",
         "| element | lower (rad/s) | upper (rad/s) | midpoint (rad/s) | growth per revolution |",
         "|---|---:|---:|---:|---:|",
