@@ -293,11 +293,13 @@ def forced_settings(damping: float = 0.0, elements_per_link: int = 8, **changes)
     )
 
 
-def exudyn_nodes(mech: Mechanism, elements_per_link: int = 8) -> dict:
+def exudyn_nodes(mech: Mechanism, elements_per_link: int = 8, beam: str = "ancf") -> dict:
     """Link coordinates (m) of the full model's nodes on each flexible link, where it measures the
-    deflection: fem_core's peaks taken there measure the same thing."""
+    deflection: fem_core's peaks taken there measure the same thing (the quadratic geometrically
+    exact beam has a node inside each element too)."""
+    per_element = 1 if beam == "ancf" else 2
     return {
-        name: np.linspace(0.0, link.length, elements_per_link + 1)
+        name: np.linspace(0.0, link.length, per_element * elements_per_link + 1)
         for name, link in zip(("crank", "coupler", "rocker"), mech.links, strict=True)
         if not link.rigid
     }

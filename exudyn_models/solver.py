@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
+import signal
+import threading
+
 import exudyn
 
 
@@ -16,14 +20,43 @@ def solve(mbs, settings) -> None:
     exception says only "SolveDynamic terminated")."""
     previous = exudyn.config.printToConsole
     exudyn.config.printToConsole = False
+    with _interrupts_noted() as interrupted:
+        try:
+            exudyn.SolveDynamic(
+                mbs, settings, updateInitialValues=True, storeSolver=True, showHints=False, showCausingItems=False
+            )
+        except Exception as exc:
+            if interrupted:  # Ctrl-C inside a Python hook, which Exudyn reports as a failed step
+                raise KeyboardInterrupt from None
+            raise SolverFailure(_failure_text(mbs, settings, exc)) from exc
+        finally:
+            exudyn.config.printToConsole = previous
+
+
+@contextlib.contextmanager
+def _interrupts_noted():
+    """Note a Ctrl-C during the solve (a list that is non-empty after one). Exudyn calls this
+    project's pre-step hook and symbolic loads from C++; a KeyboardInterrupt raised in them comes
+    back as a failed step, which a sweep would record (and cache) as the speed's solver failure.
+    With the note, the caller raises KeyboardInterrupt instead. Only the main thread can set a
+    signal handler; elsewhere nothing changes."""
+    interrupted: list = []
+    if threading.current_thread() is not threading.main_thread():
+        yield interrupted
+        return
+    previous = signal.getsignal(signal.SIGINT)
+
+    def note(signum, frame):
+        interrupted.append(signum)
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, note)
     try:
-        exudyn.SolveDynamic(
-            mbs, settings, updateInitialValues=True, storeSolver=True, showHints=False, showCausingItems=False
-        )
-    except Exception as exc:
-        raise SolverFailure(_failure_text(mbs, settings, exc)) from exc
+        yield interrupted
     finally:
-        exudyn.config.printToConsole = previous
+        signal.signal(signal.SIGINT, previous)
+    if interrupted:
+        raise KeyboardInterrupt
 
 
 def _failure_text(mbs, settings, exc: Exception) -> str:

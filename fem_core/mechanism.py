@@ -304,8 +304,15 @@ def _check_link(link_name: str, link: Link) -> None:
         _check_positive(f"{link_name}.yield_strength", link.yield_strength)
     _check_number(f"{link_name}.poisson_ratio", link.poisson_ratio)
     if not -1.0 < link.poisson_ratio < 0.5:
-        raise MechanismError(f"{link_name}.poisson_ratio = {link.poisson_ratio!r}: must lie between -1 and 0.5")
+        raise MechanismError(
+            f"{link_name}.poisson_ratio = {link.poisson_ratio!r}: must be above -1 and below 0.5 (both excluded)"
+        )
     _check_positive(f"{link_name}.shear_correction", link.shear_correction)
+    if link.shear_correction > 1.0:
+        raise MechanismError(
+            f"{link_name}.shear_correction = {link.shear_correction!r}: kappa multiplies G A and is at most 1 "
+            "(5/6 for a rectangle); a form factor such as 6/5 is its inverse"
+        )
 
 
 def _check_full_turn(mech: Mechanism) -> None:

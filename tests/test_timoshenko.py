@@ -32,6 +32,17 @@ ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = "examples/hermite_element.py:HermiteElement"
 
 
+@pytest.fixture(autouse=True)
+def registry_as_it_was():
+    """Plug-ins a test loads are registered under their spec: take them out again, so that other
+    tests see the shipped registry (its list is in error messages)."""
+    elements.element_names()  # the shipped plug-in modules, loaded once
+    before = set(elements._REGISTRY)
+    yield
+    for name in set(elements._REGISTRY) - before:
+        elements.unregister_element(name)
+
+
 def steel(length=0.2, slenderness=1 / 8):
     return Link(length=length, youngs_modulus=200e9, density=7800.0, thickness=length * slenderness, width=0.01)
 

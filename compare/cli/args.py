@@ -276,6 +276,8 @@ def element_spec(text: str) -> str:
         get_element(text)
     except FourbarInputError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
+    except Exception as exc:  # argparse would print only "invalid element_spec value"
+        raise argparse.ArgumentTypeError(f"element = {text!r}: {type(exc).__name__}: {exc}") from None
     return text
 
 
@@ -285,7 +287,8 @@ def add_element(p, default: str | None, help_text: str) -> None:
         type=element_spec,
         default=default,
         metavar="NAME",
-        help=f"{help_text}: one of {', '.join(element_names())}, or package.module:Name of your own element",
+        help=f"{help_text}: one of {', '.join(element_names())}, or your own element as "
+        "path/file.py:Name or package.module:Name",
     )
 
 

@@ -113,7 +113,7 @@ def growth_exudyn(args) -> int:
     from .damping import exudyn_damping
     from .model_options import FEM_CORE_ONLY
 
-    refuse_unused(args, FEM_CORE_ONLY, "by --method exudyn (it integrates its own ANCF model)")
+    refuse_unused(args, FEM_CORE_ONLY, "by --method exudyn (it integrates its own Exudyn model)")
     mech = load_case(args)
     results_file(args.results)
     writable_file(args.csv, "csv")

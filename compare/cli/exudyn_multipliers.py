@@ -27,7 +27,7 @@ def multipliers_exudyn(args) -> int:
     from .caveats import warn_where_doubtful
     from .model_options import FEM_CORE_ONLY
 
-    refuse_unused(args, FEM_CORE_ONLY, "by --method exudyn-multipliers (it integrates its own ANCF model)")
+    refuse_unused(args, FEM_CORE_ONLY, "by --method exudyn-multipliers (it integrates its own Exudyn model)")
     refuse_unused(
         args, ["--damping-ratio"], "by --method exudyn-multipliers (give its material damping as --damping BETA)"
     )

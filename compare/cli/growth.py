@@ -64,8 +64,8 @@ def register(sub) -> None:
         choices=tuple(GROWTH_METHODS),
         default="floquet-modal",
         help="floquet-modal: the paper's reduced equations; floquet-nodal: every nodal DOF (slow); "
-        "exudyn: ANCF time integration; exudyn-multipliers: the ANCF model's leading Floquet multipliers, next "
-        "to fem_core's",
+        "exudyn: Exudyn's time integration (ANCF, or the beam of --beam); exudyn-multipliers: the Exudyn "
+        "model's leading Floquet multipliers, next to fem_core's",
     )
     add_stability_model(p, modes=None)
     p.add_argument(

@@ -33,7 +33,7 @@ from .modal_check import ModelChoice, add_model_choice, choose_model, model_json
 from .output import note, print_json, print_table, write_csv
 
 #: Options of the Exudyn cross-check, refused without --exudyn.
-EXUDYN_ONLY = ["--elements-per-link", "--revolutions", "--workers", "--scheduler", "--results"]
+EXUDYN_ONLY = ["--elements-per-link", "--beam", "--revolutions", "--workers", "--scheduler", "--results"]
 #: Share of the top quarter of the harmonics above which the harmonic balance is reported as not
 #: converged at a speed.
 TRUNCATION_WARNING = 1e-2
@@ -221,7 +221,10 @@ def _exudyn_comparison(args, mech, system, model, response, damping):
 
     elements = given(args, "elements_per_link", 8)
     nodes = response_model(
-        system, modal=model.modal, harmonics=model.harmonics, sample_points=exudyn_nodes(mech, elements)
+        system,
+        modal=model.modal,
+        harmonics=model.harmonics,
+        sample_points=exudyn_nodes(mech, elements, given(args, "beam", "ancf")),
     )
     at_nodes = forced_response(nodes, response.speeds, damping)
     records, _ = exudyn_sweep(
