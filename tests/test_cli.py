@@ -2,10 +2,15 @@
 
 import csv
 import json
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 
 from compare.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_frequencies_json_is_one_object(capsys, tables):
@@ -79,3 +84,22 @@ def test_ctrl_c_before_any_result_says_none_was_kept(tmp_path, monkeypatch, caps
     results.write_text('{"case": "case1"}\n')
     assert main(["growth", "case1", "--speeds", "100", "--method", "exudyn", "--results", str(results)]) == 130
     assert f"interrupted; results written so far are kept in {results}" in capsys.readouterr().err
+
+
+def test_ctrl_c_while_the_command_line_loads_is_one_line_and_130():
+    # Found by the issue-21 new-user trial: an interrupt in the first ~1.5 s (the imports)
+    # printed a traceback. Simulated: the import of compare.cli raises KeyboardInterrupt.
+    code = (
+        "import builtins\n"
+        "real = builtins.__import__\n"
+        "def fake(name, *args, **kwargs):\n"
+        "    if name == 'compare.cli':\n"
+        "        raise KeyboardInterrupt\n"
+        "    return real(name, *args, **kwargs)\n"
+        "builtins.__import__ = fake\n"
+        "from compare.console import entry\n"
+        "entry()\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 130
+    assert out.stderr.strip() == "fourbar: interrupted"
