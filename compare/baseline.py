@@ -34,6 +34,7 @@ move from that limit is reported as the physics' (:func:`regress`).
 from __future__ import annotations
 
 import contextlib
+import itertools
 import json
 import platform
 import re
@@ -338,10 +339,7 @@ def _differences(base: dict, now: dict, kind: str, cases=BUILTIN_CASES) -> list[
             values = now[quantity].get(label, [])
             # a spread measured with the same element only: another formulation is not round-off
             spread = spreads.get(quantity, {}).get(label, []) if kind == "same" else []
-            for i in range(max(len(ref_values), len(values))):
-                b = ref_values[i] if i < len(ref_values) else None
-                v = values[i] if i < len(values) else None
-                sp = spread[i] if i < len(spread) else None
+            for i, (b, v, sp) in enumerate(itertools.zip_longest(ref_values, values, spread[: len(ref_values)])):
                 if b is None or v is None:  # a critical speed appeared or vanished
                     diffs.append(Difference(quantity, label, i, b, v, float("inf"), 0.0, sp))
                     continue
@@ -382,10 +380,7 @@ def _physics_moves(limit: dict, now: dict) -> list[PhysicsMove]:
     out = []
     for quantity, labels in limit.items():
         for label, values in labels.items():
-            moved = now[quantity].get(label, [])
-            for i in range(max(len(values), len(moved))):
-                a = values[i] if i < len(values) else None
-                b = moved[i] if i < len(moved) else None
+            for i, (a, b) in enumerate(itertools.zip_longest(values, now[quantity].get(label, []))):
                 out.append(PhysicsMove(quantity, label, i, a, b))
     return out
 

@@ -32,9 +32,9 @@ class BeamFamily:
     """One Exudyn beam element family (module docstring)."""
 
     name: str
-    description: str
+    label: str  # what the output calls it: "8 ANCF elements per flexible link"
     coordinates_per_node: int
-    shear_deformable: bool
+    local_origin: float  # the fraction of an element where its local x is 0
 
     def template(self, link, damping: float):
         """The element template of ``link`` with stiffness-proportional damping ``damping`` (s)."""
@@ -62,17 +62,12 @@ class BeamFamily:
 
     def local_x(self, s: float, element_length: float) -> float:
         """The element's local x of the point at fraction ``s`` of it."""
-        return s * element_length if self.name == "ancf" else (s - 0.5) * element_length
+        return (s - self.local_origin) * element_length
 
 
 BEAMS = {
-    "ancf": BeamFamily("ancf", "ANCF cable (ObjectANCFCable2D), Euler-Bernoulli", 4, False),
-    "geometrically-exact": BeamFamily(
-        "geometrically-exact",
-        "geometrically exact beam (ObjectBeamGeometricallyExact2D), shear and rotary inertia",
-        3,
-        True,
-    ),
+    "ancf": BeamFamily("ancf", "ANCF", 4, 0.0),
+    "geometrically-exact": BeamFamily("geometrically-exact", "quadratic geometrically exact beam", 3, 0.5),
 }
 DEFAULT_BEAM = "ancf"
 

@@ -20,7 +20,7 @@ closed form from the normalised kinematics (eq. 17-19, 22 and Appendix A.3 of th
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -103,9 +103,10 @@ class LinkModel:
         xs = [e * self._element_length + pos[:-1] * self._element_length for e in range(self.n_elements)]
         return np.concatenate(xs + [[self.length]])
 
-    def _rows(self, x) -> ShapeFunctions:
+    def rows(self, x) -> ShapeFunctions:
         """Every row of :class:`~fem_core.elements.ShapeFunctions` over the link DOFs at link
-        coordinates ``x``, each of shape (len(x), n_dof)."""
+        coordinates ``x``, each of shape (len(x), n_dof) (its ``rotation`` and ``curvature``: psi
+        and psi_x for a shear-deformable element, v_x and v_xx for an Euler-Bernoulli one)."""
         x = np.atleast_1d(np.asarray(x, dtype=float))
         le = self._element_length
         e_idx = np.clip((x / le).astype(int), 0, self.n_elements - 1)
@@ -124,13 +125,7 @@ class LinkModel:
     def shape_functions(self, x) -> tuple[np.ndarray, ...]:
         """(u, u_x, v, v_x, v_xx) rows over the link DOFs at link coordinates ``x``:
         each of shape (len(x), n_dof)."""
-        return tuple(_parts(self._rows(x))[:5])
-
-    def section_rows(self, x) -> tuple[np.ndarray, np.ndarray]:
-        """(rotation, curvature) rows of the cross-section at link coordinates ``x``: psi and
-        psi_x for a shear-deformable element, v_x and v_xx for an Euler-Bernoulli one."""
-        sf = self._rows(x)
-        return sf.rotation, sf.curvature
+        return tuple(_parts(self.rows(x))[:5])
 
     def element_samples(self, points_per_element: int) -> tuple[np.ndarray, ShapeFunctions]:
         """Link coordinates x (P,) and the rows of :class:`~fem_core.elements.ShapeFunctions`,
@@ -160,11 +155,15 @@ class LinkModel:
     def rotation(self, x: float) -> np.ndarray:
         """(n_dof,): the row giving the cross-section's rotation at link coordinate x (theta =
         dv/dx for an Euler-Bernoulli element, psi for a shear-deformable one): what a clamp holds."""
-        return self.section_rows([x])[0][0]
+        return self.rows([x]).rotation[0]
+
+
+_SHAPE_FIELDS = tuple(f.name for f in fields(ShapeFunctions))
 
 
 def _parts(sf: ShapeFunctions) -> tuple:
-    return (sf.u, sf.u_x, sf.v, sf.v_x, sf.v_xx, sf.psi, sf.psi_x)
+    """The rows of ``sf`` in field order (what ``ShapeFunctions(*parts)`` takes back)."""
+    return tuple(getattr(sf, name) for name in _SHAPE_FIELDS)
 
 
 def _mesh_text(mech: Mechanism) -> str:

@@ -3,9 +3,9 @@
 Used to verify element formulations against Euler-Bernoulli frequencies (cantilever,
 pinned-pinned), Timoshenko frequencies (the exact solution of the shear-deformable beam's
 equations, :func:`timoshenko_frequencies`), the Euler buckling load through K_d0, and (with
-rotation) Southwell's rotating-cantilever coefficient. Public, not test-only, on purpose: whoever registers a new
-element (:func:`fem_core.elements.register_element`) checks it here against these closed forms
-before running ``fourbar regress`` on the mechanism.
+rotation) Southwell's rotating-cantilever coefficient. Public, not test-only, on purpose: whoever
+registers a new element (:func:`fem_core.elements.register_element`) checks it here against these
+closed forms before running ``fourbar regress`` on the mechanism.
 """
 
 from __future__ import annotations
@@ -185,13 +185,12 @@ def timoshenko_frequencies(link: Link, supports: str = "clamped-free", n_modes: 
     equation det B(w) = 0, B the 2 x 2 block of the transfer matrix exp(A L) of the beam's four
     first-order equations that maps the free end values at x = 0 onto the conditions at x = L
     (clamped: v = psi = 0; pinned: v = psi' = 0; free: moment psi' = 0 and shear v' - psi = 0).
-    No discretisation: exp(A L) is the exact solution. Weak where the beam is slender: exp(A L) then
-    spans exp(+-L sqrt(kGA / EI)), and past exp(25) (h / L below about 1/13 for a steel
-    rectangle) the determinant cancels to noise, so it refuses. Roots are bracketed on a grid of w fine
-    against the Euler-Bernoulli spacing and refined by Brent's method to 1e-13 relative."""
+    No discretisation: exp(A L) is the exact solution. Weak where the beam is slender: exp(A L)
+    then spans exp(+-L sqrt(kGA / EI)), and past exp(25) (h / L below about 1/13 for a steel
+    rectangle) the determinant cancels to noise, so it refuses. Roots are bracketed on a grid of w
+    fine against the Euler-Bernoulli spacing and refined by Brent's method to 1e-13 relative."""
     if supports not in _TRANSFER_ENDS:
         raise ValueError(f"supports = {supports!r}: one of {tuple(_TRANSFER_ENDS)}")
-    # exp(A L) holds exp(+-L sqrt(kGA / EI)); past exp(25) the determinant cancels to noise
     exponent = link.length * np.sqrt(link.shear_stiffness / link.bending_stiffness)
     if exponent > 25.0:
         raise ValueError(

@@ -36,7 +36,6 @@ from __future__ import annotations
 import hashlib
 import importlib
 import importlib.util
-import inspect
 import sys
 from importlib import metadata
 from pathlib import Path
@@ -157,7 +156,8 @@ def _monomials(s: np.ndarray, degree: int, order: int) -> np.ndarray:
 
 
 _REGISTRY: dict[str, BeamElement] = {}
-_SOURCE_SHA256: dict[str, str] = {}  # plug-in name -> SHA-256 of the file that defines it
+_SOURCE_SHA256: dict[str, str] = {}  # plug-in name -> SHA-256 of the module file that offers it
+_BROKEN: dict[str, str] = {}  # entry-point name -> why it could not be loaded
 #: Elements that ship in modules of their own, loaded on first use of the registry (the route a
 #: plug-in takes too, so the shipped shear-deformable element exercises it).
 _BUILTIN_MODULES = ("fem_core.timoshenko",)
@@ -237,9 +237,16 @@ def _load_plugins() -> None:
     for module in _BUILTIN_MODULES:
         importlib.import_module(module)
     for entry in metadata.entry_points(group=ENTRY_POINT_GROUP):
-        if entry.name not in _REGISTRY:
-            element = register_element(_element_object(entry.load(), entry.name), name=entry.name)
-            _remember_source(entry.name, element)
+        if entry.name in _REGISTRY:
+            continue
+        try:  # a broken plug-in must not break every command: it is refused when asked for
+            register_element(_element_object(entry.load(), entry.name), name=entry.name)
+        except FourbarInputError as exc:
+            _BROKEN[entry.name] = str(exc)
+        except Exception as exc:
+            _BROKEN[entry.name] = f"element = {entry.name!r}: entry point {entry.value!r}: {_first_line(exc)}"
+        else:
+            _remember_source(entry.name, sys.modules.get(entry.module))
 
 
 def _import(module_name: str):
@@ -272,16 +279,16 @@ def _load_spec(spec: str) -> BeamElement:
     except AttributeError:
         raise FourbarInputError(f"element = {spec!r}: {module_name!r} has no {attribute!r}") from None
     element = register_element(_element_object(obj, spec), name=spec)
-    _remember_source(spec, element)
+    _remember_source(spec, module)
     return element
 
 
-def _remember_source(name: str, element: BeamElement) -> None:
-    try:
-        source = Path(inspect.getsourcefile(type(element)))
-        _SOURCE_SHA256[name] = hashlib.sha256(source.read_bytes()).hexdigest()
-    except (TypeError, OSError):  # no file to read (defined interactively): the name alone
-        pass
+def _remember_source(name: str, module) -> None:
+    """The SHA-256 of the file of the module that offers the element (where its class or its
+    parameters are written); none for a module without a file."""
+    path = getattr(module, "__file__", None)
+    if path and Path(path).is_file():
+        _SOURCE_SHA256[name] = hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def element_fingerprint(name: str) -> str:
@@ -298,6 +305,8 @@ def get_element(name: str) -> BeamElement:
     _load_plugins()
     if name in _REGISTRY:
         return _REGISTRY[name]
+    if name in _BROKEN:
+        raise FourbarInputError(_BROKEN[name])
     if isinstance(name, str) and ":" in name:
         return _load_spec(name)
     raise FourbarInputError(

@@ -160,8 +160,8 @@ def _link_sampling(system: ReducedSystem, points_per_element: int, sample_points
             x = np.asarray(sample_points[lm.name], dtype=float)
             if x.ndim != 1 or not x.size or np.any((x < 0.0) | (x > lm.length)):
                 raise FourbarInputError(f"sample_points[{lm.name!r}]: link coordinates between 0 and {lm.length} m")
-            v = lm.shape_functions(x)[2]
-            curvature = lm.section_rows(x)[1]
+            sf = lm.rows(x)
+            v, curvature = sf.v, sf.curvature
         else:
             x, sf = lm.element_samples(points_per_element)
             v, curvature = sf.v, sf.curvature

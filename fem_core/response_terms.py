@@ -33,11 +33,11 @@ def _load_integrals(lm) -> tuple[np.ndarray, ...]:
     x = np.concatenate([e * le + 0.5 * (gauss_s + 1.0) * le for e in range(lm.n_elements)])
     weight = np.tile(0.5 * gauss_w * le, lm.n_elements)
     rho_a = weight * lm.link.mass_per_length
-    u, _, v, _, _ = lm.shape_functions(x)
+    sf = lm.rows(x)
     rotary = None
     if lm.matrices.rotary_mass is not None:
-        rotary = (weight * lm.link.rotary_inertia) @ lm.section_rows(x)[0]
-    return rho_a @ u, (rho_a * x) @ u, rho_a @ v, (rho_a * x) @ v, rotary
+        rotary = (weight * lm.link.rotary_inertia) @ sf.rotation
+    return rho_a @ sf.u, (rho_a * x) @ sf.u, rho_a @ sf.v, (rho_a * x) @ sf.v, rotary
 
 
 def inertia_load(system: ReducedSystem, phi2) -> np.ndarray:

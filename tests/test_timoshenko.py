@@ -187,19 +187,28 @@ def test_a_plug_in_in_a_cache_key_carries_the_hash_of_its_code(tmp_path):
 
 
 def test_an_installed_entry_point_registers_its_element(monkeypatch):
+    # entry points as importlib.metadata gives them: name, value, module and load()
     class Entry:
-        name = "entry-point-hermite"
+        name, value, module = "entry-point-hermite", "fem_core.elements:NodalPolynomialElement", "fem_core.elements"
 
         def load(self):
             return elements.NodalPolynomialElement("ignored", (0.0, 1.0))
 
+    class Broken(Entry):
+        name, value, module = "entry-point-broken", "no_such_package:Thing", "no_such_package"
+
+        def load(self):
+            raise ModuleNotFoundError("No module named 'no_such_package'")
+
     monkeypatch.setattr(elements, "_loaded", False)
-    monkeypatch.setattr(elements.metadata, "entry_points", lambda group: [Entry()] if group else [])
-    try:
-        element = get_element("entry-point-hermite")
-        assert element.n_dof == 6 and "entry-point-hermite" in elements.element_names()
-    finally:
-        elements.unregister_element("entry-point-hermite")
+    monkeypatch.setattr(elements, "_BROKEN", {})
+    monkeypatch.setattr(elements.metadata, "entry_points", lambda group: [Entry(), Broken()] if group else [])
+    element = get_element("entry-point-hermite")
+    assert element.n_dof == 6 and "entry-point-hermite" in elements.element_names()
+    # a broken plug-in breaks no other command; asked for, it is refused with its reason
+    assert "entry-point-broken" not in elements.element_names()
+    with pytest.raises(FourbarInputError, match="entry point 'no_such_package:Thing': No module named"):
+        get_element("entry-point-broken")
 
 
 def test_regress_separates_the_shear_effect_from_the_discretisation():

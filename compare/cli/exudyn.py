@@ -50,13 +50,16 @@ def register(sub) -> None:
 
 def mesh_text(settings) -> str:
     """'8 ANCF elements per flexible link' or the geometrically exact beam's."""
-    kind = "ANCF" if settings.beam == "ancf" else "quadratic geometrically exact beam"
-    return f"{settings.elements_per_link} {kind} elements per flexible link"
+    from exudyn_models.beams import beam_family
+
+    return f"{settings.elements_per_link} {beam_family(settings.beam).label} elements per flexible link"
 
 
-def beam_field(settings) -> dict:
+def beam_field(beam: str) -> dict:
     """The JSON's beam field: absent for ANCF (the output of an ANCF run is what it was)."""
-    return {} if settings.beam == "ancf" else {"beam": settings.beam}
+    from exudyn_models.beams import DEFAULT_BEAM
+
+    return {} if beam == DEFAULT_BEAM else {"beam": beam}
 
 
 def exudyn_sweep(args, mech, speeds, linear_stability: bool, label: str, damping: float | None = None, **changes):
@@ -146,7 +149,7 @@ def growth_exudyn(args) -> int:
                 "method": "exudyn",
                 "model": "linear-stability",
                 "elements_per_link": settings.elements_per_link,
-                **beam_field(settings),
+                **beam_field(settings.beam),
                 "damping": damping["beta"],
                 "damping_ratio": damping["damping_ratio"],
                 "damping_reference_frequency_rad_s": damping["reference_frequency"],
@@ -260,7 +263,7 @@ def _validity_json(mech, settings, speeds, rows, linear) -> dict:
         "case": mech.name,
         "model": "full",
         "elements_per_link": settings.elements_per_link,
-        **beam_field(settings),
+        **beam_field(settings.beam),
         "speeds_rad_s": [float(w) for w in speeds],
         "state": get("state"),
         "peak_deflection_m": get("peak_deflection_m"),

@@ -89,7 +89,7 @@ def _multipliers_json(mech, settings, speeds, records, reference, compared) -> d
         "method": "exudyn-multipliers",
         "model": "linear-stability",
         "elements_per_link": settings.elements_per_link,
-        **beam_field(settings),
+        **beam_field(settings.beam),
         "modes": settings.modes,
         "revolutions": [r.revolutions for r in records],  # per speed, of the finer run
         "damping": settings.damping,

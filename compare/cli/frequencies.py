@@ -91,17 +91,17 @@ def cmd_frequencies(args) -> int:
     element = given(args, "element", DEFAULT_ELEMENT)
     out = {"case": mech.name, "engine": args.engine}
     if args.engine == "exudyn":
+        from exudyn_models.beams import beam_family
         from exudyn_models.frequencies import exudyn_frequencies
+
+        from .exudyn import beam_field
 
         refuse_unused(args, ["--element", "--mesh"], "by --engine exudyn (it has its own beam mesh)")
         per_link, beam = given(args, "elements_per_link", 8), given(args, "beam", "ancf")
         freqs = exudyn_frequencies(mech, np.radians(args.phi2), args.modes, per_link, beam)
-        out["elements_per_link"] = per_link
-        if beam != "ancf":
-            out["beam"] = beam
+        out.update(elements_per_link=per_link, **beam_field(beam))
         out["mesh_check"] = _mesh_check(mech, args.phi2[0], freqs[0], per_link, beam)
-        kind = "ANCF" if beam == "ancf" else "geometrically exact beam (quadratic)"
-        title = f"{mech.name}: Exudyn {kind}, {per_link} elements per flexible link"
+        title = f"{mech.name}: Exudyn {beam_family(beam).label}, {per_link} elements per flexible link"
     else:
         refuse_unused(args, ["--elements-per-link", "--beam"], "by --engine fem_core (use --mesh, --element)")
         system = ReducedSystem(mech, element)
