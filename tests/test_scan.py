@@ -98,3 +98,32 @@ def test_the_summary_states_what_was_checked(scanned):
     assert "every interval scanned by Floquet at 0.05 % of speed" in text and "bisected to 1e-06" in text
     with pytest.raises(ValueError, match="scan resolution"):
         ScanSettings(resolution=0.0)
+
+
+def test_the_step_points_by_fft_are_the_harmonic_sum_at_each_point(case1):
+    """The Floquet step arrays take lam, c, p at the Gauss points of a revolution from one inverse
+    FFT per matrix and node (PeriodicSystem.on_grid) instead of the sum over 2H + 1 harmonics at
+    each point (evaluate). Against that sum carried out in extended precision (x86 long double) at
+    200 points, 10 modes, N1 = 64, 16384 steps: the FFT's error is 3e-16 of the largest value,
+    the float64 harmonic sum's 1e-15 (its phases m phi round); tolerance 3e-14, 100 times the FFT's.
+    The block path of at_step_nodes (over its memory budget) is the harmonic sum itself."""
+    from fem_core.modal import modal_model
+    from fem_core.stability import PeriodicSystem
+    from fem_core.stability.magnus import GAUSS3
+
+    system = PeriodicSystem.from_modal(modal_model(ReducedSystem(case1), 10), 64)
+    n_steps, node = 16384, GAUSS3[0]
+    picked = np.linspace(0, n_steps - 1, 200).astype(int)
+    m = np.arange(-system.max_harmonic, system.max_harmonic + 1).astype(np.longdouble)
+    two_pi = 2 * np.longdouble("3.14159265358979323846264338327950288")
+    phi = (picked.astype(np.longdouble) + np.longdouble(node)) * two_pi / n_steps
+    basis = np.exp(1j * np.outer(phi, m))
+    for name, by_fft in zip(("lam", "c", "p"), system.on_grid(n_steps, node), strict=True):
+        exact = np.einsum("pm,mij->pij", basis, system.coefficients(name).astype(np.clongdouble)).real
+        scale = float(np.max(np.abs(exact)))
+        assert float(np.max(np.abs(by_fft[picked] - exact))) <= 3e-14 * scale, name
+    # a block of steps from the FFT grid (within budget) and from the harmonic sum (over it)
+    grid = system.at_step_nodes(n_steps, GAUSS3, 4096, 256, ("p",), budget=1e9)[0]
+    summed = system.at_step_nodes(n_steps, GAUSS3, 4096, 256, ("p",), budget=0)[0]
+    assert grid.shape == summed.shape == (3 * 256, 10, 10)
+    assert np.max(np.abs(grid - summed)) <= 3e-14 * np.max(np.abs(summed))

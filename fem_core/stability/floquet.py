@@ -333,17 +333,19 @@ class Floquet:
             return store[key]
         n = system.n
         h = 2.0 * np.pi / n_steps
-        starts = (start + np.arange(count)) * h
-        phi = np.concatenate([starts + c * h for c in GAUSS3])
-        lam, c, p = system.evaluate(phi)
+
+        def values(*names):
+            return system.at_step_nodes(n_steps, GAUSS3, start, count, names, _CACHE_NUMBERS)
+
+        lam, c, p = values("lam", "c", "p")
         parts = np.zeros((4 + len(damped), 3 * count, 2 * n, 2 * n))
         for k, name in enumerate(damped, start=4):
             if name == "beta":
-                dc, dp = system.evaluate(phi, ("damping_c", "damping_p"))
+                dc, dp = values("damping_c", "damping_p")
                 parts[k, :, n:, :n] = -dp
                 parts[k, :, n:, n:] = -dc
             else:
-                parts[k, :, n:, n:] = -system.evaluate(phi, ("modal_damping",))[0]
+                parts[k, :, n:, n:] = -values("modal_damping")[0]
         parts[0, :, :n, n:] = np.eye(n)
         parts[3, :, n:, :n] = -lam
         if canonical:

@@ -158,6 +158,50 @@ class PeriodicSystem:
             out.append(np.tensordot(basis, coef, axes=(1, 0)).real)
         return tuple(out)
 
+    def on_grid(self, n_points: int, offset: float = 0.0, names=("lam", "c", "p")) -> tuple[np.ndarray, ...]:
+        """``names`` at the uniform grid phi_k = (k + offset) 2 pi / n_points, k = 0 .. n_points - 1,
+        (n_points, n, n) each: the values of :meth:`evaluate` there (to round-off, about 1e-16 of
+        the largest coefficient times log2 n_points), by one inverse real FFT per matrix instead of
+        a sum over 2H + 1 harmonics per point (with H = 64, 10 modes and 16384 points, 25 times
+        less work). Harmonics above n_points / 2 fold onto the grid exactly: exp(i m phi_k) is
+        periodic in m with period n_points there."""
+        h = self.max_harmonic
+        m = np.arange(-h, h + 1)
+        half = n_points // 2 + 1
+        shift = np.exp(2j * np.pi * offset * m / n_points)
+        out = []
+        for name in names:
+            if getattr(self, name) is None:
+                out.append(np.zeros((n_points, self.n, self.n)))
+                continue
+            coef = self.coefficients(name) * shift[:, None, None]
+            bins = np.zeros((n_points, self.n, self.n), dtype=complex)
+            np.add.at(bins, np.mod(m, n_points), coef)
+            # real values: the folded bins are Hermitian, the half spectrum determines them
+            out.append(np.fft.irfft(bins[:half], n=n_points, axis=0) * n_points)
+        return tuple(out)
+
+    def at_step_nodes(self, n_steps: int, nodes, start: int, count: int, names, budget: float) -> tuple:
+        """``names`` at the points (k + c) 2 pi / n_steps of the steps k = start .. start + count - 1
+        of a revolution of ``n_steps`` and each node fraction c of ``nodes``, node-major:
+        (len(nodes) count, n, n) each. Where the whole revolution's values take at most ``budget``
+        numbers they come from :meth:`on_grid`, kept for the last step count (the blocks of one
+        revolution share them); beyond it from :meth:`evaluate` at the block's points."""
+        if len(nodes) * len(names) * n_steps * self.n**2 > budget:
+            h = 2.0 * np.pi / n_steps
+            starts = (start + np.arange(count)) * h
+            return self.evaluate(np.concatenate([starts + c * h for c in nodes]), names)
+        store = self.solver_cache.setdefault("step nodes", {})
+        key = (n_steps, tuple(nodes))
+        if key not in store:
+            store.clear()  # one step count at a time keeps memory bounded
+            store[key] = {}
+        grids = store[key]
+        for name in names:
+            if name not in grids:
+                grids[name] = [self.on_grid(n_steps, c, (name,))[0] for c in nodes]
+        return tuple(np.concatenate([g[start : start + count] for g in grids[name]]) for name in names)
+
     @classmethod
     def from_modal(cls, modal, n_harmonics: int | None = 16) -> PeriodicSystem:
         """The system of eq. (32) of a :class:`~fem_core.modal.ModalModel`, its series truncated
