@@ -62,6 +62,10 @@ from .results import GENERAL_STABILITY_TOLERANCE, CriticalSpeeds, StabilityResul
 _BATCH_NUMBERS = 2e6
 #: Step arrays of a whole revolution up to this size (64 MB) are computed once and cached.
 _CACHE_NUMBERS = 8e6
+#: lam, c, p (and damping) at a revolution's Gauss points up to this size (128 MB: 10 modes at
+#: 16384 steps) come from one FFT each and are kept while its blocks are integrated (then
+#: dropped); beyond it each block sums the harmonics at its own points, 5 to 10 times the work.
+_GRID_NUMBERS = 1.6e7
 
 
 #: K of the a-priori error model K h^6 int nu^7 dphi of the monodromy over a revolution (see the
@@ -302,6 +306,7 @@ class Floquet:
                 out[chunk] = product if start == 0 else product @ out[chunk]
 
             parallel_map(advance, chunks)
+        system.solver_cache.pop("step nodes", None)  # the Gauss-point values: only while integrating
         return out
 
     @staticmethod
@@ -335,7 +340,7 @@ class Floquet:
         h = 2.0 * np.pi / n_steps
 
         def values(*names):
-            return system.at_step_nodes(n_steps, GAUSS3, start, count, names, _CACHE_NUMBERS)
+            return system.at_step_nodes(n_steps, GAUSS3, start, count, names, _GRID_NUMBERS)
 
         lam, c, p = values("lam", "c", "p")
         parts = np.zeros((4 + len(damped), 3 * count, 2 * n, 2 * n))

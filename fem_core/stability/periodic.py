@@ -184,19 +184,21 @@ class PeriodicSystem:
     def at_step_nodes(self, n_steps: int, nodes, start: int, count: int, names, budget: float) -> tuple:
         """``names`` at the points (k + c) 2 pi / n_steps of the steps k = start .. start + count - 1
         of a revolution of ``n_steps`` and each node fraction c of ``nodes``, node-major:
-        (len(nodes) count, n, n) each. Where the whole revolution's values take at most ``budget``
-        numbers they come from :meth:`on_grid`, kept for the last step count (the blocks of one
-        revolution share them); beyond it from :meth:`evaluate` at the block's points."""
-        if len(nodes) * len(names) * n_steps * self.n**2 > budget:
+        (len(nodes) count, n, n) each. Where the whole revolution's values (of these and the names
+        already kept) take at most ``budget`` numbers they come from :meth:`on_grid`, kept in
+        ``solver_cache["step nodes"]`` for one step count (the blocks of a revolution share them;
+        the caller drops them when done); beyond it from :meth:`evaluate`
+        at the block's points."""
+        store = self.solver_cache.setdefault("step nodes", {})
+        key = (n_steps, tuple(nodes))
+        grids = store.get(key, {})
+        if len(nodes) * len(set(grids) | set(names)) * n_steps * self.n**2 > budget:
             h = 2.0 * np.pi / n_steps
             starts = (start + np.arange(count)) * h
             return self.evaluate(np.concatenate([starts + c * h for c in nodes]), names)
-        store = self.solver_cache.setdefault("step nodes", {})
-        key = (n_steps, tuple(nodes))
         if key not in store:
             store.clear()  # one step count at a time keeps memory bounded
-            store[key] = {}
-        grids = store[key]
+            store[key] = grids
         for name in names:
             if name not in grids:
                 grids[name] = [self.on_grid(n_steps, c, (name,))[0] for c in nodes]
