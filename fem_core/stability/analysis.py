@@ -59,7 +59,7 @@ class SpeedInterval:
     midpoint_multiplier: float
     tolerance: float = STABILITY_TOLERANCE
     max_multiplier: float = float("nan")  # largest max|mu| on the scan inside (nan: not scanned)
-    peak_speed: float = float("nan")  # where it is
+    peak_speed: float = float("nan")  # where it is (nan: not scanned, or stable throughout)
     peak_multiplier: complex = complex("nan")  # the leading multiplier there
     scanned_to: float | None = None  # unbounded intervals: the scan's top
 
@@ -293,6 +293,13 @@ def scan_intervals(
 DAMPED_EDGE = "damped"
 
 
+def _peak_speed(sc: IntervalScan, k: int) -> float:
+    """The speed of the scan's largest max|mu| (index ``k``), or NaN where it is on the unit
+    circle within the tolerance: then every point is, and which of values equal to 1 to
+    round-off is largest says nothing (its place moves with the last bit of the step arrays)."""
+    return float(sc.speeds[k]) if sc.max_multiplier[k] > 1.0 + sc.tolerance else float("nan")
+
+
 def _split(iv: SpeedInterval, sc: IntervalScan, cuts, edge_label: str | None = None) -> list[SpeedInterval]:
     """``iv`` cut at the bisected edges ``cuts`` [(grid index left of it, edge, leading mu)],
     each edge labelled ``edge_label`` or, without one, by its leading multiplier."""
@@ -304,7 +311,7 @@ def _split(iv: SpeedInterval, sc: IntervalScan, cuts, edge_label: str | None = N
             replace(
                 iv,
                 max_multiplier=float(sc.max_multiplier[k]),
-                peak_speed=float(sc.speeds[k]),
+                peak_speed=_peak_speed(sc, k),
                 peak_multiplier=complex(sc.leading[k]),
                 scanned_to=scanned_to,
             )
@@ -330,7 +337,7 @@ def _split(iv: SpeedInterval, sc: IntervalScan, cuts, edge_label: str | None = N
                 midpoint=float(sc.speeds[c]),
                 midpoint_multiplier=float(sc.max_multiplier[c]),
                 max_multiplier=float(sc.max_multiplier[k]),
-                peak_speed=float(sc.speeds[k]),
+                peak_speed=_peak_speed(sc, k),
                 peak_multiplier=complex(sc.leading[k]),
                 scanned_to=scanned_to if upper is None else None,
             )
