@@ -70,9 +70,9 @@ def test_quick_report_growth_table_agrees_with_its_summary(quick_report):
         "converged",
         "difference_pct",
     ]
-    # --quick: growth runs at the 2 unstable speeds of each of cases 1, 3 and 4; its stable
-    # speeds are judged by the multiplier runs alone (the next test)
-    assert len(rows) == 6 and all(",unstable range," in r for r in rows)
+    # --quick: growth runs at the widest of the 2 chosen unstable ranges of each of cases 1, 3
+    # and 4; its other speeds are judged by the multiplier runs alone (the next test)
+    assert len(rows) == 3 and all(",unstable range," in r for r in rows)
     for r in rows:
         fields = r.split(",")
         assert fields[8] == fields[9]  # Exudyn's verdict, fem_core reference's verdict
@@ -101,12 +101,17 @@ def test_quick_report_judges_its_stable_speeds_by_multipliers_and_says_what_it_l
         assert r["fem_core_state"] == r["exudyn_state"] == "stable" and r["type_check"] == "agree"
         assert abs(float(r["numerical_damping"])) <= float(r["resolution_per_rev"]) < 0.05
         assert r["growth_wall_time_s"] == ""  # no growth run there
+    # of the 2 unstable speeds per case, the narrower range's has a multiplier run only
+    unstable = [r for r in rows if r["chosen_from"] == "unstable range"]
+    assert len(unstable) == 6 and all(r["type_check"] == "agree" for r in unstable)
+    assert sum(r["growth_wall_time_s"] == "" for r in unstable) == 3
     summary = json.loads((out / "summary.json").read_text())
     rows = {c["name"]: c for c in summary["checks"]}
     straight = rows["Linear-stability mode keeps the nominal straight at stable speeds"]
     assert straight["passed"] is None and straight["measured"].startswith("not measured: no growth runs")
     text = (out / "report.md").read_text()
     assert "`--quick` leaves out what the default profile computes:" in text
+    assert "growth runs at all but the widest 1 of each case's chosen unstable ranges" in text
 
 
 def test_report_rejects_an_unknown_case(capsys):

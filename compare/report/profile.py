@@ -45,21 +45,40 @@ class Profile:
     # Exudyn's 40-revolution growth runs at the stable speeds (3 runs each, 40 % of the quick
     # sweep); without them the multiplier runs alone judge those speeds (docs/validation.md)
     stable_growth_runs: bool = True
+    # Exudyn's growth runs at the widest this many of a case's chosen unstable ranges (None: at all
+    # of them); the multiplier runs measure the leading multiplier at every chosen speed
+    unstable_growth_runs: int | None = None
 
-    def growth_run_at(self, selected) -> bool:
-        """Whether a chosen speed (crosscheck.SelectedSpeed) gets an Exudyn growth run; every
-        chosen speed gets a multiplier run."""
-        return selected.kind != "stable gap" or self.stable_growth_runs
+    def growth_speeds(self, chosen) -> list:
+        """The chosen speeds (crosscheck.SelectedSpeed, in their order) that get an Exudyn growth
+        run; every chosen speed gets a multiplier run."""
+        ranges = [s for s in chosen if s.kind == "unstable range"]
+        ranges.sort(key=lambda s: -(s.upper - s.lower if s.upper is not None else 0.1 * s.lower))
+        kept = ranges if self.unstable_growth_runs is None else ranges[: self.unstable_growth_runs]
+        return [
+            s
+            for s in chosen
+            if (s.kind == "stable gap" and self.stable_growth_runs)
+            or (s.kind == "unstable range" and any(s is k for k in kept))
+            or s.kind not in ("stable gap", "unstable range")
+        ]
 
     def left_out(self) -> list[str]:
         """What this profile leaves out that the default one computes, for the report's summary."""
-        if self.stable_growth_runs:
-            return []
-        return [
-            "Exudyn's growth runs at the stable speeds (40 revolutions, 3 runs each); the multiplier runs "
-            "still judge those speeds, but the two checks that only a growth run measures there (the "
-            "nominal stays straight, the axial force follows the rigid-body analysis) are not made"
-        ]
+        out = []
+        if not self.stable_growth_runs:
+            out.append(
+                "Exudyn's growth runs at the stable speeds (40 revolutions, 3 runs each); the multiplier runs "
+                "still judge those speeds, but the two checks that only a growth run measures there (the "
+                "nominal stays straight, the axial force follows the rigid-body analysis) are not made"
+            )
+        if self.unstable_growth_runs is not None:
+            out.append(
+                f"Exudyn's growth runs at all but the widest {self.unstable_growth_runs} of each case's chosen "
+                "unstable ranges (3 runs each); the multiplier runs still measure the leading multiplier there "
+                "against fem_core's reference"
+            )
+        return out
 
     def growth_settings(self) -> RunSettings:
         """Exudyn's linear-stability growth runs at the chosen speeds."""
@@ -97,6 +116,7 @@ PROFILES = {
         designer_map_values=13,
         designer_map_speeds=120,
         stable_growth_runs=False,
+        unstable_growth_runs=1,
     ),
     "default": Profile(
         "default",

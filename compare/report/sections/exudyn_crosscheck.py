@@ -169,7 +169,7 @@ def _case_growth(report, name, p, by_task, tally, floquet) -> tuple[list[GrowthR
         "paper_method": [paper_method[float(w)] for w in p.curve],
     }
     points, rows = [], []
-    for sel in (s for s in p.chosen if report.profile.growth_run_at(s)):
+    for sel in report.profile.growth_speeds(p.chosen):
         task = SpeedTask(mech, sel.speed, report.profile.growth_settings())
         rec = SpeedRecord.from_json(by_task[task_key(task)])
         c = crosscheck.compare_growth(sel, rec, float(reference[sel.speed]), float(paper_method[sel.speed]))
@@ -275,11 +275,24 @@ GROWTH_INTRO = [
     "",
 ]
 
-QUICK_NOTE = (
-    "This profile makes no growth runs at the stable speeds (each would be 3 runs of 40 revolutions, "
-    "to resolve a growth near zero): the multiplier table below judges them, with the resolution each "
-    "run measures. The default profile makes them."
-)
+
+def _profile_note(profile) -> list[str]:
+    """What this profile's growth table leaves to the multiplier table (``--quick``)."""
+    parts = []
+    if not profile.stable_growth_runs:
+        parts.append(
+            "no growth runs at the stable speeds (each would be 3 runs of 40 revolutions, to resolve a growth "
+            "near zero)"
+        )
+    if profile.unstable_growth_runs is not None:
+        parts.append(f"growth runs at the widest {profile.unstable_growth_runs} unstable range(s) of each case only")
+    if not parts:
+        return []
+    return [
+        f"This profile makes {' and '.join(parts)}: the multiplier table below judges every chosen speed, "
+        "with the resolution each run measures. The default profile makes them all.",
+        "",
+    ]
 
 
 def _growth_figure(report, name, curves, points, vrows):
@@ -328,7 +341,7 @@ def growth(report, plan, by_task) -> None:
     _growth_checks(report, tally)
     multipliers.multiplier_checks(report, multiplier_rows)
     validity.validity_section(report, validity_rows)
-    quick = [] if report.profile.stable_growth_runs else [QUICK_NOTE, ""]
+    quick = _profile_note(report.profile)
     report.writer.add(TITLE, "\n".join(GROWTH_INTRO + quick + md + multipliers.multiplier_markdown(multiplier_rows)))
 
 
