@@ -152,3 +152,20 @@ def test_floquet_in_bounded_blocks_gives_the_whole_revolution_result(monkeypatch
     blocked = Floquet().monodromy(system, speeds, n_steps=1000)
     scale = np.max(np.abs(whole), axis=(1, 2))[:, None, None]
     assert np.max(np.abs(blocked - whole) / scale) < 1e-10
+
+
+def test_a_stable_gap_has_no_peak_and_an_unstable_range_has_one_inside_it(analyses):
+    # In a stable gap every scanned max|mu| is 1 within the tolerance (case 4: 1 + 2.6e-13 at
+    # most), so the largest of them says nothing and its place moved with the last bit of the
+    # step arrays; the record gives none. An unstable range's peak is a scanned speed inside it,
+    # where max|mu| exceeds the tolerance.
+    stable = unstable = 0
+    for an in analyses.values():
+        for gap in (g for g in an.stable_gaps if np.isfinite(g.max_multiplier)):
+            assert gap.max_multiplier <= 1.0 + gap.tolerance and np.isnan(gap.peak_speed)
+            stable += 1
+        for r in (r for r in an.unstable_ranges if np.isfinite(r.max_multiplier)):
+            top = r.upper if r.upper is not None else r.scanned_to
+            assert r.max_multiplier > 1.0 + r.tolerance and r.lower <= r.peak_speed <= top
+            unstable += 1
+    assert stable > 10 and unstable > 10
