@@ -159,7 +159,12 @@ def test_a_stable_gap_has_no_peak_and_an_unstable_range_has_one_inside_it(analys
     # most), so the largest of them says nothing and its place moved with the last bit of the
     # step arrays; the record gives none. An unstable range's peak is a scanned speed inside it,
     # where max|mu| exceeds the tolerance.
+    from fem_core.stability.analysis import classify_intervals
+
     stable = unstable = 0
+    an = analyses["case4"]  # before the scan: the midpoints alone
+    for iv in classify_intervals(an.system, an.critical, an.modal.link_energy_share):
+        assert np.isnan(iv.peak_speed) if not iv.unstable else iv.peak_speed == iv.midpoint
     for an in analyses.values():
         for gap in (g for g in an.stable_gaps if np.isfinite(g.max_multiplier)):
             assert gap.max_multiplier <= 1.0 + gap.tolerance and np.isnan(gap.peak_speed)

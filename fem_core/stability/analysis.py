@@ -222,7 +222,7 @@ def classify_intervals(
                 midpoint_multiplier=float(mult[i]),
                 tolerance=result.tolerance,
                 max_multiplier=float(mult[i]),
-                peak_speed=float(mids[i]),
+                peak_speed=float(mids[i]) if mult[i] > 1.0 + result.tolerance else float("nan"),
                 peak_multiplier=complex(lead[i]),
             )
         )
