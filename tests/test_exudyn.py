@@ -11,6 +11,7 @@ import pytest
 from compare.sweep import SerialExecutor, SweepStopped, read_results, run_sweep
 from exudyn_models import build_fourbar, exudyn_frequencies, growth_rate, run_growth
 from exudyn_models.growth import RunSettings
+from exudyn_models.records import SpeedRecord
 from exudyn_models.rigid import normal_acceleration, rigid_state
 from exudyn_models.tasks import SpeedTask, run_task
 from fem_core.assembly import ReducedSystem
@@ -97,10 +98,20 @@ def test_cancellation_loads_keep_the_mechanism_straight_at_a_stable_speed(case4)
     assert run.peak_compression_ratio > 0.5  # the coupler does carry a large compressive force
 
 
-def test_growth_rate_at_120_rad_s_matches_floquet(case4, case4_reference):
+@pytest.fixture(scope="module")
+def growth_120(case4, tmp_path_factory):
+    """Exudyn's growth study at 120 rad/s (case 4, default settings) as the sweep's task runs it
+    (exudyn_models.tasks.run_task, i.e. growth_rate), its record in a results file: two tests
+    read it, the cross-check's API resumes from it rather than running the same study again."""
+    path = tmp_path_factory.mktemp("growth") / "case4_120.jsonl"
+    (record,) = run_sweep(run_task, [SpeedTask(case4, 120.0, RunSettings())], results=path)
+    return path, SpeedRecord.from_json(record)
+
+
+def test_growth_rate_at_120_rad_s_matches_floquet(case4_reference, growth_120):
     # Unstable: fem_core 2.0887 per revolution; Exudyn measured 2.0895 (0.04 %). Tolerance 1 %,
     # the size of the ANCF-against-paper-element frequency differences' effect here.
-    result = growth_rate(case4, 120.0)
+    _, result = growth_120
     floquet = Floquet().stability(case4_reference, [120.0])
     reference = floquet.growth_per_revolution[0]
     assert result.verdict == "unstable" and result.converged
@@ -112,8 +123,11 @@ def test_growth_rate_at_120_rad_s_matches_floquet(case4, case4_reference):
 
 def test_growth_rate_at_95_rad_s_is_stable_like_floquet(case4, case4_reference):
     # Stable (fem_core |mu| = 1 to 1e-9): the measured growth must stay within the resolution
-    # of a run of at most 24 revolutions (quasi-periodic separation, measured -0.006 +- 0.007).
-    result = growth_rate(case4, 95.0, max_revolutions=24)
+    # of a run of at most 24 revolutions (quasi-periodic separation). One run, no convergence
+    # study (a quarter of the cost; the study is tested at 120 rad/s): with it, measured
+    # 2026-12-22, the base run gave -0.00064 +- 0.017 per revolution, the half step -0.00122 and
+    # the 100 times larger perturbation -0.00061, so the study moves nothing the test asserts.
+    result = growth_rate(case4, 95.0, check_convergence=False, max_revolutions=24)
     assert Floquet().stability(case4_reference, [95.0]).stable[0]
     assert result.verdict == "stable"
     assert abs(result.growth_per_revolution) < 0.03
@@ -262,7 +276,7 @@ def test_verdicts_near_the_stability_threshold_are_marginal_not_failures():
     assert compare_verdicts("unstable", 2.09) == "agree"
 
 
-def test_growth_crosscheck_of_one_speed_against_the_reference(case4):
+def test_growth_crosscheck_of_one_speed_against_the_reference(case4, growth_120):
     # compare.crosscheck.growth_crosscheck, the API behind the report's growth table, for a
     # user's own speed list: case 4 at 120 rad/s. The reference (10 modes, 64 coefficient
     # harmonics) and the paper's setting (2 modes, N1 = 16) are checked against a second method
@@ -275,7 +289,8 @@ def test_growth_crosscheck_of_one_speed_against_the_reference(case4):
     from fem_core.stability.analysis import stability_analysis
 
     analysis = stability_analysis(ReducedSystem(case4))
-    (row,) = growth_crosscheck(case4, analysis, [SelectedSpeed(120.0, "unstable range", 105.0, 250.0, 1, 8.0)])
+    chosen = [SelectedSpeed(120.0, "unstable range", 105.0, 250.0, 1, 8.0)]
+    (row,) = growth_crosscheck(case4, analysis, chosen, results=growth_120[0])  # the fixture's run, resumed
     reference = _growth_by_scipy(PeriodicSystem.from_modal(modal_model(ReducedSystem(case4), 10), 64), 120.0)
     paper = _growth_by_scipy(PeriodicSystem.from_modal(modal_model(ReducedSystem(case4), 2), 16), 120.0)
     assert row.reference_growth == pytest.approx(reference, rel=1e-8)
