@@ -247,7 +247,9 @@ class HarmonicBalance:
         for period in ("2pi", "4pi"):
             w, vec, j = self._solve(system, period, self.n_harmonics, e)
             if self.convergence_drop > 0:
-                w_ref, _, _ = self._solve(system, period, self.n_harmonics - self.convergence_drop, e)
+                # the filter needs the speeds of the smaller problem, not its eigenvectors
+                lam_ref, _, _ = self._eigen(system, period, self.n_harmonics - self.convergence_drop, e, vectors=False)
+                w_ref = np.sort(lam_ref[lam_ref > 0.0] ** -0.5)
                 if w_ref.size:
                     pos = np.clip(np.searchsorted(w_ref, w), 1, w_ref.size - 1)
                     nearest = np.minimum(np.abs(w_ref[pos] - w), np.abs(w_ref[pos - 1] - w))
