@@ -114,7 +114,10 @@ def test_chart_writes_files(tmp_path, capsys):
         (["chart", "case2", "--nfft", "16"], "coef-harmonics = 16 (the default): must be at most nfft / 2 = 8"),
         (["frequencies", "case1", "--mesh", "-1,4,4"], "crank.elements = -1: must be at least 1"),
         (["growth", "case1", "--speeds", "0"], "speeds = 0.0"),
-        (["growth", "case1", "--speed-range", "10:20:0"], "N must be at least 1"),
+        (["growth", "case1", "--speed-range", "10:20:0"], "N must be at least 2"),
+        # one speed from a range would silently drop HI
+        (["growth", "case1", "--speed-range", "10:20:1"], "speed-range = '10:20:1': N must be at least 2"),
+        (["frequencies", "case1", "--mesh", "2,0,4"], "mesh = '2,0,4': coupler.elements = 0: must be at least 1"),
         (["chart", "case1", "--speed-range", "a:b"], "expected numbers"),
     ],
 )

@@ -110,18 +110,22 @@ def checked(name: str, kind=float, minimum=None, strict: bool = False, maximum=N
 
 
 def parse_mesh(text: str) -> tuple[int, int, int]:
-    """'N2,N3,N4' into three element counts (the mechanism checks that each is at least 1)."""
+    """'N2,N3,N4' into three element counts, each at least 1."""
     try:
         mesh = tuple(int(p) for p in text.split(","))
     except ValueError:
         raise FourbarInputError(f"mesh = {text!r}: needs three comma-separated whole numbers, e.g. 2,4,4") from None
     if len(mesh) != 3:
         raise FourbarInputError(f"mesh = {text!r}: needs three element counts (crank,coupler,rocker)")
+    for link, count in zip(("crank", "coupler", "rocker"), mesh, strict=True):
+        if count < 1:
+            raise FourbarInputError(f"mesh = {text!r}: {link}.elements = {count}: must be at least 1")
     return mesh
 
 
 def parse_range(text: str, name: str = "speed-range", count: bool | None = None):
-    """'LO:HI' or 'LO:HI:N' into (lo, hi, n or None), checked: 0 < LO < HI, N >= 1.
+    """'LO:HI' or 'LO:HI:N' into (lo, hi, n or None), checked: 0 < LO < HI, N >= 2 (N speeds
+    from LO to HI: with N = 1 HI would be silently ignored).
 
     ``count`` True requires N, False refuses it (a window), None allows both."""
     parts = text.split(":")
@@ -136,8 +140,11 @@ def parse_range(text: str, name: str = "speed-range", count: bool | None = None)
         raise FourbarInputError(f"{name} = {text!r}: expected numbers as LO:HI[:N]") from None
     if not (math.isfinite(lo) and math.isfinite(hi)) or lo <= 0.0 or hi <= lo:
         raise FourbarInputError(f"{name} = {text!r}: needs 0 < LO < HI (the range is empty)")
-    if n is not None and n < 1:
-        raise FourbarInputError(f"{name} = {text!r}: N must be at least 1")
+    if n is not None and n < 2:
+        raise FourbarInputError(
+            f"{name} = {text!r}: N must be at least 2, the speeds from LO to HI both included "
+            "(for one speed give --speeds)"
+        )
     return lo, hi, n
 
 
