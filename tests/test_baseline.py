@@ -9,9 +9,11 @@ from pathlib import Path
 
 import pytest
 
+from compare import baseline
 from compare.baseline import SPREAD_FACTOR, TOLERANCES, regress, save_baseline
 from compare.cli import main
 from fem_core.elements import NodalPolynomialElement, get_element, register_element, unregister_element
+from fem_core.mechanism import BUILTIN_CASES
 
 BASELINE = Path(__file__).resolve().parents[1] / "compare" / "data" / "baseline"
 
@@ -24,7 +26,27 @@ class StiffenedElement(NodalPolynomialElement):
         return dataclasses.replace(m, stiffness=1.001 * m.stiffness)
 
 
-def test_the_unchanged_tree_reproduces_the_committed_baseline():
+@pytest.fixture(scope="module")
+def paper_quantities():
+    """The baseline's quantities recomputed on this tree with the paper's element, once."""
+    return baseline.compute_quantities("yu-cleghorn-3node")
+
+
+@pytest.fixture
+def computed_once(monkeypatch, paper_quantities):
+    """regress() on this tree with the paper's element reuses the module's one computation of
+    its quantities: the tests that use this fixture check how regress compares and reports (a
+    doctored baseline, another machine), not the computation, which the first test checks."""
+    real = baseline.compute_quantities
+
+    def cached(element, perturbation=baseline.NOMINAL, cases=BUILTIN_CASES):
+        same = element == "yu-cleghorn-3node" and perturbation == baseline.NOMINAL and tuple(cases) == BUILTIN_CASES
+        return paper_quantities if same else real(element, perturbation, cases)
+
+    monkeypatch.setattr(baseline, "compute_quantities", cached)
+
+
+def test_the_unchanged_tree_reproduces_the_committed_baseline(computed_once):
     result = regress("yu-cleghorn-3node", BASELINE)
     assert result.tolerance_set == "same" and result.regressions == 0
     assert len(result.differences) > 100
@@ -91,7 +113,7 @@ def _doctored_baseline(tmp_path, shift, spread):
 
 
 @pytest.mark.parametrize("spread, regressions", [(0.0, 1), (2e-8, 0)])
-def test_a_value_may_move_by_ten_times_its_stored_spread_and_no_more(tmp_path, spread, regressions):
+def test_a_value_may_move_by_ten_times_its_stored_spread_and_no_more(tmp_path, spread, regressions, computed_once):
     # 1e-7 Hz is 6.8e-9 relative: above the declared 1e-9 (1.5e-8 Hz), below 10 x 2e-8 Hz.
     result = regress("yu-cleghorn-3node", _doctored_baseline(tmp_path, 1e-7, spread))
     assert result.regressions == regressions
@@ -116,7 +138,7 @@ def test_baseline_save_measures_each_values_round_off_and_the_machine(tmp_path):
     assert all(0.0 <= s[0] < 1e-7 for s in growth.values())
 
 
-def test_regress_says_how_this_machine_differs_from_the_baseline(tmp_path, capsys):
+def test_regress_says_how_this_machine_differs_from_the_baseline(tmp_path, capsys, computed_once):
     data = json.loads((BASELINE / "yu-cleghorn-3node.json").read_text())
     data["provenance"]["cpu"] = "a CPU nobody has"
     (tmp_path / "yu-cleghorn-3node.json").write_text(json.dumps(data))
