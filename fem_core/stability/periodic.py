@@ -164,7 +164,7 @@ class PeriodicSystem:
         the largest coefficient times log2 n_points), by one inverse real FFT per matrix instead of
         a sum over 2H + 1 harmonics per point (with H = 64, 10 modes and 16384 points, 25 times
         less work). Harmonics above n_points / 2 fold onto the grid exactly: exp(i m phi_k) is
-        periodic in m with period n_points there."""
+        periodic in m with period n_points there (docs/formulation.md section 9)."""
         h = self.max_harmonic
         m = np.arange(-h, h + 1)
         half = n_points // 2 + 1
