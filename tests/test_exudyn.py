@@ -291,6 +291,7 @@ def test_growth_crosscheck_of_one_speed_against_the_reference(case4, growth_120)
     analysis = stability_analysis(ReducedSystem(case4))
     chosen = [SelectedSpeed(120.0, "unstable range", 105.0, 250.0, 1, 8.0)]
     (row,) = growth_crosscheck(case4, analysis, chosen, results=growth_120[0])  # the fixture's run, resumed
+    assert len(read_results(growth_120[0])) == 1  # resumed, not run again under another key
     reference = _growth_by_scipy(PeriodicSystem.from_modal(modal_model(ReducedSystem(case4), 10), 64), 120.0)
     paper = _growth_by_scipy(PeriodicSystem.from_modal(modal_model(ReducedSystem(case4), 2), 16), 120.0)
     assert row.reference_growth == pytest.approx(reference, rel=1e-8)

@@ -127,3 +127,20 @@ def test_the_step_points_by_fft_are_the_harmonic_sum_at_each_point(case1):
     summed = system.at_step_nodes(n_steps, GAUSS3, 4096, 256, ("p",), budget=0)[0]
     assert grid.shape == summed.shape == (3 * 256, 10, 10)
     assert np.max(np.abs(grid - summed)) <= 3e-14 * np.max(np.abs(summed))
+
+
+@pytest.mark.parametrize("n_samples, n_harmonics", [(8, None), (8, 2), (9, None), (16, 5)])
+def test_the_fft_grid_folds_harmonics_and_handles_the_nyquist_term(n_samples, n_harmonics):
+    """Small, odd and even grids (fewer points than harmonics: each harmonic folds onto the
+    grid), the split Nyquist term of an even sampling, shifted offsets: on_grid against the
+    harmonic sum at the same points. Random samples, so nothing is special; measured 1.5e-14
+    absolute at most on values of order 1, tolerance 1e-12."""
+    from fem_core.stability import PeriodicSystem
+
+    rng = np.random.default_rng(7)
+    system = PeriodicSystem(*(rng.standard_normal((n_samples, 2, 2)) for _ in range(3)), n_harmonics)
+    for n_points in (1, 2, 3, 4, 5, 7, 16, 17):
+        for offset in (0.0, 0.11, 0.5, -0.3):
+            phi = (np.arange(n_points) + offset) * 2.0 * np.pi / n_points
+            for by_fft, summed in zip(system.on_grid(n_points, offset), system.evaluate(phi), strict=True):
+                assert np.max(np.abs(by_fft - summed)) <= 1e-12, (n_points, offset)

@@ -141,9 +141,9 @@ def parse_range(text: str, name: str = "speed-range", count: bool | None = None)
     if not (math.isfinite(lo) and math.isfinite(hi)) or lo <= 0.0 or hi <= lo:
         raise FourbarInputError(f"{name} = {text!r}: needs 0 < LO < HI (the range is empty)")
     if n is not None and n < 2:
+        hint = "" if count is True else " (for one speed give --speeds)"  # design-map has no --speeds
         raise FourbarInputError(
-            f"{name} = {text!r}: N must be at least 2, the speeds from LO to HI both included "
-            "(for one speed give --speeds)"
+            f"{name} = {text!r}: N must be at least 2, the speeds from LO to HI both included{hint}"
         )
     return lo, hi, n
 

@@ -18,9 +18,9 @@ Stages (each with a progress bar on stderr):
 4. For the designer: the forced response against the full model, a design map, the ranges that
    survive damping.
 
-Profiles: ``quick`` (the test suite runs it: a few Exudyn speeds per case, no growth runs at
-the stable speeds, which the multiplier runs judge), ``default`` and ``full`` (denser curves and
-more speeds).
+Profiles: ``quick`` (the test suite runs it: a few Exudyn speeds per case, growth runs only at
+each case's widest chosen unstable range, none at the stable speeds; the multiplier runs judge
+every chosen speed), ``default`` and ``full`` (denser curves and more speeds).
 
 Layout: :mod:`.profile` (every run setting), :mod:`.checks` (the summary's rows),
 :mod:`.rows` (typed CSV rows), :mod:`.writer` (files, CSV, JSON, Markdown assembly),

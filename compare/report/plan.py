@@ -1,7 +1,7 @@
-"""Stage 3's work list: the Exudyn growth speeds chosen from fem_core's own ranges and gaps (a
-growth run and a multiplier run at each), the full model's validity speeds, the Floquet curve
-chunks and the damping runs, all run through one executor by :func:`compare.sweep.run_sweep`
-(records in ``sweep.jsonl``, resumable)."""
+"""Stage 3's work list: the Exudyn speeds chosen from fem_core's own ranges and gaps (a
+multiplier run at each, a growth run at those of :meth:`Profile.growth_speeds`), the full
+model's validity speeds, the Floquet curve chunks and the damping runs, all run through one
+executor by :func:`compare.sweep.run_sweep` (records in ``sweep.jsonl``, resumable)."""
 
 from __future__ import annotations
 

@@ -15,7 +15,7 @@ class Profile:
     run setting of its own."""
 
     name: str
-    unstable_speeds: int  # Exudyn growth speeds per case inside fem_core's unstable ranges
+    unstable_speeds: int  # Exudyn speeds per case inside fem_core's unstable ranges
     stable_speeds: int  # ... and in its stable gaps
     paper_gap_speeds: int  # case 4: speeds in the paper's stable gaps that fem_core finds unstable
     validity_speeds: int  # full-model speeds per case
@@ -48,6 +48,10 @@ class Profile:
     # Exudyn's growth runs at the widest this many of a case's chosen unstable ranges (None: at all
     # of them); the multiplier runs measure the leading multiplier at every chosen speed
     unstable_growth_runs: int | None = None
+
+    def __post_init__(self):
+        if self.unstable_growth_runs is not None and self.unstable_growth_runs < 0:
+            raise ValueError(f"unstable_growth_runs = {self.unstable_growth_runs}: must be None or at least 0")
 
     def growth_speeds(self, chosen) -> list:
         """The chosen speeds (crosscheck.SelectedSpeed, in their order) that get an Exudyn growth

@@ -60,7 +60,7 @@ class SpeedInterval:
     tolerance: float = STABILITY_TOLERANCE
     max_multiplier: float = float("nan")  # largest max|mu| on the scan inside (nan: not scanned)
     peak_speed: float = float("nan")  # where it is (nan: not scanned, or stable throughout)
-    peak_multiplier: complex = complex("nan")  # the leading multiplier there
+    peak_multiplier: complex = complex("nan")  # the leading multiplier there (stable: at the largest scanned)
     scanned_to: float | None = None  # unbounded intervals: the scan's top
 
     @property

@@ -62,8 +62,9 @@ from .results import GENERAL_STABILITY_TOLERANCE, CriticalSpeeds, StabilityResul
 _BATCH_NUMBERS = 2e6
 #: Step arrays of a whole revolution up to this size (64 MB) are computed once and cached.
 _CACHE_NUMBERS = 8e6
-#: lam, c, p (and damping) at a revolution's Gauss points up to this size (128 MB: 10 modes at
-#: 16384 steps) come from one FFT each and are kept while its blocks are integrated (then
+#: lam, c, p (and the damping matrices) at a revolution's Gauss points, all of them together up to
+#: this size (128 MB: lam, c, p at 10 modes and 16384 steps; with damping there the damping
+#: matrices exceed it), come from one FFT each and are kept while its blocks are integrated (then
 #: dropped); beyond it each block sums the harmonics at its own points, 5 to 10 times the work.
 _GRID_NUMBERS = 1.6e7
 
@@ -297,16 +298,18 @@ class Floquet:
         block = n_steps if whole else _power_of_two_below(_BATCH_NUMBERS / (n_parts * 3 * n2 * n2), n_steps)
         out = np.empty((speeds.size, n2, n2))
         chunks = self._chunks(speeds.size, block, system.n, floquet_threads())
-        for start in range(0, n_steps, block):
-            combos = self._step_parts(system, n_steps, damped, start, block, cache=whole)
+        try:
+            for start in range(0, n_steps, block):
+                combos = self._step_parts(system, n_steps, damped, start, block, cache=whole)
 
-            def advance(chunk, combos=combos, start=start):
-                weights = [coef[chunk] for _, coef in terms]
-                product = self._block_product(combos, speeds[chunk], e[chunk], weights)
-                out[chunk] = product if start == 0 else product @ out[chunk]
+                def advance(chunk, combos=combos, start=start):
+                    weights = [coef[chunk] for _, coef in terms]
+                    product = self._block_product(combos, speeds[chunk], e[chunk], weights)
+                    out[chunk] = product if start == 0 else product @ out[chunk]
 
-            parallel_map(advance, chunks)
-        system.solver_cache.pop("step nodes", None)  # the Gauss-point values: only while integrating
+                parallel_map(advance, chunks)
+        finally:  # the Gauss-point values (up to _GRID_NUMBERS): only while integrating, also on Ctrl-C
+            system.solver_cache.pop("step nodes", None)
         return out
 
     @staticmethod

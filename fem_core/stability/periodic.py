@@ -79,7 +79,8 @@ class PeriodicSystem:
     @cached_property
     def solver_cache(self) -> dict:
         """Derived data the solvers keep with the system they belong to (Floquet's step arrays
-        of the last step count and its scale estimates, harmonic balance's reduced matrices),
+        of the last step count and its scale estimates, while a revolution is integrated its
+        Gauss-point values (:meth:`at_step_nodes`), harmonic balance's reduced matrices),
         dropped with it: the system is immutable, so nothing here can go stale."""
         return {}
 
@@ -189,6 +190,8 @@ class PeriodicSystem:
         ``solver_cache["step nodes"]`` for one step count (the blocks of a revolution share them;
         the caller drops them when done); beyond it from :meth:`evaluate`
         at the block's points."""
+        if not 0 <= start and start + count <= n_steps:
+            raise ValueError(f"steps {start} .. {start + count - 1}: outside the revolution's 0 .. {n_steps - 1}")
         store = self.solver_cache.setdefault("step nodes", {})
         key = (n_steps, tuple(nodes))
         grids = store.get(key, {})
