@@ -144,3 +144,30 @@ def test_the_fft_grid_folds_harmonics_and_handles_the_nyquist_term(n_samples, n_
             phi = (np.arange(n_points) + offset) * 2.0 * np.pi / n_points
             for by_fft, summed in zip(system.on_grid(n_points, offset), system.evaluate(phi), strict=True):
                 assert np.max(np.abs(by_fft - summed)) <= 1e-12, (n_points, offset)
+
+
+def test_step_nodes_outside_the_revolution_are_refused_and_each_thread_keeps_its_own():
+    """at_step_nodes refuses steps past the revolution (its grid slice would have been cut
+    short), and two threads on one system each keep their own cached grids, so neither clears
+    the other's (whether a value came from the FFT or the sum would otherwise depend on timing)."""
+    import threading
+
+    from fem_core.stability import PeriodicSystem
+
+    rng = np.random.default_rng(1)
+    system = PeriodicSystem(*(rng.standard_normal((16, 3, 3)) for _ in range(3)), 5)
+    with pytest.raises(ValueError, match="steps 60 .. 67: outside the revolution's 0 .. 63"):
+        system.at_step_nodes(64, (0.5,), 60, 8, ("lam",), 1e9)
+    barrier = threading.Barrier(2)
+
+    def work(k):
+        system.at_step_nodes(64 * (k + 1), (0.5,), 0, 8, ("lam",), 1e9)
+        barrier.wait()  # both stores exist at once
+
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    stores = system.solver_cache["step nodes"]
+    assert len(stores) == 2 and {n for s in stores.values() for n, _ in s} == {64, 128}

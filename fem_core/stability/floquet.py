@@ -48,6 +48,8 @@ are only as good as the sampling.
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 
 from ..errors import FourbarInputError
@@ -309,7 +311,7 @@ class Floquet:
 
                 parallel_map(advance, chunks)
         finally:  # the Gauss-point values (up to _GRID_NUMBERS): only while integrating, also on Ctrl-C
-            system.solver_cache.pop("step nodes", None)
+            system.solver_cache.get("step nodes", {}).pop(threading.get_ident(), None)
         return out
 
     @staticmethod

@@ -16,6 +16,7 @@ is given to the Floquet method.
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -187,12 +188,14 @@ class PeriodicSystem:
         of a revolution of ``n_steps`` and each node fraction c of ``nodes``, node-major:
         (len(nodes) count, n, n) each. Where the whole revolution's values (of these and the names
         already kept) take at most ``budget`` numbers they come from :meth:`on_grid`, kept in
-        ``solver_cache["step nodes"]`` for one step count (the blocks of a revolution share them;
-        the caller drops them when done); beyond it from :meth:`evaluate`
-        at the block's points."""
-        if not 0 <= start and start + count <= n_steps:
+        ``solver_cache["step nodes"]`` for one step count and the calling thread (the blocks of a
+        revolution share them; the caller drops them when done; two threads integrating the same
+        system keep their own, so neither clears the other's and whether a value comes from the
+        FFT or the sum never depends on timing); beyond it from :meth:`evaluate` at the block's
+        points."""
+        if not (0 <= start and start + count <= n_steps):
             raise ValueError(f"steps {start} .. {start + count - 1}: outside the revolution's 0 .. {n_steps - 1}")
-        store = self.solver_cache.setdefault("step nodes", {})
+        store = self.solver_cache.setdefault("step nodes", {}).setdefault(threading.get_ident(), {})
         key = (n_steps, tuple(nodes))
         grids = store.get(key, {})
         if len(nodes) * len(set(grids) | set(names)) * n_steps * self.n**2 > budget:
