@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from fem_core.elements import DEFAULT_ELEMENT, element_names, get_element
-from fem_core.errors import FourbarInputError
+from fem_core.errors import FourbarInputError, MechanismError
 from fem_core.mechanism import Mechanism, load_mechanism
 
 RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
@@ -110,16 +110,13 @@ def checked(name: str, kind=float, minimum=None, strict: bool = False, maximum=N
 
 
 def parse_mesh(text: str) -> tuple[int, int, int]:
-    """'N2,N3,N4' into three element counts, each at least 1."""
+    """'N2,N3,N4' into three element counts (the mechanism checks each: :func:`load_case`)."""
     try:
         mesh = tuple(int(p) for p in text.split(","))
     except ValueError:
         raise FourbarInputError(f"mesh = {text!r}: needs three comma-separated whole numbers, e.g. 2,4,4") from None
     if len(mesh) != 3:
         raise FourbarInputError(f"mesh = {text!r}: needs three element counts (crank,coupler,rocker)")
-    for link, count in zip(("crank", "coupler", "rocker"), mesh, strict=True):
-        if count < 1:
-            raise FourbarInputError(f"mesh = {text!r}: {link}.elements = {count}: must be at least 1")
     return mesh
 
 
@@ -183,7 +180,10 @@ def speed_window(args) -> tuple[float, float] | None:
 def load_case(args) -> Mechanism:
     mech = load_mechanism(args.case)
     if getattr(args, "mesh", None):
-        mech = mech.with_mesh(parse_mesh(args.mesh))
+        try:
+            mech = mech.with_mesh(parse_mesh(args.mesh))
+        except MechanismError as exc:  # the mechanism's own check, named by the option that set it
+            raise FourbarInputError(f"mesh = {args.mesh!r}: {exc}") from None
     return mech
 
 
