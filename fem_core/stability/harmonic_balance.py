@@ -203,11 +203,12 @@ class HarmonicBalance:
     def critical_speeds_only(self, system: PeriodicSystem, e: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
         """(2 pi, 4 pi) critical speeds without the convergence filter or eigenvectors: the cheap
         form for scanning many values of e (the stability chart)."""
-        out = []
-        for period in ("2pi", "4pi"):
-            lam, _, _ = self._eigen(system, period, self.n_harmonics, e, vectors=False)
-            out.append(np.sort(lam[lam > 0.0] ** -0.5))
-        return out[0], out[1]
+        return tuple(self._speeds_only(system, period, self.n_harmonics, e) for period in ("2pi", "4pi"))
+
+    def _speeds_only(self, system: PeriodicSystem, period: str, n2: int, e: float) -> np.ndarray:
+        """The positive real lam = 1 / w^2 as speeds w, sorted, without eigenvectors."""
+        lam, _, _ = self._eigen(system, period, n2, e, vectors=False)
+        return np.sort(lam[lam > 0.0] ** -0.5)
 
     def _describe(self, vectors, j, n):
         """Dominant half-harmonic index k = 2|j| (the order), the runner-up's index and the
@@ -248,8 +249,7 @@ class HarmonicBalance:
             w, vec, j = self._solve(system, period, self.n_harmonics, e)
             if self.convergence_drop > 0:
                 # the filter needs the speeds of the smaller problem, not its eigenvectors
-                lam_ref, _, _ = self._eigen(system, period, self.n_harmonics - self.convergence_drop, e, vectors=False)
-                w_ref = np.sort(lam_ref[lam_ref > 0.0] ** -0.5)
+                w_ref = self._speeds_only(system, period, self.n_harmonics - self.convergence_drop, e)
                 if w_ref.size:
                     pos = np.clip(np.searchsorted(w_ref, w), 1, w_ref.size - 1)
                     nearest = np.minimum(np.abs(w_ref[pos] - w), np.abs(w_ref[pos - 1] - w))
