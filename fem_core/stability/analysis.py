@@ -222,7 +222,7 @@ def classify_intervals(
                 midpoint_multiplier=float(mult[i]),
                 tolerance=result.tolerance,
                 max_multiplier=float(mult[i]),
-                peak_speed=float(mids[i]) if mult[i] > 1.0 + result.tolerance else float("nan"),
+                peak_speed=_peak_speed(mids[i], mult[i], result.tolerance),
                 peak_multiplier=complex(lead[i]),
             )
         )
@@ -293,11 +293,11 @@ def scan_intervals(
 DAMPED_EDGE = "damped"
 
 
-def _peak_speed(sc: IntervalScan, k: int) -> float:
-    """The speed of the scan's largest max|mu| (index ``k``), or NaN where it is on the unit
-    circle within the tolerance: then every point is, and which of values equal to 1 to
+def _peak_speed(speed: float, max_multiplier: float, tolerance: float) -> float:
+    """``speed``, where the largest max|mu| of an interval is, or NaN where that is on the unit
+    circle within ``tolerance``: then every point is, and which of values equal to 1 to
     round-off is largest says nothing (its place moves with the last bit of the step arrays)."""
-    return float(sc.speeds[k]) if sc.max_multiplier[k] > 1.0 + sc.tolerance else float("nan")
+    return float(speed) if max_multiplier > 1.0 + tolerance else float("nan")
 
 
 def _split(iv: SpeedInterval, sc: IntervalScan, cuts, edge_label: str | None = None) -> list[SpeedInterval]:
@@ -311,7 +311,7 @@ def _split(iv: SpeedInterval, sc: IntervalScan, cuts, edge_label: str | None = N
             replace(
                 iv,
                 max_multiplier=float(sc.max_multiplier[k]),
-                peak_speed=_peak_speed(sc, k),
+                peak_speed=_peak_speed(sc.speeds[k], sc.max_multiplier[k], sc.tolerance),
                 peak_multiplier=complex(sc.leading[k]),
                 scanned_to=scanned_to,
             )
@@ -337,7 +337,7 @@ def _split(iv: SpeedInterval, sc: IntervalScan, cuts, edge_label: str | None = N
                 midpoint=float(sc.speeds[c]),
                 midpoint_multiplier=float(sc.max_multiplier[c]),
                 max_multiplier=float(sc.max_multiplier[k]),
-                peak_speed=_peak_speed(sc, k),
+                peak_speed=_peak_speed(sc.speeds[k], sc.max_multiplier[k], sc.tolerance),
                 peak_multiplier=complex(sc.leading[k]),
                 scanned_to=scanned_to if upper is None else None,
             )
