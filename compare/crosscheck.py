@@ -17,6 +17,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from exudyn_models.beams import DEFAULT_BEAM, beam_family
 from exudyn_models.growth import STABLE_GROWTH, RunSettings
 from exudyn_models.records import SpeedRecord
 from exudyn_models.tasks import SpeedTask, run_task
@@ -144,6 +145,17 @@ class SelectedSpeed:
     order: int
     paper_method_multiplier: float
 
+    @property
+    def ranking_width(self) -> float:
+        """The width its band is ranked by (:func:`ranking_width`)."""
+        return ranking_width(self.lower, self.upper)
+
+
+def ranking_width(lower: float, upper: float | None) -> float:
+    """The width the cross-check ranks a band by, widest first: an unbounded one counts as a
+    tenth of its lower bound (it is sampled 10 % above it)."""
+    return upper - lower if upper is not None else 0.1 * lower
+
 
 def select_speeds(
     analysis: StabilityAnalysis,
@@ -170,7 +182,7 @@ def select_speeds(
         lowest = float(np.mean(np.sqrt(analysis.modal.lam[:, 0, 0]))) / 6.0
     chosen = []
     unstable = [iv for iv in analysis.unstable_ranges if iv.midpoint_multiplier >= 1.1 and iv.lower >= lowest]
-    unstable.sort(key=lambda iv: -(iv.width if iv.width is not None else 0.1 * iv.lower))
+    unstable.sort(key=lambda iv: -ranking_width(iv.lower, iv.upper))
     stable = [iv for iv in analysis.stable_gaps if iv.upper is not None and iv.lower >= lowest]
     stable.sort(key=lambda iv: -iv.width)
     if reference is not None and stable:
@@ -293,11 +305,11 @@ def forced_settings(damping: float = 0.0, elements_per_link: int = 8, **changes)
     )
 
 
-def exudyn_nodes(mech: Mechanism, elements_per_link: int = 8, beam: str = "ancf") -> dict:
+def exudyn_nodes(mech: Mechanism, elements_per_link: int = 8, beam: str = DEFAULT_BEAM) -> dict:
     """Link coordinates (m) of the full model's nodes on each flexible link, where it measures the
     deflection: fem_core's peaks taken there measure the same thing (the quadratic geometrically
     exact beam has a node inside each element too)."""
-    per_element = 1 if beam == "ancf" else 2
+    per_element = beam_family(beam).nodes_per_element - 1  # neighbouring elements share an end node
     return {
         name: np.linspace(0.0, link.length, per_element * elements_per_link + 1)
         for name, link in zip(("crank", "coupler", "rocker"), mech.links, strict=True)

@@ -35,6 +35,7 @@ class BeamFamily:
     label: str  # what the output calls it: "8 ANCF elements per flexible link"
     coordinates_per_node: int
     local_origin: float  # the fraction of an element where its local x is 0
+    nodes_per_element: int  # ANCF's two end nodes, or the quadratic beam's three (one inside)
 
     def template(self, link, damping: float):
         """The element template of ``link`` with stiffness-proportional damping ``damping`` (s)."""
@@ -66,8 +67,8 @@ class BeamFamily:
 
 
 BEAMS = {
-    "ancf": BeamFamily("ancf", "ANCF", 4, 0.0),
-    "geometrically-exact": BeamFamily("geometrically-exact", "quadratic geometrically exact beam", 3, 0.5),
+    "ancf": BeamFamily("ancf", "ANCF", 4, 0.0, 2),
+    "geometrically-exact": BeamFamily("geometrically-exact", "quadratic geometrically exact beam", 3, 0.5, 3),
 }
 DEFAULT_BEAM = "ancf"
 

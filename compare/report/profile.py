@@ -56,15 +56,12 @@ class Profile:
     def growth_speeds(self, chosen) -> list:
         """The chosen speeds (crosscheck.SelectedSpeed, in their order) that get an Exudyn growth
         run; every chosen speed gets a multiplier run."""
-        ranges = [s for s in chosen if s.kind == "unstable range"]
-        ranges.sort(key=lambda s: -(s.upper - s.lower if s.upper is not None else 0.1 * s.lower))
-        kept = ranges if self.unstable_growth_runs is None else ranges[: self.unstable_growth_runs]
+        ranges = sorted((s for s in chosen if s.kind == "unstable range"), key=lambda s: -s.ranking_width)
+        dropped = [] if self.unstable_growth_runs is None else ranges[self.unstable_growth_runs :]
         return [
             s
             for s in chosen
-            if (s.kind == "stable gap" and self.stable_growth_runs)
-            or (s.kind == "unstable range" and any(s is k for k in kept))
-            or s.kind not in ("stable gap", "unstable range")
+            if (s.kind != "stable gap" or self.stable_growth_runs) and not any(s is d for d in dropped)
         ]
 
     def left_out(self) -> list[str]:
