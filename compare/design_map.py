@@ -260,10 +260,12 @@ def design_maps(
     executor: Executor | None = None,
     results: Path | None = None,
     progress: str | None = None,
+    stop=None,
 ):
     """Maps of ``mech`` over ``speeds`` (rad/s) and the first parameter of ``vary`` ([(name,
     values)], one or two entries; a second gives one map per its value). Returns (maps,
-    SweepRecords) so that the caller can say how many records were reused."""
+    SweepRecords) so that the caller can say how many records were reused. ``stop``: as
+    :func:`compare.sweep.run_sweep`'s."""
     if not 1 <= len(vary) <= 2:
         raise FourbarInputError(f"vary: one or two parameters, got {len(vary)}")
     for name, _ in vary:
@@ -276,7 +278,7 @@ def design_maps(
         for v in first_values:
             changes = ((first, float(v)),) + (((second, v2),) if second else ())
             tasks.append(MapTask(mech, changes, speeds, settings or MapSettings()))
-    records = run_sweep(run_map_task, tasks, results=results, executor=executor, progress=progress)
+    records = run_sweep(run_map_task, tasks, results=results, executor=executor, progress=progress, stop=stop)
     maps = []
     n = len(first_values)
     for k, (second, v2) in enumerate(outer):

@@ -63,11 +63,13 @@ class PaperFit:
         }
 
 
-def paper_fit(grid=DEFAULT_GRID, extras: bool = True) -> PaperFit:
+def paper_fit(grid=DEFAULT_GRID, extras: bool = True, two_scale_rules=RULES) -> PaperFit:
     """Fit the force-analysis scale to Table 7 (case 4) by both rules; the headline is the
-    paper's rule, which is how the paper formed its ranges. With ``extras``: the two-scale fits,
-    the tongue widths, Table 5 (case 2) at S = 1 and at the fitted S, Smith & Maunder's column,
-    the case-3 prediction at the fitted S, and the coupler's Euler speeds."""
+    paper's rule, which is how the paper formed its ranges. With ``extras``: the two-scale fits
+    (by ``two_scale_rules``; under ours each evaluation classifies every interval by Floquet,
+    so it is most of the study's time), the tongue widths, Table 5 (case 2) at S = 1 and at the
+    fitted S, Smith & Maunder's column, the case-3 prediction at the fitted S, and the coupler's
+    Euler speeds."""
     from fem_core.mechanism import load_mechanism
     from fem_core.stability.diagnostics import axial_force_margin
 
@@ -78,7 +80,7 @@ def paper_fit(grid=DEFAULT_GRID, extras: bool = True) -> PaperFit:
     if not extras:
         return result
     best = fits["paper"].scale
-    result.two_scale = {rule: fit_two_scales(study, fits[rule]) for rule in RULES}
+    result.two_scale = {rule: fit_two_scales(study, fits[rule]) for rule in RULES if rule in two_scale_rules}
     result.widths = {
         "force_analysis_scale": width_matching_scales(study, grid),
         "axial_force_scale": width_matching_scales(ScaleStudy(case4, knob="axial"), grid),

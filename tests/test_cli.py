@@ -86,6 +86,23 @@ def test_ctrl_c_before_any_result_says_none_was_kept(tmp_path, monkeypatch, caps
     assert f"interrupted; results written so far are kept in {results}" in capsys.readouterr().err
 
 
+def test_ctrl_c_in_a_report_names_the_records_its_folder_keeps(tmp_path, monkeypatch, capsys):
+    # The report's results are a folder of *.jsonl records (found interrupting `report --quick`
+    # after 35 s: 16 records kept, yet the message said none was, since it looked for one file)
+    import compare.report
+
+    def interrupted(out, *args, **kwargs):
+        (Path(out) / "sweep.jsonl").write_text("")
+        (Path(out) / "designer_sweep.jsonl").write_text('{"case": "case1"}\n')
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(compare.report, "run_report", interrupted)
+    out = tmp_path / "out"
+    assert main(["report", "--quick", "--out", str(out)]) == 130
+    err = capsys.readouterr().err
+    assert f"interrupted; results written so far are kept in {out} (designer_sweep.jsonl), and a rerun" in err
+
+
 def test_ctrl_c_while_the_command_line_loads_is_one_line_and_130():
     # Found by the issue-21 new-user trial: an interrupt in the first ~1.5 s (the imports)
     # printed a traceback. Simulated: the import of compare.cli raises KeyboardInterrupt.

@@ -70,9 +70,9 @@ def test_quick_report_growth_table_agrees_with_its_summary(quick_report):
         "converged",
         "difference_pct",
     ]
-    # --quick: growth runs at the widest of the 2 chosen unstable ranges of each of cases 1, 3
-    # and 4; its other speeds are judged by the multiplier runs alone (the next test)
-    assert len(rows) == 3 and all(",unstable range," in r for r in rows)
+    # --quick: a growth run at the widest of case 4's 2 chosen unstable ranges; its other speeds,
+    # and all of cases 1 and 3, are judged by the multiplier runs alone (the next test)
+    assert len(rows) == 1 and all(r.startswith("case4,") and ",unstable range," in r for r in rows)
     for r in rows:
         fields = r.split(",")
         assert fields[8] == fields[9]  # Exudyn's verdict, fem_core reference's verdict
@@ -101,10 +101,11 @@ def test_quick_report_judges_its_stable_speeds_by_multipliers_and_says_what_it_l
         assert r["fem_core_state"] == r["exudyn_state"] == "stable" and r["type_check"] == "agree"
         assert abs(float(r["numerical_damping"])) <= float(r["resolution_per_rev"]) < 0.05
         assert r["growth_wall_time_s"] == ""  # no growth run there
-    # of the 2 unstable speeds per case, the narrower range's has a multiplier run only
+    # of the 2 unstable speeds per case, only case 4's wider range has a growth run beside its
+    # multiplier run
     unstable = [r for r in rows if r["chosen_from"] == "unstable range"]
     assert len(unstable) == 6 and all(r["type_check"] == "agree" for r in unstable)
-    assert sum(r["growth_wall_time_s"] == "" for r in unstable) == 3
+    assert [r["case"] for r in unstable if r["growth_wall_time_s"] != ""] == ["case4"]
     summary = json.loads((out / "summary.json").read_text())
     rows = {c["name"]: c for c in summary["checks"]}
     straight = rows["Linear-stability mode keeps the nominal straight at stable speeds"]
@@ -112,6 +113,7 @@ def test_quick_report_judges_its_stable_speeds_by_multipliers_and_says_what_it_l
     text = (out / "report.md").read_text()
     assert "`--quick` leaves out what the default profile computes:" in text
     assert "growth runs at all but the widest 1 of each case's chosen unstable ranges" in text
+    assert "Exudyn's growth runs for case1, case3 (the growth table has case4 only)" in text
 
 
 def test_report_rejects_an_unknown_case(capsys):

@@ -67,19 +67,28 @@ def main(argv=None) -> int:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        results = getattr(args, "results", None)
-        kept = ""
-        if results and Path(results).is_file() and Path(results).stat().st_size > 0:
-            kept = f"; results written so far are kept in {results}"
-        elif results:
-            kept = f"; no result had finished, so {results} holds none from this run"
-        print(f"{prog}: interrupted{kept}", file=sys.stderr)
+        print(f"{prog}: interrupted{_kept_results(getattr(args, 'results', None))}", file=sys.stderr)
         return 130
     except BrokenPipeError:
         # Output piped into `head` and the like: the reader has gone, which is not an error.
         # Point stdout at devnull so that the interpreter's final flush cannot raise again.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+
+
+def _kept_results(results) -> str:
+    """What an interrupted command kept: its results file, or a folder's records files (the
+    report's ``*.jsonl``, which a report into the same folder reuses)."""
+    if not results:
+        return ""
+    path = Path(results)
+    files = sorted(path.glob("*.jsonl")) if path.is_dir() else [path] if path.is_file() else []
+    written = [p.name for p in files if p.stat().st_size > 0]
+    if not written:
+        return f"; no result had finished, so {results} holds none from this run"
+    if path.is_dir():
+        return f"; results written so far are kept in {results} ({', '.join(written)}), and a rerun into it reuses them"
+    return f"; results written so far are kept in {results}"
 
 
 def entry() -> None:

@@ -24,7 +24,7 @@ from . import plan as growth_plan
 from .background import Background
 from .checks import Check
 from .profile import PROFILES, Profile
-from .sections import SECTION_TITLES, runs_of
+from .sections import SECTION_TITLES, STARTED, runs_of
 from .writer import ReportWriter, dumps
 
 #: The stages behind stage 1's progress bar (with one step per case's analysis).
@@ -40,6 +40,7 @@ class StageContext:
     tables: dict | None = None
     sweep: growth_plan.GrowthSweep | None = None
     by_task: dict | None = None
+    started: dict | None = None  # the Backgrounds of sections.STARTED, by name
 
 
 @dataclass
@@ -62,6 +63,7 @@ class Report:
         self.mechs = {name: load_mechanism(name) for name in self.cases}
         self.analyses = {}
         self._table7 = None
+        self.started: dict[str, Background] = {}
 
     def table7(self):
         """Table 7 against case 4's analysis (:func:`compare.paper.table7_comparison`), computed
@@ -100,6 +102,19 @@ class Report:
             if context.bar is not None and stage in STAGE1:
                 context.bar.update(1)
 
+    def start_independent_runs(self) -> None:
+        """Start the executor's workers and :data:`~compare.report.sections.STARTED`'s work in
+        background threads (with a serial executor: each at once, here)."""
+        parallel = not isinstance(self.executor, SerialExecutor)
+        if parallel:
+            self.executor.start()  # fork the workers now, before any other thread runs
+        for name, start in STARTED:
+            self.started[name] = Background(lambda stop, start=start: start(self, stop), parallel)
+
+    def cancel_independent_runs(self) -> None:
+        for background in self.started.values():
+            background.cancel()
+
     def paper_tables(self, bar) -> None:
         """Stage 1, first part: the analyses, Tables 3-5 and 7, Figs. 5-7 (sections 1-4)."""
         for name in self.cases:
@@ -113,11 +128,10 @@ class Report:
 
     def start_growth_sweep(self, progress: bool) -> Background:
         """Stage 3's plan, here; its sweep in the background where the executor has workers of
-        its own, so that the rest of stages 1 and 2 run beside it."""
+        its own (started by :meth:`start_independent_runs`), so that the rest of stages 1 and 2
+        run beside it."""
         sweep = growth_plan.plan_growth_sweep(self)
         parallel = not isinstance(self.executor, SerialExecutor)
-        if parallel:
-            self.executor.start()  # fork the workers now, before this process computes beside them
         return Background(lambda stop: growth_plan.run_growth_sweep(self, sweep, progress, stop), parallel)
 
     def exudyn_frequencies(self, bar) -> None:
@@ -135,7 +149,7 @@ class Report:
     def designer(self) -> None:
         """Stage 4: for the designer (section 9): the forced response against the full model, a
         design map, the ranges that survive damping."""
-        self.run_stage("designer", StageContext())
+        self.run_stage("designer", StageContext(started=self.started))
 
     # ------------------------------------------------------------------ output
     def _reuse_note(self) -> str:
@@ -208,14 +222,25 @@ def run_report(
     figure_formats: FigureFormats = PNG,
 ) -> Report:
     """Compute everything and write ``out/report.md``; returns the report (its ``checks``)."""
-    from tqdm import tqdm
-
     t0 = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     report = Report(out, PROFILES[profile], tuple(cases), executor or SerialExecutor(), fresh, figure_formats)
     timings = report.data.setdefault("timings_s", {})
     hidden = None if progress else True  # tqdm's None: shown on a terminal only, not in a log file
+    report.start_independent_runs()
+    try:
+        _stages(report, timings, progress, hidden, t0)
+    except BaseException:
+        report.cancel_independent_runs()  # before the caller terminates the executor
+        raise
+    report.write(time.perf_counter() - t0)
+    return report
+
+
+def _stages(report: Report, timings: dict, progress: bool, hidden, t0: float) -> None:
+    from tqdm import tqdm
+
     with tqdm(
         total=len(report.cases) + sum(len(runs_of(s)) for s in STAGE1),
         desc="fem_core: paper tables and figures",
@@ -245,5 +270,3 @@ def run_report(
     t1 = time.perf_counter()
     report.designer()
     timings["designer"] = time.perf_counter() - t1
-    report.write(time.perf_counter() - t0)
-    return report

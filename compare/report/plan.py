@@ -238,7 +238,7 @@ def plan_growth_sweep(report) -> GrowthSweep:
     for name in (c for c in prof.growth_cases if c in report.cases):
         mech = report.mechs[name]
         p = plan[name] = case_plan(report, name)
-        items += [SpeedTask(mech, s.speed, prof.growth_settings()) for s in prof.growth_speeds(p.chosen)]
+        items += [SpeedTask(mech, s.speed, prof.growth_settings()) for s in prof.growth_speeds(name, p.chosen)]
         items += [MultiplierTask(mech, s.speed, prof.multiplier_settings()) for s in p.chosen]
         items += [SpeedTask(mech, float(w), prof.validity_settings()) for w in p.validity]
         items += curve_tasks(prof, mech, p.floquet_speeds())

@@ -32,6 +32,8 @@ class Profile:
     damping_beta: float = 2e-4  # s
     damping_revolutions: int = 6
     paper_fit_grid_points: int = 45  # force-analysis scales on the fit's grid (section 7)
+    # the rules whose two-scale fit section 7 makes (compare.paper_fit.RULES: "paper", "ours")
+    paper_fit_two_scale_rules: tuple = ("paper", "ours")
     # section 9: full-model speeds of the forced-response check per case, (rad/s, beta K damping in s)
     designer_response_points: dict = field(
         default_factory=lambda: {
@@ -48,14 +50,22 @@ class Profile:
     # Exudyn's growth runs at the widest this many of a case's chosen unstable ranges (None: at all
     # of them); the multiplier runs measure the leading multiplier at every chosen speed
     unstable_growth_runs: int | None = None
+    # the cases whose chosen speeds get Exudyn growth runs at all (None: every growth case); the
+    # others are judged by their multiplier runs alone
+    growth_run_cases: tuple | None = None
 
     def __post_init__(self):
         if self.unstable_growth_runs is not None and self.unstable_growth_runs < 0:
             raise ValueError(f"unstable_growth_runs = {self.unstable_growth_runs}: must be None or at least 0")
+        unknown = set(self.growth_run_cases or ()) - set(self.growth_cases)
+        if unknown:
+            raise ValueError(f"growth_run_cases = {self.growth_run_cases}: {sorted(unknown)} not in growth_cases")
 
-    def growth_speeds(self, chosen) -> list:
-        """The chosen speeds (crosscheck.SelectedSpeed, in their order) that get an Exudyn growth
-        run; every chosen speed gets a multiplier run."""
+    def growth_speeds(self, case: str, chosen) -> list:
+        """The chosen speeds of ``case`` (crosscheck.SelectedSpeed, in their order) that get an
+        Exudyn growth run; every chosen speed gets a multiplier run."""
+        if self.growth_run_cases is not None and case not in self.growth_run_cases:
+            return []
         ranges = sorted((s for s in chosen if s.kind == "unstable range"), key=lambda s: -s.ranking_width)
         dropped = [] if self.unstable_growth_runs is None else ranges[self.unstable_growth_runs :]
         return [
@@ -78,6 +88,18 @@ class Profile:
                 f"Exudyn's growth runs at all but the widest {self.unstable_growth_runs} of each case's chosen "
                 "unstable ranges (3 runs each); the multiplier runs still measure the leading multiplier there "
                 "against fem_core's reference"
+            )
+        if "ours" not in self.paper_fit_two_scale_rules:
+            out.append(
+                "section 7's two-scale fit under our rule (Floquet-classified ranges, about 80 classifications of "
+                "every interval); the one-scale fits of both rules and the paper rule's two-scale fit are made"
+            )
+        if self.growth_run_cases is not None:
+            others = [c for c in self.growth_cases if c not in self.growth_run_cases]
+            out.append(
+                f"Exudyn's growth runs for {', '.join(others)} (the growth table has "
+                f"{', '.join(self.growth_run_cases)} only); their multiplier runs still judge every chosen speed "
+                "and measure the leading multiplier against fem_core's reference"
             )
         return out
 
@@ -118,6 +140,10 @@ PROFILES = {
         designer_map_speeds=120,
         stable_growth_runs=False,
         unstable_growth_runs=1,
+        # case 4's converge in 12 revolutions (5 task-s); cases 1 and 3 took 25 and 19 task-s, and
+        # their multiplier runs agreed with them within 1.1 % and 0.03 % (docs/performance.md)
+        growth_run_cases=("case4",),
+        paper_fit_two_scale_rules=("paper",),
     ),
     "default": Profile(
         "default",

@@ -66,11 +66,20 @@ RUNS = (
     Run("exudyn-frequencies", lambda report, ctx: thick_links.comparison(report)),
     Run("sweep", lambda report, ctx: exudyn_crosscheck.growth(report, ctx.sweep.plan, ctx.by_task)),
     Run("sweep", lambda report, ctx: exudyn_crosscheck.damping_check(report, ctx.by_task), ("case4",)),
-    Run("designer", lambda report, ctx: designer.forced_response_check(report)),
-    Run("designer", lambda report, ctx: designer.design_map(report)),
+    Run("designer", lambda report, ctx: designer.forced_response_check(report, ctx.started["forced-response"])),
+    Run("designer", lambda report, ctx: designer.design_map(report, ctx.started["design-map"])),
     Run("designer", lambda report, ctx: designer.surviving_ranges(report)),
 )
 assert all(r.stage in STAGES for r in RUNS)
+
+
+#: Work that needs nothing of the stages, started on the report's executor before stage 1 (in
+#: this order; each ``start(report, stop)`` in a background thread), so that its runs fill the
+#: cores while stage 1 computes in this process; the runs above read it by name.
+STARTED = (
+    ("forced-response", designer.response_runs),
+    ("design-map", designer.map_runs),
+)
 
 
 def runs_of(stage: str) -> tuple:

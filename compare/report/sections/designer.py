@@ -20,31 +20,61 @@ RESPONSE_TOLERANCE = 0.05
 MAP_DAMPING_RATIO = 0.01
 
 
-def _response_rows(report, name: str, points) -> list[ForcedResponseRow]:
-    """fem_core's periodic response (10 modes, H = 64, at the full model's nodes) against the full
-    Exudyn model's per-link peaks, at ``points`` [(speed, beta)], through the report's executor."""
-    from compare.crosscheck import exudyn_nodes, forced_comparison, forced_settings
-    from compare.sweep import run_sweep
-    from exudyn_models.records import SpeedRecord
-    from exudyn_models.tasks import SpeedTask, run_task
-    from fem_core.assembly import ReducedSystem
+def _response_tasks(report) -> dict:
+    """The full Exudyn model's forced-response runs of the profile's points, by case: [(speed,
+    beta, SpeedTask)]."""
+    from compare.crosscheck import forced_settings
+    from exudyn_models.tasks import SpeedTask
     from fem_core.mechanism import load_mechanism
+
+    out = {}
+    for name, points in report.profile.designer_response_points.items():
+        if name not in report.cases and name != STEEL:
+            continue
+        mech = report.mechs.get(name) or load_mechanism(name)
+        settings = {
+            beta: forced_settings(beta, revolutions=2, ramp_revolutions=2.0, settle_revolutions=1.0)
+            for beta in {b for _, b in points}
+        }
+        out[name] = [(float(w), beta, SpeedTask(mech, float(w), settings[beta])) for w, beta in points]
+    return out
+
+
+def response_runs(report, stop) -> dict:
+    """The forced-response runs of every case in one sweep through the report's executor
+    (records in ``designer_sweep.jsonl``, resumable): their records by case, in the points'
+    order. Needs nothing of the other stages, so the report starts it first."""
+    from compare.sweep import run_sweep
+    from exudyn_models.tasks import run_task
+
+    by_case = _response_tasks(report)
+    tasks = [task for runs in by_case.values() for _, _, task in runs]
+    records = iter(
+        run_sweep(
+            run_task,
+            tasks,
+            results=report.writer.results_file("designer_sweep.jsonl"),
+            executor=report.executor,
+            stop=stop,
+        )
+    )
+    return {name: [next(records) for _ in runs] for name, runs in by_case.items()}
+
+
+def _response_rows(report, name: str, runs, records) -> list[ForcedResponseRow]:
+    """fem_core's periodic response (10 modes, H = 64, at the full model's nodes) against the full
+    Exudyn model's per-link peaks at ``runs`` [(speed, beta, task)], whose ``records`` are done."""
+    from compare.crosscheck import exudyn_nodes, forced_comparison
+    from exudyn_models.records import SpeedRecord
+    from fem_core.assembly import ReducedSystem
     from fem_core.response import ViscousDamping, forced_response, response_model
 
-    mech = report.mechs.get(name) or load_mechanism(name)
+    mech = runs[0][2].mechanism
     system = ReducedSystem(mech)
     model = response_model(system, 10, 64, sample_points=exudyn_nodes(mech))
     fine = response_model(system, modal=model.modal, harmonics=64)
-    settings = {
-        beta: forced_settings(beta, revolutions=2, ramp_revolutions=2.0, settle_revolutions=1.0)
-        for beta in {b for _, b in points}
-    }
-    tasks = [SpeedTask(mech, float(w), settings[beta]) for w, beta in points]
-    records = run_sweep(
-        run_task, tasks, results=report.writer.results_file("designer_sweep.jsonl"), executor=report.executor
-    )
     rows = []
-    for (w, beta), record in zip(points, records, strict=True):
+    for (w, beta, _), record in zip(runs, records, strict=True):
         damping = ViscousDamping.stiffness_proportional(model.modal, beta) if beta else None
         comparison = forced_comparison(
             forced_response(fine, [w], damping), forced_response(model, [w], damping), [SpeedRecord.from_json(record)]
@@ -94,12 +124,12 @@ def _response_markdown(rows: list[ForcedResponseRow]) -> list[str]:
     return md
 
 
-def forced_response_check(report) -> None:
-    points = report.profile.designer_response_points
+def forced_response_check(report, runs) -> None:
+    """``runs``: the :class:`~compare.report.background.Background` of :func:`response_runs`."""
+    by_case, records = _response_tasks(report), runs.result()
     rows = []
-    for name, pts in points.items():
-        if name in report.cases or name == STEEL:
-            rows += _response_rows(report, name, pts)
+    for name, case_runs in by_case.items():
+        rows += _response_rows(report, name, case_runs, records[name])
     report.writer.write_csv("forced_response_crosscheck.csv", ForcedResponseRow, rows)
     small = [r for r in rows if r.status == "ok" and r.exudyn_deflection_pct_of_length < 100 * SMALL_DEFLECTION]
     failed = [r for r in rows if r.status != "ok"]
@@ -114,21 +144,48 @@ def forced_response_check(report) -> None:
     report.writer.add(TITLE, "\n".join(_response_markdown(rows)))
 
 
-def design_map(report) -> None:
-    from compare.design_map import design_maps
-    from fem_core.design import MapSettings, converge_map_modes
+def _map_inputs(report):
     from fem_core.mechanism import load_mechanism
 
-    mech = load_mechanism(STEEL)
     values, speeds = report.profile.designer_map
-    lo, hi = speeds
-    grid = np.linspace(lo, hi, report.profile.designer_map_speeds)
+    grid = np.linspace(speeds[0], speeds[1], report.profile.designer_map_speeds)
     vary = [("coupler.thickness", np.linspace(values[0], values[1], report.profile.designer_map_values))]
-    model = converge_map_modes(mech, vary, grid, damping_ratio=MAP_DAMPING_RATIO)  # as `fourbar design-map`
+    return load_mechanism(STEEL), vary, grid
+
+
+def _map_model(inputs):
+    """The map's modal model, as ``fourbar design-map`` chooses it (a task for the executor)."""
+    from fem_core.design import converge_map_modes
+
+    mech, vary, grid = inputs
+    return converge_map_modes(mech, vary, grid, damping_ratio=MAP_DAMPING_RATIO)
+
+
+def map_runs(report, stop):
+    """The design map's model (one task) and then its designs, through the report's executor
+    (records in ``design_map.jsonl``, resumable): (MapModel, DesignMap). Needs nothing of the
+    other stages, so the report starts it first."""
+    from compare.design_map import design_maps
+    from compare.sweep import TaskError
+    from fem_core.design import MapSettings
+
+    inputs = _map_inputs(report)
+    ((_, model),) = list(report.executor.map_unordered(_map_model, [inputs]))
+    if isinstance(model, TaskError):
+        raise RuntimeError(f"the design map's modal model: {model.message}")
     settings = MapSettings(n_modes=model.modes, n_coef_harmonics=model.coef_harmonics, damping_ratio=MAP_DAMPING_RATIO)
+    mech, vary, grid = inputs
     (dmap,), _ = design_maps(
-        mech, vary, grid, settings, report.executor, report.writer.results_file("design_map.jsonl")
+        mech, vary, grid, settings, report.executor, report.writer.results_file("design_map.jsonl"), stop=stop
     )
+    return model, dmap
+
+
+def design_map(report, runs) -> None:
+    """``runs``: the :class:`~compare.report.background.Background` of :func:`map_runs`."""
+    mech, vary, grid = _map_inputs(report)
+    (values, (lo, hi)), model_and_map = report.profile.designer_map, runs.result()
+    model, dmap = model_and_map
     png = plots.design_map(
         dmap,
         report.writer.figure("design_map_steel.png"),

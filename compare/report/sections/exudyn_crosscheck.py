@@ -169,7 +169,7 @@ def _case_growth(report, name, p, by_task, tally, floquet) -> tuple[list[GrowthR
         "paper_method": [paper_method[float(w)] for w in p.curve],
     }
     points, rows = [], []
-    for sel in report.profile.growth_speeds(p.chosen):
+    for sel in report.profile.growth_speeds(name, p.chosen):
         task = SpeedTask(mech, sel.speed, report.profile.growth_settings())
         rec = SpeedRecord.from_json(by_task[task_key(task)])
         c = crosscheck.compare_growth(sel, rec, float(reference[sel.speed]), float(paper_method[sel.speed]))
@@ -185,6 +185,10 @@ def _case_markdown(name, png, rows: list[GrowthRow]) -> list[str]:
         "",
         f"![{name}]({png.name})",
         "",
+    ]
+    if not rows:
+        return md + ["No Exudyn growth runs for this case in this profile: the multiplier table judges its speeds.", ""]
+    md += [
         "| speed (rad/s) | chosen from | fem_core 2 modes | fem_core reference | Exudyn | Exudyn spread | "
         "verdict Exudyn / reference | difference | converged |",
         "|---:|---|---:|---:|---:|---:|---|---:|---|",
@@ -286,6 +290,8 @@ def _profile_note(profile) -> list[str]:
         )
     if profile.unstable_growth_runs is not None:
         parts.append(f"growth runs at the widest {profile.unstable_growth_runs} unstable range(s) of each case only")
+    if profile.growth_run_cases is not None:
+        parts.append(f"growth runs for {', '.join(profile.growth_run_cases)} only")
     if not parts:
         return []
     return [

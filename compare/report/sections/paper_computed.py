@@ -276,7 +276,9 @@ def _explained_markdown(result) -> list[str]:
 
 
 def what_the_paper_computed(report) -> None:
-    result = paper_fit(np.geomspace(0.02, 1.5, report.profile.paper_fit_grid_points))
+    prof = report.profile
+    grid = np.geomspace(0.02, 1.5, prof.paper_fit_grid_points)
+    result = paper_fit(grid, two_scale_rules=prof.paper_fit_two_scale_rules)
     report.data["paper_fit"] = result.as_dict()
     for rule in result.fits:
         report.writer.write_csv(f"table7_fit_{rule}.csv", Table7FitRow, _fit_rows(result, rule))
