@@ -71,3 +71,27 @@ def test_a_bad_thread_count_is_refused(monkeypatch):
     monkeypatch.setenv(THREADS_VAR, "zero")
     with pytest.raises(FourbarInputError, match="FOURBAR_FLOQUET_THREADS = 'zero'"):
         floquet_threads()
+
+
+@pytest.mark.parametrize("n_modes, damped", [(2, False), (3, True), (10, False)])
+def test_the_combination_inside_the_loop_gives_the_bits_of_the_combination_beforehand(case1, n_modes, damped):
+    # numba combines a step's Magnus parts with each speed's weights inside its loop
+    # (kernel.combined_products); numpy's combination of the whole block first, then the same
+    # loop, must give identical bits: the same operations in the same order (4 parts, or 5 with
+    # a damping term; the 20 x 20 products through BLAS).
+    from fem_core.stability.kernel import block_products, combined_products
+
+    periodic = PeriodicSystem.from_modal(modal_model(case1, n_modes), 32)
+    parts = Floquet()._step_parts(periodic, 128, ("ratio",) if damped else ())
+    speeds = np.linspace(110.0, 200.0, 5)
+    coef = np.column_stack(
+        [np.ones(5), np.linspace(0.8, 1.2, 5), np.linspace(0.8, 1.2, 5) ** 2, 1.0 / speeds**2]
+        + ([0.01 / speeds] if damped else [])
+    )
+    flat = parts.reshape(parts.shape[0], -1)
+    alphas = coef[:, :1] * flat[0]
+    for k in range(1, parts.shape[0]):
+        alphas += coef[:, k : k + 1] * flat[k]
+    m = 2 * n_modes
+    before = block_products(alphas.reshape(5, 3, 128, m, m), "numba")
+    assert np.array_equal(combined_products(parts, coef, "numba"), before)

@@ -55,7 +55,7 @@ import numpy as np
 from ..errors import FourbarInputError
 from ..threads import single_threaded_blas
 from .floquet_inputs import checked_speeds, damping_terms, select_terms, system_scales
-from .kernel import block_products, floquet_threads, parallel_map
+from .kernel import combined_products, floquet_threads, parallel_map
 from .magnus import GAUSS3, magnus_alphas
 from .periodic import PeriodicSystem
 from .results import GENERAL_STABILITY_TOLERANCE, CriticalSpeeds, StabilityResult, stability_tolerance
@@ -378,18 +378,10 @@ class Floquet:
     def _block_product(combos, speeds, e, damping_weights=()):
         """Product E_(k-1) ... E_1 E_0 of the (3,3) Pade / sixth-order Magnus steps of a block;
         ``damping_weights``: beta or zeta per speed of each damping part, in order."""
-        n_parts, _, n_steps, n2, _ = combos.shape
         s = speeds.size
         columns = [np.ones(s), e, e**2, 1.0 / speeds**2] + [np.asarray(w) / speeds for w in damping_weights]
         coef = np.column_stack(columns)  # (S, n_parts)
-        # a fixed sum over the parts, not a matrix product: BLAS would pick another kernel (and
-        # another rounding) for a batch of one speed, and a speed's bits would depend on its batch
-        flat = combos.reshape(n_parts, -1)
-        alphas = coef[:, :1] * flat[0]
-        for k in range(1, n_parts):
-            alphas += coef[:, k : k + 1] * flat[k]
-        alphas = alphas.reshape(s, 3, n_steps, n2, n2)
-        return block_products(alphas)
+        return combined_products(combos, coef)
 
     def multipliers(
         self,

@@ -5,11 +5,13 @@ Two interchangeable implementations give the same numbers to round-off (a test h
 1e-11 relative of the product, 200 times the 5e-14 measured at 10 modes):
 
 ``numba`` (the default when numba imports)
-    One compiled loop per speed over the steps: the Magnus exponent, the Pade step by Gaussian
-    elimination with partial pivoting and the running product, in preallocated n x n scratch
-    arrays. Small matrices (4 x 4 at 2 modes, 20 x 20 at 10) are where numpy's per-call overhead
-    and temporaries dominate. From :data:`BLAS_MIN_SIZE` on the products are BLAS's dgemm called
-    from the loop (numba's ``np.dot``).
+    One compiled loop over the steps, and in each over the speeds: the step's Magnus quantities
+    combined from its speed-independent parts and the speed's weights (:func:`combined_products`;
+    a step's parts are read from memory once for all speeds of a batch), the Magnus exponent, the
+    Pade step by Gaussian elimination with partial pivoting and the speed's running product, in
+    preallocated n x n scratch arrays. Small matrices (4 x 4 at 2 modes, 20 x 20 at 10) are
+    where numpy's per-call overhead and temporaries dominate. From :data:`BLAS_MIN_SIZE` on the
+    products are BLAS's dgemm called from the loop (numba's ``np.dot``).
 ``numpy``
     The same formulas on stacks of matrices (:mod:`.magnus`), then a balanced tree of batched
     products. No compiler needed.
@@ -134,6 +136,26 @@ def block_products(alphas: np.ndarray, kernel: str | None = None) -> np.ndarray:
         blas = alphas.shape[-1] >= BLAS_MIN_SIZE
         return _numba_products(np.ascontiguousarray(alphas, dtype=np.float64), blas)
     return _numpy_products(alphas)
+
+
+def combined_products(parts: np.ndarray, coef: np.ndarray, kernel: str | None = None) -> np.ndarray:
+    """:func:`block_products` of the steps whose Magnus quantities are a_q of step k =
+    sum_p coef[s, p] parts[p, q, k] (``parts`` (P, 3, K, m, m), ``coef`` (S, P): the parts that
+    do not depend on the speed and each speed's weights). numba combines them inside its loop,
+    step by step for all speeds, so that a step's parts are read from memory once per batch, not
+    once per speed (numpy's combination beforehand read all of them for every speed: at 10 modes
+    10 of the 24 us per step and speed); the same operations in the same order, so the same bits."""
+    n_parts, _, n_steps, m, _ = parts.shape
+    if (kernel or kernel_name()) == "numba":
+        parts = np.ascontiguousarray(parts, dtype=np.float64)
+        return _numba_combined(parts, np.ascontiguousarray(coef, dtype=np.float64), m >= BLAS_MIN_SIZE)
+    # a fixed sum over the parts, not a matrix product: BLAS would pick another kernel (and
+    # another rounding) for a batch of one speed, and a speed's bits would depend on its batch
+    flat = parts.reshape(n_parts, -1)
+    alphas = coef[:, :1] * flat[0]
+    for k in range(1, n_parts):
+        alphas += coef[:, k : k + 1] * flat[k]
+    return block_products(alphas.reshape(coef.shape[0], 3, n_steps, m, m), kernel)
 
 
 def _numpy_products(alphas: np.ndarray) -> np.ndarray:
@@ -265,6 +287,36 @@ def _products_loop(alphas, blas):
     return out
 
 
+def _combined_loop(parts, coef, blas):
+    """:func:`_products_loop` with the Magnus quantities combined here (:func:`combined_products`),
+    steps outside and speeds inside; each speed's numbers as there."""
+    n_parts, _, k_count, n, _ = parts.shape
+    s_count = coef.shape[0]
+    out = np.empty((s_count, n, n))  # the running products
+    for s in range(s_count):
+        for i in range(n):
+            for j in range(n):
+                out[s, i, j] = 1.0 if i == j else 0.0
+    alphas = np.empty((3, n, n))
+    work = np.empty((6, n, n))
+    step = np.empty((n, n))
+    scratch = np.empty((n, n))
+    for k in range(k_count):
+        for s in range(s_count):
+            for q in range(3):  # numpy's order: the first part's product, then each further one added
+                for i in range(n):
+                    for j in range(n):
+                        value = coef[s, 0] * parts[0, q, k, i, j]
+                        for p in range(1, n_parts):
+                            value += coef[s, p] * parts[p, q, k, i, j]
+                        alphas[q, i, j] = value
+            _pade_step(alphas[0], alphas[1], alphas[2], work, step, blas)
+            running = out[s]
+            _mul(step, running, scratch, blas)
+            running[:, :] = scratch
+    return out
+
+
 if njit is not None:
     _product = njit(cache=True, error_model="numpy")(_product)
     _mul = njit(cache=True, error_model="numpy")(_mul)
@@ -272,7 +324,10 @@ if njit is not None:
     _solve_in_place = njit(cache=True, error_model="numpy")(_solve_in_place)
     _pade_step = njit(cache=True, error_model="numpy")(_pade_step)
     _numba_products = njit(cache=True, error_model="numpy", nogil=True)(_products_loop)
+    _numba_combined = njit(cache=True, error_model="numpy", nogil=True)(_combined_loop)
 else:  # pragma: no cover
 
     def _numba_products(alphas, blas=False):
         raise FourbarInputError(f"{ENV_VAR} = 'numba': numba is not installed")
+
+    _numba_combined = _numba_products
