@@ -5,8 +5,6 @@ parameter values, the speeds and every setting are the same), assembled into typ
 
 from __future__ import annotations
 
-import hashlib
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -14,17 +12,13 @@ import numpy as np
 
 from fem_core.design import DesignParameter, MapColumn, MapSettings, apply_changes, map_column
 from fem_core.errors import FourbarInputError
-from fem_core.mechanism import Mechanism
+from fem_core.mechanism import Mechanism, canonical_sha256
 from fem_core.stability.results import STABILITY_TOLERANCE
 
 from .sweep import Executor, run_sweep
 
 #: Raise when what a map record means changes (part of every key).
 MAP_RECORD_FORMAT = 3
-
-
-def _sha256(obj) -> str:
-    return hashlib.sha256(json.dumps(obj, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
 
 
 @dataclass(frozen=True)
@@ -42,8 +36,8 @@ class MapTask:
             "case": self.mechanism.name,
             "changes": [[name, float(v)] for name, v in self.changes],
             "mechanism_sha256": self.mechanism.fingerprint(),
-            "speeds_sha256": _sha256([float(w) for w in self.speeds]),
-            "settings_sha256": _sha256(self.settings.as_dict()),
+            "speeds_sha256": canonical_sha256([float(w) for w in self.speeds]),
+            "settings_sha256": canonical_sha256(self.settings.as_dict()),
             "record_format": MAP_RECORD_FORMAT,
         }
 

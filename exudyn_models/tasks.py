@@ -3,12 +3,10 @@
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
 from dataclasses import asdict, dataclass, field
 
-from fem_core.mechanism import Mechanism
+from fem_core.mechanism import Mechanism, canonical_sha256
 
 from .growth import RunSettings, growth_rate
 from .multiplier_records import pairs
@@ -28,8 +26,7 @@ def settings_fingerprint(*parts) -> str:
         p.key_fields() if hasattr(p, "key_fields") else asdict(p) if hasattr(p, "__dataclass_fields__") else p
         for p in parts
     ]
-    text = json.dumps(plain, sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(text.encode()).hexdigest()
+    return canonical_sha256(plain)
 
 
 @dataclass(frozen=True)

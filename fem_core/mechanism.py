@@ -164,6 +164,12 @@ class PinMasses:
     coupler_rocker: float = 0.0
 
 
+def canonical_sha256(obj) -> str:
+    """SHA-256 of the canonical JSON of ``obj`` (keys sorted, no spaces): the one rule behind every
+    fingerprint and cache key (a mechanism's, a task's settings, a design map's speeds)."""
+    return hashlib.sha256(json.dumps(obj, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+
+
 @dataclass(frozen=True)
 class Mechanism:
     """A planar four-bar crank-rocker with flexible moving links.
@@ -245,8 +251,7 @@ class Mechanism:
             for key, default in SHEAR_DEFAULTS.items():
                 if data[name][key] == default:
                     del data[name][key]
-        text = json.dumps(data, sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(text.encode()).hexdigest()
+        return canonical_sha256(data)
 
     def to_toml(self) -> str:
         """The description as TOML text that :func:`load_mechanism` reads back unchanged."""
