@@ -73,12 +73,12 @@ def test_a_bad_thread_count_is_refused(monkeypatch):
         floquet_threads()
 
 
-@pytest.mark.parametrize("n_modes, damped", [(2, False), (3, True), (10, False)])
+@pytest.mark.parametrize("n_modes, damped", [(4, False), (5, True), (10, False)])
 def test_the_combination_inside_the_loop_gives_the_bits_of_the_combination_beforehand(case1, n_modes, damped):
     # numba combines a step's Magnus parts with each speed's weights inside its loop
-    # (kernel.combined_products); numpy's combination of the whole block first, then the same
-    # loop, must give identical bits: the same operations in the same order (4 parts, or 5 with
-    # a damping term; the 20 x 20 products through BLAS).
+    # (kernel.combined_products, from 4 modes on); numpy's combination of the whole block first,
+    # then the same loop, must give identical bits: the same operations in the same order (4
+    # parts, or 5 with a damping term; the 20 x 20 products through BLAS).
     from fem_core.stability.kernel import block_products, combined_products
 
     periodic = PeriodicSystem.from_modal(modal_model(case1, n_modes), 32)

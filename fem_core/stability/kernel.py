@@ -6,8 +6,8 @@ Two interchangeable implementations give the same numbers to round-off (a test h
 
 ``numba`` (the default when numba imports)
     One compiled loop over the steps, and in each over the speeds: the step's Magnus quantities
-    combined from its speed-independent parts and the speed's weights (:func:`combined_products`;
-    a step's parts are read from memory once for all speeds of a batch), the Magnus exponent, the
+    combined from its speed-independent parts and the speed's weights (:func:`combined_products`,
+    from 4 modes on; a step's parts are read once for all speeds of a batch), the Magnus exponent, the
     Pade step by Gaussian elimination with partial pivoting and the speed's running product, in
     preallocated n x n scratch arrays. Small matrices (4 x 4 at 2 modes, 20 x 20 at 10) are
     where numpy's per-call overhead and temporaries dominate. From :data:`BLAS_MIN_SIZE` on the
@@ -141,12 +141,13 @@ def block_products(alphas: np.ndarray, kernel: str | None = None) -> np.ndarray:
 def combined_products(parts: np.ndarray, coef: np.ndarray, kernel: str | None = None) -> np.ndarray:
     """:func:`block_products` of the steps whose Magnus quantities are a_q of step k =
     sum_p coef[s, p] parts[p, q, k] (``parts`` (P, 3, K, m, m), ``coef`` (S, P): the parts that
-    do not depend on the speed and each speed's weights). numba combines them inside its loop,
-    step by step for all speeds, so that a step's parts are read from memory once per batch, not
-    once per speed (numpy's combination beforehand read all of them for every speed: at 10 modes
-    10 of the 24 us per step and speed); the same operations in the same order, so the same bits."""
+    do not depend on the speed and each speed's weights). From :data:`FUSED_MIN_SIZE` on, numba
+    combines them inside its loop, step by step for all speeds, so that a step's parts are read
+    from memory once per batch, not once per speed (numpy's combination beforehand read all of
+    them for every speed: at 10 modes 10 of the 24 us per step and speed); the same operations
+    in the same order, so the same bits. Below it numpy's vectorised combination is cheaper."""
     n_parts, _, n_steps, m, _ = parts.shape
-    if (kernel or kernel_name()) == "numba":
+    if (kernel or kernel_name()) == "numba" and m >= FUSED_MIN_SIZE:
         parts = np.ascontiguousarray(parts, dtype=np.float64)
         return _numba_combined(parts, np.ascontiguousarray(coef, dtype=np.float64), m >= BLAS_MIN_SIZE)
     # a fixed sum over the parts, not a matrix product: BLAS would pick another kernel (and
@@ -168,6 +169,11 @@ def _numpy_products(alphas: np.ndarray) -> np.ndarray:
         steps = steps[:, 1::2] @ steps[:, 0::2]
     return steps[:, 0]
 
+
+#: Systems of at least this size (2n, at 4 modes and more) have their Magnus parts combined inside
+#: the numba loop (:func:`combined_products`); at 2 modes that loop's scalar combination cost more
+#: than numpy's vectorised one (the case-3 pipeline 1.68 against 1.51 s, back to back).
+FUSED_MIN_SIZE = 8
 
 #: Matrices of at least this size (2n, at 8 modes and more) are multiplied by BLAS's dgemm, called
 #: from the compiled loop; smaller ones by the loop below, which at 4 x 4 costs a third of the
