@@ -18,7 +18,7 @@ import os
 import threading
 import traceback
 from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import CancelledError, ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
@@ -75,6 +75,10 @@ class ProcessExecutor:
         self.workers = int(workers or os.cpu_count() or 1)
         self._pool = None
         self._terminated = False  # by terminate(): no retries in fresh pools after it
+        self._closed = False  # by close() or terminate(): no new pool, so no fork from a late thread
+        # Several threads may map at once (the report's sweep and its designer runs): one of them at
+        # a time retries after a worker died, since a retry replaces the pool the others use.
+        self._retry_lock = threading.Lock()
         # fork (fast: the workers inherit what is imported) for the pool start() starts; a pool
         # restarted after a worker died may start from any thread, so from a forkserver
         self._start_method = "fork"
@@ -87,6 +91,8 @@ class ProcessExecutor:
         self._ensure_pool().submit(_ready).result()
 
     def _ensure_pool(self):
+        if self._closed:
+            raise RuntimeError("the executor is closed")
         if self._pool is None:
             context = multiprocessing.get_context(self._start_method)
             self._pool = ProcessPoolExecutor(max_workers=self.workers, initializer=_init_worker, mp_context=context)
@@ -98,8 +104,8 @@ class ProcessExecutor:
         for future in as_completed(futures):
             try:
                 result = future.result()
-            except BrokenProcessPool:
-                suspects.append(futures[future])
+            except (BrokenProcessPool, CancelledError):  # a worker died, or another thread's retry
+                suspects.append(futures[future])  # replaced the pool: this item did not run to its end
                 continue
             except Exception as exc:  # noqa: BLE001 - reported for this item, the sweep goes on
                 result = TaskError(f"{type(exc).__name__}: {exc}")
@@ -107,15 +113,16 @@ class ProcessExecutor:
         # Retry each suspect alone in a fresh pool: the one that kills its worker again is the
         # culprit, the others were its innocent neighbours.
         for item in suspects:
-            if self._terminated:
-                return
-            self._restart()
-            try:
-                result = self._ensure_pool().submit(fn, item).result()
-            except BrokenProcessPool as exc:
-                result = TaskError(f"worker process died ({exc})")
-            except Exception as exc:  # noqa: BLE001
-                result = TaskError(f"{type(exc).__name__}: {exc}")
+            with self._retry_lock:
+                if self._terminated or self._closed:
+                    return
+                self._restart()
+                try:
+                    result = self._ensure_pool().submit(fn, item).result()
+                except BrokenProcessPool as exc:
+                    result = TaskError(f"worker process died ({exc})")
+                except Exception as exc:  # noqa: BLE001
+                    result = TaskError(f"{type(exc).__name__}: {exc}")
             yield item, result
 
     def _restart(self) -> None:
@@ -125,13 +132,14 @@ class ProcessExecutor:
             self._pool = None
 
     def close(self) -> None:
+        self._closed = True
         if self._pool is not None:
             self._pool.shutdown(cancel_futures=True)
             self._pool = None
 
     def terminate(self) -> None:
         """Kill the workers instead of waiting for their tasks (an Exudyn run takes seconds)."""
-        self._terminated = True
+        self._terminated = self._closed = True
         if self._pool is not None:
             processes = list(getattr(self._pool, "_processes", {}).values())
             for process in processes:
@@ -340,6 +348,8 @@ def run_sweep(
             if handle.read(1) != "\n":
                 handle.write("\n")
     try:
+        if stop is not None and stop.is_set():  # stopped before it began: submit nothing
+            todo = []
         for item, record in executor.map_unordered(_Guarded(fn, key), todo):
             if stop is not None and stop.is_set():
                 break

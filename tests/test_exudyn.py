@@ -262,6 +262,51 @@ def test_a_worker_that_dies_is_reported_and_the_sweep_goes_on(case4):
     assert records[2]["growth_per_revolution"] == 0.09
 
 
+def _slow_crash_on_77(task):
+    import time
+
+    time.sleep(0.3)  # long enough that both sweeps have runs in flight when the worker dies
+    return _crash_on_77(task)
+
+
+def test_two_sweeps_on_one_executor_survive_a_worker_that_dies_in_one_of_them(case4):
+    # The report maps its growth sweep and its designer runs on one pool at once: a worker that
+    # dies breaks every pending run of both, and each sweep retries its own one by one, so only
+    # the run that kills its worker again is an error. A review found by reading that two retries
+    # could replace the pool under each other (now one thread at a time, and a run cancelled by
+    # another's retry is retried, not recorded as an error); this test did not catch that race in
+    # 3 runs of the old code, but it does catch the other defect the review found: a closed
+    # executor must take no new work (a late thread forked a fresh pool after close()).
+    import threading
+
+    from compare.sweep import ProcessExecutor
+
+    executor = ProcessExecutor(2)
+    executor.start()
+    out = {}
+
+    def sweep(name, speeds):
+        out[name] = run_sweep(_slow_crash_on_77, [SpeedTask(case4, w) for w in speeds], executor=executor)
+
+    try:
+        threads = [
+            threading.Thread(target=sweep, args=("a", (50.0, 77.0, 90.0))),
+            threading.Thread(target=sweep, args=("b", (60.0, 70.0, 80.0))),
+        ]
+        for th in threads:
+            th.start()
+        for th in threads:
+            th.join(timeout=120)
+    finally:
+        executor.close()
+    assert [r["status"] for r in out["b"]] == ["ok"] * 3
+    assert [r["growth_per_revolution"] for r in out["b"]] == [0.06, 0.07, 0.08]
+    assert out["a"][1]["status"].startswith("error: worker process died")
+    assert [r["status"] for r in out["a"][::2]] == ["ok", "ok"]
+    with pytest.raises(RuntimeError, match="closed"):
+        list(executor.map_unordered(_crash_on_77, [SpeedTask(case4, 50.0)]))
+
+
 def test_verdicts_near_the_stability_threshold_are_marginal_not_failures():
     # compare_verdicts: the reference's own threshold is STABLE_GROWTH = 0.01 per revolution and
     # an Exudyn run resolves growth to 3 x 0.003; the case found by the full report (case 3 at

@@ -113,7 +113,7 @@ def test_quick_report_judges_its_stable_speeds_by_multipliers_and_says_what_it_l
     text = (out / "report.md").read_text()
     assert "`--quick` leaves out what the default profile computes:" in text
     assert "growth runs at all but the widest 1 of each case's chosen unstable ranges" in text
-    assert "Exudyn's growth runs for case1, case3 (the growth table has case4 only)" in text
+    assert "Exudyn's growth runs for case1, case3 (the growth table has case4)" in text
 
 
 def test_report_rejects_an_unknown_case(capsys):

@@ -4,6 +4,7 @@ overwriting, summary rows whose kind is explicit, and the size limits."""
 
 import ast
 import csv
+import dataclasses
 import io
 import math
 from pathlib import Path
@@ -20,6 +21,7 @@ from compare.report.rows import GrowthRow, Table3Row, ValidityRow
 from compare.report.sections import SECTION_TITLES, SECTIONS
 from compare.report.writer import ReportWriter, dumps
 from exudyn_models.growth import RunSettings
+from fem_core.mechanism import BUILTIN_CASES as BUILTIN
 
 PACKAGE = Path(report_pkg.__file__).parent
 
@@ -212,6 +214,29 @@ def test_profile_owns_the_run_settings_the_sweep_keys_were_made_of():
         linear_stability=False, revolutions=4, max_revolutions=4, transient=2
     )
     assert report_pkg.GROWTH_CASES == ("case1", "case3", "case4")
+
+
+def test_quick_says_what_it_leaves_out_for_the_cases_it_has():
+    # Found by review: `report --quick --cases case1,case3` makes no growth runs at all (--quick
+    # makes them for case 4 only), and the summary must say so for those cases rather than claim
+    # a growth table of case 4; the growth section's note likewise.
+    from compare.crosscheck import SelectedSpeed
+    from compare.report.sections.exudyn_crosscheck import _profile_note
+
+    quick = PROFILES["quick"]
+    assert any("growth runs for case1, case3 (the growth table has case4)" in s for s in quick.left_out())
+    subset = " ".join(quick.left_out(("case1", "case3")))
+    assert "growth runs for case1, case3 (the growth table has no case)" in subset
+    assert not any("growth table" in s for s in quick.left_out(("case4",)))
+    assert "growth runs at the widest 1 unstable range(s) of case4 only" in " ".join(_profile_note(quick, BUILTIN))
+    assert "of no case of this report only" in " ".join(_profile_note(quick, ("case1",)))
+    assert not _profile_note(PROFILES["default"], BUILTIN)
+    wide, narrow = (SelectedSpeed(w, "unstable range", w - d, w + d, 0, 2.0) for w, d in ((100.0, 5.0), (200.0, 1.0)))
+    assert quick.growth_speeds("case1", [wide, narrow]) == []
+    assert quick.growth_speeds("case4", [wide, narrow]) == [wide]
+    assert PROFILES["default"].growth_speeds("case1", [wide, narrow]) == [wide, narrow]
+    with pytest.raises(ValueError, match="paper_fit_two_scale_rules"):
+        dataclasses.replace(quick, paper_fit_two_scale_rules=("paper", "theirs"))
 
 
 def test_no_module_over_500_lines_and_no_function_over_80():

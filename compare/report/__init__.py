@@ -16,11 +16,13 @@ Stages (each with a progress bar on stderr):
    paper's tables and runs in the background (:mod:`.background`) while this process computes
    the paper fit, the damping survival and stage 2; the summary's rows keep their order.
 4. For the designer: the forced response against the full model, a design map, the ranges that
-   survive damping.
+   survive damping. Their Exudyn runs and the map need nothing of the other stages, so they are
+   handed to the executor before stage 1 (``sections.STARTED``) and only read here.
 
 Profiles: ``quick`` (the test suite runs it: a few Exudyn speeds per case, growth runs only at
-each case's widest chosen unstable range, none at the stable speeds; the multiplier runs judge
-every chosen speed), ``default`` and ``full`` (denser curves and more speeds).
+case 4's widest chosen unstable range, none at the stable speeds; the multiplier runs judge
+every chosen speed; section 7's two-scale fit under the paper's rule only), ``default`` and
+``full`` (denser curves and more speeds).
 
 Layout: :mod:`.profile` (every run setting), :mod:`.checks` (the summary's rows),
 :mod:`.rows` (typed CSV rows), :mod:`.writer` (files, CSV, JSON, Markdown assembly),

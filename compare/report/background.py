@@ -1,8 +1,9 @@
 """A piece of the report run in a background thread while this process computes the next.
 
-The growth sweep's work is in the executor's worker processes; its thread only hands out tasks
-and writes records. Run beside it, the paper fit and the damping survival (stage 1's last and
-longest parts, one core) use the core the workers leave idle whenever they wait. With a serial
+The growth sweep's work and the designer's runs (``sections.STARTED``) are in the executor's
+worker processes; their threads only hand out tasks and write records. Beside them, stage 1
+(the paper's tables, the paper fit, the damping survival; one core) uses the core the workers
+leave idle whenever they wait. With a serial
 executor the piece runs at once, in this thread, as before: a second thread computing in this
 process would only contend for the GIL and the BLAS thread limits.
 """
@@ -25,7 +26,7 @@ class Background:
             self._value = work(self._stop)
             self._thread = None
             return
-        self._thread = threading.Thread(target=self._run, args=(work,), name="report-sweep", daemon=True)
+        self._thread = threading.Thread(target=self._run, args=(work,), name="report-background", daemon=True)
         self._thread.start()
 
     def _run(self, work) -> None:

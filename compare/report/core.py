@@ -188,7 +188,7 @@ class Report:
         for c in self.checks:
             lines.append(f"| {c.name} | {c.tolerance} | {c.measured} | {c.status} | {c.section} |")
         lines.append("")
-        left_out = self.profile.left_out()
+        left_out = self.profile.left_out(self.cases)
         if left_out:
             lines += [f"`--{self.profile.name}` leaves out what the default profile computes:", ""]
             lines += [f"- {item}." for item in left_out] + [""]
@@ -228,8 +228,10 @@ def run_report(
     report = Report(out, PROFILES[profile], tuple(cases), executor or SerialExecutor(), fresh, figure_formats)
     timings = report.data.setdefault("timings_s", {})
     hidden = None if progress else True  # tqdm's None: shown on a terminal only, not in a log file
-    report.start_independent_runs()
     try:
+        report.start_independent_runs()
+        # with a serial executor they ran here, at once: their time is not stage 1's
+        timings["independent_runs_started"] = time.perf_counter() - t0
         _stages(report, timings, progress, hidden, t0)
     except BaseException:
         report.cancel_independent_runs()  # before the caller terminates the executor
@@ -253,7 +255,9 @@ def _stages(report: Report, timings: dict, progress: bool, hidden, t0: float) ->
         timings["planning"] = time.perf_counter() - t1
         try:
             report.paper_fit_and_damping(bar)
-            timings["paper_reproduction"] = time.perf_counter() - t0 - timings["planning"]
+            timings["paper_reproduction"] = (
+                time.perf_counter() - t0 - timings["planning"] - timings["independent_runs_started"]
+            )
             t1 = time.perf_counter()
             with tqdm(total=len(report.cases), desc="Exudyn: frequencies", disable=hidden, leave=False) as bar2:
                 report.exudyn_frequencies(bar2)

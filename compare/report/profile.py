@@ -60,6 +60,9 @@ class Profile:
         unknown = set(self.growth_run_cases or ()) - set(self.growth_cases)
         if unknown:
             raise ValueError(f"growth_run_cases = {self.growth_run_cases}: {sorted(unknown)} not in growth_cases")
+        rules = set(self.paper_fit_two_scale_rules) - {"paper", "ours"}
+        if rules:
+            raise ValueError(f"paper_fit_two_scale_rules = {self.paper_fit_two_scale_rules}: {sorted(rules)} unknown")
 
     def growth_speeds(self, case: str, chosen) -> list:
         """The chosen speeds of ``case`` (crosscheck.SelectedSpeed, in their order) that get an
@@ -74,8 +77,10 @@ class Profile:
             if (s.kind != "stable gap" or self.stable_growth_runs) and not any(s is d for d in dropped)
         ]
 
-    def left_out(self) -> list[str]:
-        """What this profile leaves out that the default one computes, for the report's summary."""
+    def left_out(self, cases=None) -> list[str]:
+        """What this profile leaves out that the default one computes, for the report's summary
+        (``cases``: the report's, default every growth case)."""
+        cases = self.growth_cases if cases is None else cases
         out = []
         if not self.stable_growth_runs:
             out.append(
@@ -94,11 +99,12 @@ class Profile:
                 "section 7's two-scale fit under our rule (Floquet-classified ranges, about 80 classifications of "
                 "every interval); the one-scale fits of both rules and the paper rule's two-scale fit are made"
             )
-        if self.growth_run_cases is not None:
-            others = [c for c in self.growth_cases if c not in self.growth_run_cases]
+        others = [c for c in self.growth_cases if c in cases and c not in (self.growth_run_cases or self.growth_cases)]
+        if others:
+            kept = [c for c in self.growth_run_cases if c in cases]
             out.append(
                 f"Exudyn's growth runs for {', '.join(others)} (the growth table has "
-                f"{', '.join(self.growth_run_cases)} only); their multiplier runs still judge every chosen speed "
+                f"{', '.join(kept) or 'no case'}); their multiplier runs still judge every chosen speed "
                 "and measure the leading multiplier against fem_core's reference"
             )
         return out
@@ -141,7 +147,8 @@ PROFILES = {
         stable_growth_runs=False,
         unstable_growth_runs=1,
         # case 4's converge in 12 revolutions (5 task-s); cases 1 and 3 took 25 and 19 task-s, and
-        # their multiplier runs agreed with them within 1.1 % and 0.03 % (docs/performance.md)
+        # their multiplier runs agreed with them within 1.1 % and 0.03 % (docs/performance.md,
+        # the release of 2026-12-23)
         growth_run_cases=("case4",),
         paper_fit_two_scale_rules=("paper",),
     ),

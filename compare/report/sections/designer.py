@@ -166,11 +166,14 @@ def map_runs(report, stop):
     (records in ``design_map.jsonl``, resumable): (MapModel, DesignMap). Needs nothing of the
     other stages, so the report starts it first."""
     from compare.design_map import design_maps
-    from compare.sweep import TaskError
+    from compare.sweep import SweepStopped, TaskError
     from fem_core.design import MapSettings
 
     inputs = _map_inputs(report)
-    ((_, model),) = list(report.executor.map_unordered(_map_model, [inputs]))
+    done = list(report.executor.map_unordered(_map_model, [inputs]))
+    if stop.is_set() or not done:  # cancelled meanwhile (an error or Ctrl-C elsewhere): no designs
+        raise SweepStopped("stopped before the design map's designs")
+    ((_, model),) = done
     if isinstance(model, TaskError):
         raise RuntimeError(f"the design map's modal model: {model.message}")
     settings = MapSettings(n_modes=model.modes, n_coef_harmonics=model.coef_harmonics, damping_ratio=MAP_DAMPING_RATIO)

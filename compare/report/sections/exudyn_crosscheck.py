@@ -280,7 +280,7 @@ GROWTH_INTRO = [
 ]
 
 
-def _profile_note(profile) -> list[str]:
+def _profile_note(profile, cases) -> list[str]:
     """What this profile's growth table leaves to the multiplier table (``--quick``)."""
     parts = []
     if not profile.stable_growth_runs:
@@ -288,10 +288,14 @@ def _profile_note(profile) -> list[str]:
             "no growth runs at the stable speeds (each would be 3 runs of 40 revolutions, to resolve a growth "
             "near zero)"
         )
-    if profile.unstable_growth_runs is not None:
-        parts.append(f"growth runs at the widest {profile.unstable_growth_runs} unstable range(s) of each case only")
-    if profile.growth_run_cases is not None:
-        parts.append(f"growth runs for {', '.join(profile.growth_run_cases)} only")
+    if profile.growth_run_cases is not None or profile.unstable_growth_runs is not None:
+        where = "" if profile.unstable_growth_runs is None else f"at the widest {profile.unstable_growth_runs} "
+        where += "unstable range(s) " if where else ""
+        if profile.growth_run_cases is None:
+            parts.append(f"growth runs {where}of each case only")
+        else:
+            runs_for = [c for c in profile.growth_run_cases if c in cases]
+            parts.append(f"growth runs {where}of {', '.join(runs_for) or 'no case of this report'} only")
     if not parts:
         return []
     return [
@@ -342,12 +346,20 @@ def growth(report, plan, by_task) -> None:
     report.writer.write_csv("validity.csv", ValidityRow, validity_rows)
     report.data["growth_crosscheck"] = [r.values() for r in all_rows]
     report.data["validity"] = [r.values() for r in validity_rows]
-    if not tally.n_total:
+    if not (tally.n_total or multiplier_rows or validity_rows):
         return
-    _growth_checks(report, tally)
+    if tally.n_total:
+        _growth_checks(report, tally)
+    else:  # --quick without case 4: the multiplier runs judge every chosen speed
+        report.info(
+            "Exudyn growth (Benettin runs) against fem_core's reference",
+            "-",
+            "not measured: no growth runs for the cases of this report in this profile",
+            NUMBER,
+        )
     multipliers.multiplier_checks(report, multiplier_rows)
     validity.validity_section(report, validity_rows)
-    quick = _profile_note(report.profile)
+    quick = _profile_note(report.profile, report.cases)
     report.writer.add(TITLE, "\n".join(GROWTH_INTRO + quick + md + multipliers.multiplier_markdown(multiplier_rows)))
 
 
