@@ -239,6 +239,23 @@ def test_quick_says_what_it_leaves_out_for_the_cases_it_has():
         dataclasses.replace(quick, paper_fit_two_scale_rules=("paper", "theirs"))
 
 
+def test_the_sweep_hands_out_its_longest_runs_first():
+    # plan._cost ranks the tasks so that no long run starts last while the other worker idles
+    # (the default report's longest, a 40-revolution growth run at case 3's stable 63.2 rad/s,
+    # took 53 s of a 395 s sweep): stable-speed growth runs first, slower speeds before faster
+    # ones, fem_core's chunks last.
+    from compare.report.plan import FloquetCurveTask, _cost
+    from exudyn_models.tasks import MultiplierTask, SpeedTask
+    from fem_core.mechanism import load_mechanism
+
+    mech, quick = load_mechanism("case3"), PROFILES["quick"]
+    growth = SpeedTask(mech, 63.2, quick.growth_settings())
+    assert _cost(growth, stable_gap=True) > _cost(growth) > _cost(SpeedTask(mech, 177.6, quick.growth_settings()))
+    assert _cost(MultiplierTask(mech, 57.2)) > _cost(MultiplierTask(mech, 253.1)) > 0.0
+    assert _cost(SpeedTask(mech, 45.8, quick.validity_settings())) > 0.0
+    assert _cost(FloquetCurveTask(mech, (100.0, 200.0))) == 0.0
+
+
 def test_no_module_over_500_lines_and_no_function_over_80():
     for path in sorted(PACKAGE.rglob("*.py")):
         text = path.read_text()

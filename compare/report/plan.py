@@ -231,21 +231,42 @@ class GrowthSweep:
         return {task_key(it): rec for it, rec in zip(self.items, self.records, strict=True)}
 
 
+def _cost(item, stable_gap: bool = False) -> float:
+    """A rough rank of a task's cost, to hand the longest out first (so that no long run starts
+    last while the other worker idles): copies x revolutions x runs per rad/s of crank speed
+    (the steps per revolution grow as 1 / speed). A growth run at a stable speed goes on for 40
+    revolutions; the fem_core tasks take a second or two."""
+    if isinstance(item, MultiplierTask):
+        return 9 * 2 * 3 / item.speed  # 2 x 4 copies and the nominal, 2 revolutions, the step halved
+    if isinstance(item, SpeedTask):
+        s = item.settings
+        if not s.linear_stability:
+            return (s.ramp_revolutions + s.settle_revolutions + s.revolutions) / item.speed
+        runs = 4 if item.check_convergence else 1  # base, half step (twice the steps), x 100
+        return 2 * (s.max_revolutions if stable_gap else s.revolutions) * runs / item.speed
+    return 0.0
+
+
 def plan_growth_sweep(report) -> GrowthSweep:
-    """Plan every case: its Exudyn speeds, Floquet curve chunks, full-model and damping runs."""
+    """Plan every case: its Exudyn speeds, Floquet curve chunks, full-model and damping runs,
+    handed out longest first (:func:`_cost`; the records come back in the plan's order)."""
     prof = report.profile
-    plan, items = {}, []
+    plan, costed = {}, []
     for name in (c for c in prof.growth_cases if c in report.cases):
         mech = report.mechs[name]
         p = plan[name] = case_plan(report, name)
-        items += [SpeedTask(mech, s.speed, prof.growth_settings()) for s in prof.growth_speeds(name, p.chosen)]
-        items += [MultiplierTask(mech, s.speed, prof.multiplier_settings()) for s in p.chosen]
-        items += [SpeedTask(mech, float(w), prof.validity_settings()) for w in p.validity]
-        items += curve_tasks(prof, mech, p.floquet_speeds())
+        for s in prof.growth_speeds(name, p.chosen):
+            task = SpeedTask(mech, s.speed, prof.growth_settings())
+            costed.append((_cost(task, s.kind == "stable gap"), task))
+        tasks = [MultiplierTask(mech, s.speed, prof.multiplier_settings()) for s in p.chosen]
+        tasks += [SpeedTask(mech, float(w), prof.validity_settings()) for w in p.validity]
+        tasks += curve_tasks(prof, mech, p.floquet_speeds())
         check = reference_check_task(mech, p)
-        items += [check] if check.speeds else []
+        tasks += [check] if check.speeds else []
+        costed += [(_cost(task), task) for task in tasks]
     if "case4" in report.cases:
-        items += damping_tasks(prof, report.mechs["case4"])
+        costed += [(_cost(task), task) for task in damping_tasks(prof, report.mechs["case4"])]
+    items = [task for _, task in sorted(costed, key=lambda pair: -pair[0])]  # stable: ties keep the plan's order
     return GrowthSweep(plan, items, report.writer.results_file("sweep.jsonl"))
 
 

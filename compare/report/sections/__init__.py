@@ -66,7 +66,12 @@ RUNS = (
     Run("exudyn-frequencies", lambda report, ctx: thick_links.comparison(report)),
     Run("sweep", lambda report, ctx: exudyn_crosscheck.growth(report, ctx.sweep.plan, ctx.by_task)),
     Run("sweep", lambda report, ctx: exudyn_crosscheck.damping_check(report, ctx.by_task), ("case4",)),
-    Run("designer", lambda report, ctx: designer.forced_response_check(report, ctx.started["forced-response"])),
+    Run(
+        "designer",
+        lambda report, ctx: designer.forced_response_check(
+            report, ctx.started["forced-response"], ctx.started["forced-response-fem-core"]
+        ),
+    ),
     Run("designer", lambda report, ctx: designer.design_map(report, ctx.started["design-map"])),
     Run("designer", lambda report, ctx: designer.surviving_ranges(report)),
 )
@@ -77,6 +82,7 @@ assert all(r.stage in STAGES for r in RUNS)
 #: this order; each ``start(report, stop)`` in a background thread), so that its runs fill the
 #: cores while stage 1 computes in this process; the runs above read it by name.
 STARTED = (
+    ("forced-response-fem-core", designer.response_models),
     ("forced-response", designer.response_runs),
     ("design-map", designer.map_runs),
 )

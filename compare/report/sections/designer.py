@@ -61,25 +61,49 @@ def response_runs(report, stop) -> dict:
     return {name: [next(records) for _ in runs] for name, runs in by_case.items()}
 
 
-def _response_rows(report, name: str, runs, records) -> list[ForcedResponseRow]:
-    """fem_core's periodic response (10 modes, H = 64, at the full model's nodes) against the full
-    Exudyn model's per-link peaks at ``runs`` [(speed, beta, task)], whose ``records`` are done."""
-    from compare.crosscheck import exudyn_nodes, forced_comparison
-    from exudyn_models.records import SpeedRecord
+def _fem_core_responses(inputs) -> list:
+    """fem_core's periodic response (10 modes, H = 64) of one case at its points [(speed, beta)]:
+    per point (the response, the same measured at the full model's nodes). A task for the
+    executor: it needs nothing of the other stages."""
+    from compare.crosscheck import exudyn_nodes
     from fem_core.assembly import ReducedSystem
     from fem_core.response import ViscousDamping, forced_response, response_model
 
-    mech = runs[0][2].mechanism
+    mech, points = inputs
     system = ReducedSystem(mech)
     model = response_model(system, 10, 64, sample_points=exudyn_nodes(mech))
     fine = response_model(system, modal=model.modal, harmonics=64)
-    rows = []
-    for (w, beta, _), record in zip(runs, records, strict=True):
+    out = []
+    for w, beta in points:
         damping = ViscousDamping.stiffness_proportional(model.modal, beta) if beta else None
-        comparison = forced_comparison(
-            forced_response(fine, [w], damping), forced_response(model, [w], damping), [SpeedRecord.from_json(record)]
-        )
-        for c in comparison:
+        out.append((forced_response(fine, [w], damping), forced_response(model, [w], damping)))
+    return out
+
+
+def response_models(report, stop) -> dict:
+    """:func:`_fem_core_responses` of every case through the report's executor, by case."""
+    from compare.sweep import TaskError
+
+    inputs = [
+        (runs[0][2].mechanism, tuple((w, beta) for w, beta, _ in runs)) for runs in _response_tasks(report).values()
+    ]
+    out = {}
+    for (mech, _), result in report.executor.map_unordered(_fem_core_responses, inputs):
+        if isinstance(result, TaskError):
+            raise RuntimeError(f"fem_core's forced response of {mech.name}: {result.message}")
+        out[mech.name] = result
+    return out
+
+
+def _response_rows(name: str, runs, records, responses) -> list[ForcedResponseRow]:
+    """fem_core's ``responses`` (:func:`_fem_core_responses`) against the full Exudyn model's
+    per-link peaks at ``runs`` [(speed, beta, task)], whose ``records`` are done."""
+    from compare.crosscheck import forced_comparison
+    from exudyn_models.records import SpeedRecord
+
+    rows = []
+    for (_, beta, _), record, (fine, at_nodes) in zip(runs, records, responses, strict=True):
+        for c in forced_comparison(fine, at_nodes, [SpeedRecord.from_json(record)]):
             rows.append(
                 ForcedResponseRow(
                     case=name,
@@ -124,12 +148,13 @@ def _response_markdown(rows: list[ForcedResponseRow]) -> list[str]:
     return md
 
 
-def forced_response_check(report, runs) -> None:
-    """``runs``: the :class:`~compare.report.background.Background` of :func:`response_runs`."""
-    by_case, records = _response_tasks(report), runs.result()
+def forced_response_check(report, runs, models) -> None:
+    """``runs``, ``models``: the :class:`~compare.report.background.Background` of
+    :func:`response_runs` and :func:`response_models`."""
+    by_case, records, responses = _response_tasks(report), runs.result(), models.result()
     rows = []
     for name, case_runs in by_case.items():
-        rows += _response_rows(report, name, case_runs, records[name])
+        rows += _response_rows(name, case_runs, records[name], responses[name])
     report.writer.write_csv("forced_response_crosscheck.csv", ForcedResponseRow, rows)
     small = [r for r in rows if r.status == "ok" and r.exudyn_deflection_pct_of_length < 100 * SMALL_DEFLECTION]
     failed = [r for r in rows if r.status != "ok"]
