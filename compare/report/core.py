@@ -102,14 +102,18 @@ class Report:
             if context.bar is not None and stage in STAGE1:
                 context.bar.update(1)
 
+    @property
+    def parallel(self) -> bool:
+        """Whether the executor has workers of its own (then its work runs in background threads)."""
+        return not isinstance(self.executor, SerialExecutor)
+
     def start_independent_runs(self) -> None:
         """Start the executor's workers and :data:`~compare.report.sections.STARTED`'s work in
         background threads (with a serial executor: each at once, here)."""
-        parallel = not isinstance(self.executor, SerialExecutor)
-        if parallel:
+        if self.parallel:
             self.executor.start()  # fork the workers now, before any other thread runs
         for name, start in STARTED:
-            self.started[name] = Background(lambda stop, start=start: start(self, stop), parallel)
+            self.started[name] = Background(lambda stop, start=start: start(self, stop), self.parallel)
 
     def cancel_independent_runs(self) -> None:
         for background in self.started.values():
@@ -131,8 +135,7 @@ class Report:
         its own (started by :meth:`start_independent_runs`), so that the rest of stages 1 and 2
         run beside it."""
         sweep = growth_plan.plan_growth_sweep(self)
-        parallel = not isinstance(self.executor, SerialExecutor)
-        return Background(lambda stop: growth_plan.run_growth_sweep(self, sweep, progress, stop), parallel)
+        return Background(lambda stop: growth_plan.run_growth_sweep(self, sweep, progress, stop), self.parallel)
 
     def exudyn_frequencies(self, bar) -> None:
         """Stage 2: Exudyn's frequencies against fem_core's (section 5)."""

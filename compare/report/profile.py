@@ -99,7 +99,8 @@ class Profile:
                 "section 7's two-scale fit under our rule (Floquet-classified ranges, about 80 classifications of "
                 "every interval); the one-scale fits of both rules and the paper rule's two-scale fit are made"
             )
-        others = [c for c in self.growth_cases if c in cases and c not in (self.growth_run_cases or self.growth_cases)]
+        runs_for = self.growth_cases if self.growth_run_cases is None else self.growth_run_cases
+        others = [c for c in self.growth_cases if c in cases and c not in runs_for]
         if others:
             kept = [c for c in self.growth_run_cases if c in cases]
             out.append(

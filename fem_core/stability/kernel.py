@@ -5,13 +5,15 @@ Two interchangeable implementations give the same numbers to round-off (a test h
 1e-11 relative of the product, 200 times the 5e-14 measured at 10 modes):
 
 ``numba`` (the default when numba imports)
-    One compiled loop over the steps, and in each over the speeds: the step's Magnus quantities
-    combined from its speed-independent parts and the speed's weights (:func:`combined_products`,
-    from 4 modes on; a step's parts are read once for all speeds of a batch), the Magnus exponent, the
-    Pade step by Gaussian elimination with partial pivoting and the speed's running product, in
-    preallocated n x n scratch arrays. Small matrices (4 x 4 at 2 modes, 20 x 20 at 10) are
-    where numpy's per-call overhead and temporaries dominate. From :data:`BLAS_MIN_SIZE` on the
-    products are BLAS's dgemm called from the loop (numba's ``np.dot``).
+    One compiled loop per speed over the steps: the Magnus exponent, the Pade step by Gaussian
+    elimination with partial pivoting and the running product, in preallocated n x n scratch
+    arrays. From 4 modes on (:data:`FUSED_MIN_SIZE`) the loop runs over the steps outside and
+    the speeds inside and combines each step's Magnus quantities from its speed-independent
+    parts and the speeds' weights itself (:func:`combined_products`: a step's parts are read
+    once for all speeds of a batch); below it numpy combines them first. Small matrices (4 x 4
+    at 2 modes, 20 x 20 at 10) are where numpy's per-call overhead and temporaries dominate.
+    From :data:`BLAS_MIN_SIZE` on the products are BLAS's dgemm called from the loop (numba's
+    ``np.dot``).
 ``numpy``
     The same formulas on stacks of matrices (:mod:`.magnus`), then a balanced tree of batched
     products. No compiler needed.

@@ -69,7 +69,7 @@ def _fem_core_responses(inputs) -> list:
     from fem_core.assembly import ReducedSystem
     from fem_core.response import ViscousDamping, forced_response, response_model
 
-    mech, points = inputs
+    _, mech, points = inputs  # (the case's name in the report, its mechanism, its points)
     system = ReducedSystem(mech)
     model = response_model(system, 10, 64, sample_points=exudyn_nodes(mech))
     fine = response_model(system, modal=model.modal, harmonics=64)
@@ -85,13 +85,14 @@ def response_models(report, stop) -> dict:
     from compare.sweep import TaskError
 
     inputs = [
-        (runs[0][2].mechanism, tuple((w, beta) for w, beta, _ in runs)) for runs in _response_tasks(report).values()
+        (name, runs[0][2].mechanism, tuple((w, beta) for w, beta, _ in runs))
+        for name, runs in _response_tasks(report).items()
     ]
     out = {}
-    for (mech, _), result in report.executor.map_unordered(_fem_core_responses, inputs):
+    for (name, _, _), result in report.executor.map_unordered(_fem_core_responses, inputs):
         if isinstance(result, TaskError):
-            raise RuntimeError(f"fem_core's forced response of {mech.name}: {result.message}")
-        out[mech.name] = result
+            raise RuntimeError(f"fem_core's forced response of {name}: {result.message}")
+        out[name] = result
     return out
 
 
@@ -188,8 +189,8 @@ def _map_model(inputs):
 
 def map_runs(report, stop):
     """The design map's model (one task) and then its designs, through the report's executor
-    (records in ``design_map.jsonl``, resumable): (MapModel, DesignMap). Needs nothing of the
-    other stages, so the report starts it first."""
+    (records in ``design_map.jsonl``, resumable): (its inputs (mechanism, vary, speeds), MapModel,
+    DesignMap). Needs nothing of the other stages, so the report starts it first."""
     from compare.design_map import design_maps
     from compare.sweep import SweepStopped, TaskError
     from fem_core.design import MapSettings
@@ -206,14 +207,13 @@ def map_runs(report, stop):
     (dmap,), _ = design_maps(
         mech, vary, grid, settings, report.executor, report.writer.results_file("design_map.jsonl"), stop=stop
     )
-    return model, dmap
+    return inputs, model, dmap
 
 
 def design_map(report, runs) -> None:
     """``runs``: the :class:`~compare.report.background.Background` of :func:`map_runs`."""
-    mech, vary, grid = _map_inputs(report)
-    (values, (lo, hi)), model_and_map = report.profile.designer_map, runs.result()
-    model, dmap = model_and_map
+    (mech, _, grid), model, dmap = runs.result()
+    values, (lo, hi) = report.profile.designer_map
     png = plots.design_map(
         dmap,
         report.writer.figure("design_map_steel.png"),
