@@ -49,7 +49,7 @@ from fem_core.elements import DEFAULT_ELEMENT, get_element
 from fem_core.errors import FourbarInputError
 from fem_core.fourier import sample_angles
 from fem_core.mechanism import BUILTIN_CASES, load_mechanism
-from fem_core.modal import modal_model
+from fem_core.settings import PAPER, ModelSettings
 from fem_core.stability import Floquet, PeriodicSystem
 from fem_core.stability.analysis import stability_analysis
 from fem_core.stability.kernel import kernel_name, numba_available, use_kernel
@@ -64,6 +64,8 @@ DEFAULT_BASELINE_DIR = Path("results") / "baseline"
 TABLE5_WINDOW = (28.0, 48.0)  # rad/s
 GROWTH_SPEEDS = {"case1": (119.5, 181.2, 241.6), "case3": (102.6, 177.6), "case4": (110.0, 120.0, 132.4)}
 N_FFT = 512
+#: The baseline's analysis: the paper's truncations at N_FFT angles; its critical speeds only.
+SETTINGS = PAPER.with_model(ModelSettings(modes=2, n_fft=N_FFT)).without_scan()
 QUANTITIES = ("frequencies", "harmonics", "critical_speeds", "growth_rates")
 
 #: (relative, absolute) declared tolerance per quantity; a value passes if |now - baseline| <=
@@ -131,21 +133,23 @@ def _case_quantities(name: str, system: ReducedSystem, method: str, out: dict) -
         out["frequencies"][f"{name} phi2 = {angle} deg"] = row.tolist()
     if name not in ("case1", "case2") and name not in GROWTH_SPEEDS:
         return
-    sweep = eigen_sweep(system, N_FFT, 2, method=method)
+    sweep = eigen_sweep(system, N_FFT, SETTINGS.modes, method=method)
     if name == "case1":
         cos, sin = sweep.harmonics_hz(9)
         for j in range(2):
             out["harmonics"][f"case1 f{j + 1} cos"] = cos[:, j].tolist()
             out["harmonics"][f"case1 f{j + 1} sin"] = sin[:, j].tolist()
-    modal = modal_model(system, 2, N_FFT, sweep=sweep)
+    modal = SETTINGS.model.build(system, sweep)
     if name == "case2":
-        critical = stability_analysis(system, n_fft=N_FFT, scan=False, modal=modal).critical
+        critical = stability_analysis(system, SETTINGS, modal).critical
         lo, hi = TABLE5_WINDOW
         for label, values in (("2pi", critical.period_2pi), ("4pi", critical.period_4pi)):
             out["critical_speeds"][f"case2 {label}"] = values[(values >= lo) & (values <= hi)].tolist()
     if name in GROWTH_SPEEDS:
         speeds = GROWTH_SPEEDS[name]
-        growth = Floquet().stability(PeriodicSystem.from_modal(modal, 16), speeds).growth_per_revolution
+        growth = (
+            Floquet().stability(PeriodicSystem.from_modal(modal, SETTINGS.coef_harmonics), speeds).growth_per_revolution
+        )
         for w, g in zip(speeds, growth, strict=True):
             out["growth_rates"][f"{name} at {w:g} rad/s"] = [float(g)]
 

@@ -24,6 +24,7 @@ from fem_core.mechanism import load_mechanism
 from fem_core.modal import modal_model
 from fem_core.response import forced_response, response_model
 from fem_core.response_stability import response_stability
+from fem_core.settings import PAPER, REFERENCE, ModelSettings
 from fem_core.stability import Floquet, PeriodicSystem
 from fem_core.stability.analysis import stability_analysis
 from fem_core.stability.chart import default_window, stability_chart
@@ -133,9 +134,10 @@ def response_benchmarks(system: ReducedSystem, repeats: int) -> dict[str, object
     out = {}
     for modes in (2, 10):
         out[f"forced_response_200_speeds_{modes}_modes_s"] = _median_times_both(
-            lambda modes=modes: forced_response(response_model(system, modes), RESPONSE_SPEEDS), repeats
+            lambda modes=modes: forced_response(response_model(system, ModelSettings(modes=modes)), RESPONSE_SPEEDS),
+            repeats,
         )
-        model = response_model(system, modes)
+        model = response_model(system, ModelSettings(modes=modes))
         out[f"response_verdicts_200_speeds_{modes}_modes_s"] = _median_times_both(
             lambda model=model: response_stability(model, RESPONSE_SPEEDS), repeats
         )
@@ -180,7 +182,7 @@ def converged_benchmarks() -> dict[str, float]:
     command = [sys.executable, "-m", "compare.cli", "critical-speeds", "case1", "--speed-range", "100:200", "--json"]
     subprocess.run(command, check=True, capture_output=True)
     t1 = time.perf_counter()
-    stability_analysis(steel, 10, 1024, 33, 64, speed_range=(160.0, 260.0))
+    stability_analysis(steel, REFERENCE, speed_range=(160.0, 260.0))  # 10 modes, N1 = 64
     t2 = time.perf_counter()
     return {"critical_speeds_case1_converged_100_200_s": t1 - t0, "steel_10_modes_160_260_s": t2 - t1}
 
@@ -199,7 +201,7 @@ def run_benchmarks(repeats: int = 5, exudyn: bool = True, converged: bool = True
     floquet = Floquet()
     few = max(1, repeats // 2)
     # case 4's unstable ranges below 500 rad/s (the top one, unbounded from 249.8 rad/s, is scanned to 499.6)
-    case4 = stability_analysis(ReducedSystem(load_mechanism("case4")))
+    case4 = stability_analysis(ReducedSystem(load_mechanism("case4")), PAPER)
     case4_ranges = [iv for iv in case4.unstable_ranges if iv.lower < 500.0]
     figures: dict[str, object] = {"blas_threads": blas_thread_counts()}
     figures.update(
@@ -208,7 +210,7 @@ def run_benchmarks(repeats: int = 5, exudyn: bool = True, converged: bool = True
             "eigen_sweep_mesh3_s": _median_times_both(lambda: eigen_sweep(mesh3, 1024, 10), few),
             # whole pipeline: sweep, derivatives, FFT, HB both periods with the filter, Floquet
             # classification of every interval
-            "critical_speeds_case3_s": _median_times_both(lambda: stability_analysis(case3), few),
+            "critical_speeds_case3_s": _median_times_both(lambda: stability_analysis(case3, PAPER), few),
             "chart_case2_s": _median_times_both(
                 lambda: stability_chart(periodic2, default_window(periodic2.lam), np.linspace(0, 1, 101)), few
             ),

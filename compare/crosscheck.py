@@ -24,7 +24,7 @@ from exudyn_models.tasks import SpeedTask, run_task
 from fem_core.assembly import ReducedSystem
 from fem_core.eigen import eigen_sweep, natural_frequencies
 from fem_core.mechanism import Mechanism
-from fem_core.modal import modal_model
+from fem_core.settings import REFERENCE
 from fem_core.stability import Floquet, PeriodicSystem
 from fem_core.stability.analysis import StabilityAnalysis
 from fem_core.stability.moduli import growth_stability
@@ -33,10 +33,9 @@ from fem_core.stability.scan import multiplier_kind
 
 from .sweep import Executor, run_sweep
 
-#: 10 modes: case 1 at 331.7 rad/s gives 4.48 per revolution with 8 modes, 4.62 with 10, 4.69 with
-#: 20; cases 3 and 4 cannot track 12 modes 2 pi-periodically (a veering pair flips sign).
-REFERENCE_MODES = 10
-REFERENCE_COEF_HARMONICS = 64
+#: fem_core's converged reference (:data:`fem_core.settings.REFERENCE`): 10 modes, N1 = 64.
+REFERENCE_MODES = REFERENCE.modes
+REFERENCE_COEF_HARMONICS = REFERENCE.coef_harmonics
 #: Mesh of the mesh-converged fem_core frequencies (8 paper elements per link: converged to 1e-6).
 REFERENCE_MESH = (8, 8, 8)
 
@@ -73,7 +72,9 @@ def compare_verdicts(exudyn_verdict: str, reference_growth_per_revolution: float
 def reference_system(mech: Mechanism, modes: int = REFERENCE_MODES):
     """fem_core's converged linear reference (modes, coefficient harmonics) as a PeriodicSystem;
     ``modes``: the same reference with another truncation (its modal check)."""
-    return PeriodicSystem.from_modal(modal_model(ReducedSystem(mech), modes), REFERENCE_COEF_HARMONICS)
+    return PeriodicSystem.from_modal(
+        REFERENCE.model.with_modes(modes).build(ReducedSystem(mech)), REFERENCE.coef_harmonics
+    )
 
 
 def reference_growth(mech: Mechanism, speeds, damping: float = 0.0):

@@ -39,9 +39,9 @@ from fem_core.assembly import ReducedSystem
 from fem_core.eigen import eigen_sweep
 from fem_core.mechanism import Mechanism
 from fem_core.modal import modal_model
+from fem_core.settings import PAPER
 from fem_core.stability import HarmonicBalance, PeriodicSystem
 from fem_core.stability.analysis import classify_intervals
-from fem_core.stability.presets import PAPER
 from fem_core.stability.results import CriticalSpeeds
 from fem_core.threads import single_threaded_blas
 
@@ -222,7 +222,7 @@ class ScaleStudy:
         if knob not in ("force-analysis", "axial"):
             raise ValueError(f"knob = {knob!r}")
         self.system = ReducedSystem(mech)
-        nfft = PAPER.n_fft
+        nfft = PAPER.model.n_fft
         sweep = eigen_sweep(self.system, nfft, n_modes)
 
         def model(axial, force):

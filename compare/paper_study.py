@@ -5,15 +5,14 @@ experiment (docs/formulation.md section 20)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from fem_core.assembly import ReducedSystem
 from fem_core.eigen import eigen_sweep
 from fem_core.mechanism import Mechanism
-from fem_core.modal import modal_model
-from fem_core.stability.presets import PAPER
+from fem_core.settings import PAPER
 
 from .paper_fit import (
     DEFAULT_GRID,
@@ -51,7 +50,7 @@ class PaperFit:
             "rule": best.rule,
             "one_over_g": 1.0 / STANDARD_GRAVITY,
             "one_over_g_inside": best.contains_one_over_g,
-            "settings": dict(PAPER.as_dict(), window_rad_s=list(TABLE7_WINDOW), mechanism="case4"),
+            "settings": dict(PAPER.truncations(), window_rad_s=list(TABLE7_WINDOW), mechanism="case4"),
             "fits": {rule: fit.as_dict() for rule, fit in self.fits.items()},
             "two_scales": {rule: fit.as_dict() for rule, fit in self.two_scale.items()},
             "width_matching": self.widths,
@@ -113,11 +112,13 @@ def table5_at_scales(mech: Mechanism, scales=(1.0,)) -> dict:
     from .paper import table5_comparison
 
     system = ReducedSystem(mech)
-    sweep = eigen_sweep(system, PAPER.n_fft, PAPER.modes)
+    sweep = eigen_sweep(system, PAPER.model.n_fft, PAPER.modes)
     out = {}
     for s in scales:
-        modal = modal_model(system, PAPER.modes, PAPER.n_fft, sweep=sweep, force_analysis_scale=s)
-        analysis = stability_analysis(system, modal=modal, scan=False, speed_range=(27.0, 49.0))
+        model = replace(PAPER.model, force_analysis_scale=s)
+        analysis = stability_analysis(
+            system, PAPER.without_scan(), model.build(system, sweep), speed_range=(27.0, 49.0)
+        )
         table = table5_comparison(analysis)
         diffs_paper = [r.diff_paper_percent for r in table.rows]
         diffs_cleghorn = [r.diff_cleghorn_percent for r in table.rows]
@@ -187,14 +188,7 @@ def case3_prediction(mech: Mechanism, scale: float) -> dict:
     from fem_core.stability.analysis import stability_analysis
 
     system = ReducedSystem(mech)
-    analysis = stability_analysis(
-        system,
-        PAPER.modes,
-        PAPER.n_fft,
-        PAPER.harmonics,
-        PAPER.coef_harmonics,
-        force_analysis_scale=scale,
-    )
+    analysis = stability_analysis(system, PAPER.with_model(replace(PAPER.model, force_analysis_scale=scale)))
     w_exp = EXPERIMENT_RPM / RPM
     probe = w_exp * np.array([0.95, 0.98, 1.0, 1.02, 1.05])
     state = Floquet().stability(analysis.system, probe)

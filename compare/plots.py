@@ -5,6 +5,7 @@ beside it as ``<name>_data.csv`` (:mod:`compare.figures`). Axes carry quantities
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import matplotlib
@@ -184,23 +185,35 @@ def mode_shapes(shapes, frequencies_hz, path: Path, title: str, formats: FigureF
     return _save(fig, path, formats)
 
 
+@dataclass(frozen=True)
+class GrowthFigure:
+    """What :func:`growth_and_validity` draws (rad/s, growth per revolution): fem_core's two Floquet
+    curves at ``speeds``, the harmonic-balance unstable ``ranges`` (lower, upper or None), Exudyn's
+    linear-stability points (speed, growth, convergence spread) and the full model's ``validity``
+    points (speed, deflection ratio, compression ratio, bounded: 1, 0 or NaN for a failed run)."""
+
+    speeds: list
+    reference: list
+    paper_method: list
+    reference_label: str
+    ranges: list = field(default_factory=list)
+    exudyn: list = field(default_factory=list)
+    validity: list = field(default_factory=list)
+
+
 @styled
-def growth_and_validity(data: dict, path: Path, title: str, formats: FigureFormats = PNG) -> Path:
+def growth_and_validity(data: GrowthFigure, path: Path, title: str, formats: FigureFormats = PNG) -> Path:
     """Growth per revolution against crank speed: fem_core's Floquet curves (converged reference
     and the paper's 2 modes), its harmonic-balance unstable ranges shaded, Exudyn's
     linear-stability points with their convergence bars; below, the full Exudyn model's validity
     map (peak deflection over link length, axial compression over Euler load, bounded, unbounded
     or failed).
-
-    ``data`` keys: speeds, reference, paper_method, ranges [(lo, hi)], exudyn [(w, g, spread)],
-    validity [(w, deflection_ratio, compression_ratio, bounded: 1, 0 or NaN for a failed run)],
-    reference_label.
     """
     fig, (ax, bx) = plt.subplots(
         2, 1, figsize=(TWO_COLUMN[0], TWO_COLUMN[1] * 1.25), sharex=True, gridspec_kw={"height_ratios": [3, 2]}
     )
-    lo, hi = min(data["speeds"]), max(data["speeds"])
-    for a, b in data["ranges"]:
+    lo, hi = min(data.speeds), max(data.speeds)
+    for a, b in data.ranges:
         a, b = max(a, lo), min(b if b is not None else hi, hi)
         if b > a:
             ax.axvspan(a, b, color="#f4b6b6", alpha=0.5, lw=0)
@@ -211,12 +224,10 @@ def growth_and_validity(data: dict, path: Path, title: str, formats: FigureForma
         alpha=0.5,
         label="unstable ranges, 2 modes (harmonic balance and the Floquet scan)",
     )
-    ax.plot(data["speeds"], data["reference"], color="k", lw=1.4, label=data["reference_label"])
-    ax.plot(
-        data["speeds"], data["paper_method"], color="0.5", lw=1.0, ls="--", label="fem_core Floquet, 2 modes, N1 = 16"
-    )
-    if data["exudyn"]:
-        w, g, spread = (np.array(c, dtype=float) for c in zip(*data["exudyn"], strict=True))
+    ax.plot(data.speeds, data.reference, color="k", lw=1.4, label=data.reference_label)
+    ax.plot(data.speeds, data.paper_method, color="0.5", lw=1.0, ls="--", label="fem_core Floquet, 2 modes, N1 = 16")
+    if data.exudyn:
+        w, g, spread = (np.array(c, dtype=float) for c in zip(*data.exudyn, strict=True))
         ax.errorbar(
             w,
             g,
@@ -231,8 +242,8 @@ def growth_and_validity(data: dict, path: Path, title: str, formats: FigureForma
     ax.tick_params(labelbottom=True)  # the upper panel's own speed ticks
     ax.legend(loc="upper left")
     _title(ax, title, TWO_COLUMN[0])
-    if data["validity"]:
-        w, defl, comp, bounded = (np.array(c, dtype=float) for c in zip(*data["validity"], strict=True))
+    if data.validity:
+        w, defl, comp, bounded = (np.array(c, dtype=float) for c in zip(*data.validity, strict=True))
         ok, failed = bounded > 0.5, np.isnan(bounded)
         grown = ~ok & ~failed
         bx.semilogy(w, np.maximum(defl, 1e-9), "-", color="#d62728", lw=1.0)
@@ -262,20 +273,20 @@ def growth_and_validity(data: dict, path: Path, title: str, formats: FigureForma
     return _save(fig, path, formats)
 
 
-def _growth_rows(data: dict) -> list[dict]:
+def _growth_rows(data: GrowthFigure) -> list[dict]:
     """What :func:`growth_and_validity` draws, one row per point (rad/s, per revolution)."""
     rows = [
         {"series": label, "speed_rad_s": float(w), "growth_per_revolution": float(g)}
-        for label, key in (("fem_core reference", "reference"), ("fem_core 2 modes, N1 = 16", "paper_method"))
-        for w, g in zip(data["speeds"], data[key], strict=True)
+        for label, curve in (("fem_core reference", data.reference), ("fem_core 2 modes, N1 = 16", data.paper_method))
+        for w, g in zip(data.speeds, curve, strict=True)
     ]
     rows += [
         {"series": "Exudyn linear-stability", "speed_rad_s": float(w), "growth_per_revolution": float(g), "spread": s}
-        for w, g, s in data["exudyn"]
+        for w, g, s in data.exudyn
     ]
     rows += [
         {"series": "unstable range, 2 modes", "lower_rad_s": float(a), "upper_rad_s": None if b is None else float(b)}
-        for a, b in data["ranges"]
+        for a, b in data.ranges
     ]
     rows += [
         {
@@ -285,7 +296,7 @@ def _growth_rows(data: dict) -> list[dict]:
             "compression_ratio": float(c),
             "bounded": "failed" if b != b else bool(b > 0.5),
         }
-        for w, d, c, b in data["validity"]
+        for w, d, c, b in data.validity
     ]
     return rows
 
@@ -430,7 +441,7 @@ def forced_response(
         a.legend(loc="upper left", ncol=2)
     if speeds.size > 1:
         bx.set_xlim(speeds[0], speeds[-1])
-    _title(ax, f"{title} ({response.settings['modes']} modes, damping: {response.damping})", TWO_COLUMN[0])
+    _title(ax, f"{title} ({response.settings.modes} modes, damping: {response.damping})", TWO_COLUMN[0])
     tag = units.replace("/", "_")
     write_data(
         path,

@@ -24,10 +24,9 @@ from exudyn_models.frequencies import exudyn_frequencies
 from fem_core.assembly import ReducedSystem
 from fem_core.eigen import natural_frequencies
 from fem_core.mechanism import Mechanism, load_mechanism
-from fem_core.modal import modal_model
+from fem_core.settings import PAPER
 from fem_core.stability import Floquet, PeriodicSystem
 from fem_core.stability.analysis import stability_analysis
-from fem_core.stability.presets import PAPER
 
 THICK_CASE = "thick-crank-rocker"
 FEM_CORE_ELEMENTS = ("yu-cleghorn-3node", "hermite-2node", "timoshenko")
@@ -92,7 +91,7 @@ class ShearComparison:
             "models": [asdict(m) for m in self.models],
             "shear_effect": {e: self.shear_effect(e).tolist() for e in ("fem_core", "exudyn")},
             "tongues": [dict(asdict(t), midpoint=t.midpoint) for t in self.tongues],
-            "tongue_model": {"modes": PAPER.modes, "n_fft": PAPER.n_fft, "coef_harmonics": PAPER.coef_harmonics},
+            "tongue_model": {"modes": PAPER.modes, "n_fft": PAPER.model.n_fft, "coef_harmonics": PAPER.coef_harmonics},
         }
 
 
@@ -118,8 +117,8 @@ def shear_comparison(mech: Mechanism | None = None) -> ShearComparison:
 
 def _first_tongue(system: ReducedSystem, element: str) -> Tongue:
     """The lowest pair of 2 pi critical speeds in :data:`TONGUE_WINDOW` and the growth between."""
-    modal = modal_model(system, PAPER.modes, PAPER.n_fft)
-    analysis = stability_analysis(system, **{**PAPER.analysis_arguments(), "scan": False}, modal=modal)
+    modal = PAPER.model.build(system)
+    analysis = stability_analysis(system, PAPER.without_scan(), modal=modal)
     speeds = analysis.critical.period_2pi
     lo, hi = TONGUE_WINDOW
     inside = np.sort(speeds[(speeds >= lo) & (speeds <= hi)])

@@ -446,12 +446,19 @@ class ReducedSystem:
         (s,) = self.dependent_map(phi2, 0)
         q_r = np.asarray(q_r)
         squeeze = q_r.ndim == 2
-        if squeeze:
-            q_r = q_r[..., None]
-        out = np.zeros((q_r.shape[0], self.n_full, q_r.shape[2]))
-        out[:, self.independent] = q_r
-        out[:, self.dependent] = s @ q_r
+        out = self.mapped(q_r[..., None] if squeeze else q_r, s)
         return out[..., 0] if squeeze else out
+
+    def mapped(self, q_r: np.ndarray, s_map: np.ndarray, with_identity: bool = True) -> np.ndarray:
+        """(N, n_full, k) link coordinates of (N, n, k) independent ones through the dependent
+        rows ``s_map`` (S of :meth:`dependent_map`, or one of its phi2-derivatives), with the
+        identity on the independent rows (T q_r), or without it (the derivative of T, whose
+        identity block is constant)."""
+        out = np.zeros((q_r.shape[0], self.n_full, q_r.shape[2]))
+        if with_identity:
+            out[:, self.independent] = q_r
+        out[:, self.dependent] += s_map @ q_r
+        return out
 
     def describe(self) -> str:
         parts = [

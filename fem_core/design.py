@@ -24,8 +24,8 @@ from .assembly import ReducedSystem
 from .elements import DEFAULT_ELEMENT, element_fingerprint, get_element
 from .errors import FourbarInputError, ModeTrackingError
 from .mechanism import LINK_NAMES, Link, Mechanism, PinMasses
-from .modal import modal_model
 from .response import ViscousDamping, forced_response, response_model
+from .settings import PAPER, ModelSettings, StabilitySettings
 from .stability import Floquet, HarmonicBalance, PeriodicSystem
 from .stability.damping import check_damping_ratio
 from .stability.modal_convergence import COEF_HARMONICS, ConvergenceSettings, ModelFamily, converge_modes
@@ -45,6 +45,8 @@ _UNITS = {
 }
 #: The fewest modes a design falls back to where the map's modes do not track (the paper's).
 MIN_MAP_MODES = 2
+#: A map's analysis unless told: the paper's truncations (the command line converges its modes).
+MAP_ANALYSIS = PAPER.without_scan()
 
 
 def _numeric_fields(cls) -> tuple[str, ...]:
@@ -117,17 +119,15 @@ def apply_changes(mech: Mechanism, changes) -> Mechanism:
 class MapSettings:
     """What determines a map column besides the mechanism (all of it enters the resume key).
 
-    ``n_fft`` and ``n_coef_harmonics`` are where each design starts: a design whose coefficients
+    ``analysis`` is the stability analysis of every design (its scan is not used: the map's own
+    grid judges). Its N_FFT and N1 are where each design starts: a design whose coefficients
     they do not resolve (a sharp veering of two retained modes) is refined, N1 doubled up to
     N_FFT / 4 and then N_FFT quadrupled up to ``max_fft``, until the coefficients' content above
     N1 is within :data:`fem_core.stability.resolution.RESOLUTION_TOLERANCE`
     (docs/formulation.md section 7.1); if that fails, the column fails with the reason.
     """
 
-    n_modes: int = 2
-    n_fft: int = 1024
-    n_harmonics: int = 33
-    n_coef_harmonics: int = 16
+    analysis: StabilitySettings = MAP_ANALYSIS
     step_factor: int = 1
     max_fft: int = 16384
     damping_ratio: float = 0.0  # modal damping ratio zeta of every retained mode (section 22)
@@ -137,10 +137,34 @@ class MapSettings:
         check_damping_ratio(self.damping_ratio)
         get_element(self.element)  # an unknown name is refused here, by name
 
+    @property
+    def modes(self) -> int:
+        return self.analysis.modes
+
     def as_dict(self) -> dict:
         """The settings as a plain dict, the element by :func:`element_fingerprint` (its name, and
-        for a plug-in the hash of its code): what a map's cache key is made from."""
-        return {**dataclasses.asdict(self), "element": element_fingerprint(self.element)}
+        for a plug-in the hash of its code): what a map's cache key is made from. The derivative
+        and the research knobs enter only where they are not the default's (the keys of maps made
+        before they could be chosen stay valid)."""
+        model, analysis = self.analysis.model, self.analysis
+        out = {
+            "n_modes": model.modes,
+            "n_fft": model.n_fft,
+            "n_harmonics": analysis.harmonics,
+            "n_coef_harmonics": analysis.coef_harmonics,
+            "step_factor": self.step_factor,
+            "max_fft": self.max_fft,
+            "damping_ratio": self.damping_ratio,
+            "element": element_fingerprint(self.element),
+        }
+        if model.derivative != ModelSettings().derivative:
+            out["derivative"] = model.derivative
+        if not model.at_physics:
+            out["axial_force_scale"] = model.axial_force_scale
+            out["force_analysis_scale"] = list(model.force_analysis_scale)
+        if analysis.e != 1.0:
+            out["e"] = analysis.e
+        return out
 
 
 @dataclass
@@ -233,7 +257,7 @@ def map_column(mech: Mechanism, speeds, settings: MapSettings | None = None, val
         system = ReducedSystem(mech, settings.element)
         modal, n1, periodic, floor = _judging_model(system, settings, float(np.min(speeds)))
         floquet = Floquet()
-        critical = HarmonicBalance(settings.n_harmonics, n1).critical_speeds(periodic)
+        critical = HarmonicBalance(settings.analysis.harmonics, n1).critical_speeds(periodic, settings.analysis.e)
     except FourbarInputError as exc:
         return MapColumn.failed(value, speeds, str(exc))
     resolved = speeds >= floor
@@ -241,7 +265,12 @@ def map_column(mech: Mechanism, speeds, settings: MapSettings | None = None, val
     max_mult = np.full(speeds.shape, np.nan)
     if np.any(resolved):
         mult = fixed_step_multipliers(
-            floquet, periodic, speeds[resolved], 1.0, settings.step_factor, damping_ratio=settings.damping_ratio
+            floquet,
+            periodic,
+            speeds[resolved],
+            settings.analysis.e,
+            settings.step_factor,
+            damping_ratio=settings.damping_ratio,
         )
         modulus = np.max(np.abs(mult), axis=1)
         max_mult[resolved] = modulus
@@ -287,10 +316,10 @@ def _judging_model(system: ReducedSystem, settings: MapSettings, lowest: float):
     while True:
         modal, n1 = resolved_modal_model(system, settings)
         periodic = PeriodicSystem.from_modal(modal, n1)
-        floor = Floquet().min_speed(periodic)
+        floor = Floquet().min_speed(periodic, settings.analysis.e)
         if floor <= lowest or modal.n_modes <= MIN_MAP_MODES:
             return modal, n1, periodic, floor
-        settings = dataclasses.replace(settings, n_modes=modal.n_modes - 2)
+        settings = dataclasses.replace(settings, analysis=settings.analysis.with_modes(modal.n_modes - 2))
 
 
 def resolved_modal_model(system: ReducedSystem, settings: MapSettings):
@@ -298,16 +327,16 @@ def resolved_modal_model(system: ReducedSystem, settings: MapSettings):
     UnresolvedCoefficientsError if even ``max_fft`` angles do not. Where the map's modes do not
     track around the cycle for this design (section 6), 2 fewer, down to :data:`MIN_MAP_MODES`
     (the column records the modes it used)."""
-    n_fft, modes = settings.n_fft, settings.n_modes
+    n_fft, modes = settings.analysis.model.n_fft, settings.modes
     while True:
         try:
-            modal = modal_model(system, modes, n_fft)
+            modal = dataclasses.replace(settings.analysis.model, modes=modes, n_fft=n_fft).build(system)
         except ModeTrackingError:
             if modes <= MIN_MAP_MODES:
                 raise
             modes -= 2  # the map's modes do not all track for this design: the most that do
             continue
-        n1 = adequate_coef_harmonics(modal, minimum=settings.n_coef_harmonics)
+        n1 = adequate_coef_harmonics(modal, minimum=settings.analysis.coef_harmonics)
         if n1 is not None:
             return modal, n1
         if 4 * n_fft > settings.max_fft:
@@ -434,7 +463,7 @@ def converge_map_modes(
     vary: list,
     speeds,
     settings=None,
-    n_fft: int = 1024,
+    model: ModelSettings | None = None,
     damping_ratio=0.0,
     progress=None,
     element: str = DEFAULT_ELEMENT,
@@ -442,7 +471,8 @@ def converge_map_modes(
     """The model sequence (docs/formulation.md section 12.2) at each of :func:`sampled_designs`
     on the map's ``speeds`` (rad/s) with ``settings`` (:class:`ConvergenceSettings`; it ends at the
     first model that leaves a map speed unjudged, since the map cannot use it; every model with the
-    map's modal ``damping_ratio``), and the
+    map's modal ``damping_ratio``), each model built with ``model`` (its N_FFT, derivative and
+    knobs; default :class:`~fem_core.settings.ModelSettings`), and the
     :class:`MapModel` of the most modes and N1 any of them chose. A design that cannot be analysed
     (invalid geometry, a tracking failure at the first model) is listed with the reason; if none
     can be, the map uses the first model of the sequence."""
@@ -451,7 +481,7 @@ def converge_map_modes(
     designs = []
     for changes in sampled_designs(vary):
         try:
-            family = ModelFamily(ReducedSystem(apply_changes(mech, changes), element), n_fft)
+            family = ModelFamily(ReducedSystem(apply_changes(mech, changes), element), model or ModelSettings())
             convergence, _ = converge_modes(family, settings=settings, progress=progress, speeds=speeds)
         except FourbarInputError as exc:
             designs.append(DesignConvergence(changes, error=str(exc)))

@@ -191,17 +191,9 @@ def _link_shapes(system: ReducedSystem, modes: np.ndarray, phi2: np.ndarray, der
     d1 = fourier.derivative(modes, 1, derivative)
     d2 = fourier.derivative(modes, 2, derivative)
     s, s1, s2 = system.dependent_map(phi2, 2)
-
-    def to_full(q_r, s_map, with_identity):
-        out = np.zeros((q_r.shape[0], system.n_full, q_r.shape[2]))
-        if with_identity:
-            out[:, system.independent] = q_r
-        out[:, system.dependent] += s_map @ q_r
-        return out
-
-    psi = to_full(modes, s, True)
-    psi1 = to_full(d1, s, True) + to_full(modes, s1, False)
-    psi2 = to_full(d2, s, True) + 2.0 * to_full(d1, s1, False) + to_full(modes, s2, False)
+    psi = system.mapped(modes, s)
+    psi1 = system.mapped(d1, s) + system.mapped(modes, s1, False)
+    psi2 = system.mapped(d2, s) + 2.0 * system.mapped(d1, s1, False) + system.mapped(modes, s2, False)
     return psi, psi1, psi2
 
 

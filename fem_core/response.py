@@ -79,8 +79,9 @@ import scipy.sparse
 
 from .assembly import ReducedSystem
 from .errors import FourbarInputError
-from .modal import ModalModel, modal_model
+from .modal import ModalModel
 from .response_terms import ViscousDamping, inertia_load
+from .settings import ModelSettings, ResponseSettings
 from .stability.floquet_inputs import checked_speeds
 from .stability.harmonic_balance import real_basis, toeplitz_blocks
 from .stability.periodic import PeriodicSystem
@@ -218,29 +219,28 @@ def check_harmonics(harmonics, n_samples: int) -> None:
 
 def response_model(
     system: ReducedSystem,
-    n_modes: int = 2,
+    model: ModelSettings | None = None,
     harmonics: int = DEFAULT_HARMONICS,
-    n_fft: int = 1024,
-    derivative: str = "five-point",
-    axial_force_scale: float = 1.0,
     static_correction: bool = True,
     modal: ModalModel | None = None,
     points_per_element: int = POINTS_PER_ELEMENT,
     sample_points: dict | None = None,
 ) -> ResponseModel:
-    """The speed-independent parts of the forced response of ``system`` with ``n_modes`` modal
-    coordinates (the modal model of the stability analysis, :func:`fem_core.modal.modal_model`,
-    or ``modal``) and ``harmonics`` harmonics H in the periodic response (module docstring).
+    """The speed-independent parts of the forced response of ``system`` with the modal model of
+    ``model`` (:class:`fem_core.settings.ModelSettings`, default 2 modes; the modal model of the
+    stability analysis) or the one given as ``modal``, and ``harmonics`` harmonics H in the
+    periodic response (module docstring).
 
     Parameters
     ----------
-    static_correction : add the quasi-static part of the modes above ``n_modes``
+    static_correction : add the quasi-static part of the modes above the model's
     points_per_element : evaluation points per element for the peaks (ends included)
     sample_points : {link name: link coordinates (m)} to look for that link's peaks at exactly
         those points instead (to measure where another model measures, e.g. Exudyn's nodes)
     """
-    check_harmonics(harmonics, n_fft if modal is None else modal.phi2.size)
-    modal = modal or modal_model(system, n_modes, n_fft, derivative, axial_force_scale)
+    model = model or ModelSettings()
+    check_harmonics(harmonics, model.n_fft if modal is None else modal.phi2.size)
+    modal = modal or model.build(system)
     check_harmonics(harmonics, modal.phi2.size)
     phi2 = modal.phi2
     load = inertia_load(system, phi2)
@@ -360,7 +360,7 @@ class ForcedResponse:
     coefficients: np.ndarray
     truncation: np.ndarray
     damping: str
-    settings: dict
+    settings: ResponseSettings
 
 
 @single_threaded_blas
@@ -394,14 +394,7 @@ def forced_response(model: ResponseModel, speeds, damping: ViscousDamping | None
     with np.errstate(invalid="ignore", divide="ignore"):
         truncation = np.sqrt(np.sum(coefficients[:, top:] ** 2, axis=(1, 2))) / total
     links = _link_peaks(model, speeds, coefficients)
-    settings = {
-        "modes": n,
-        "harmonics": h,
-        "coef_harmonics": 2 * h,
-        "nfft": int(model.phi2.size),
-        "static_correction": model.static_correction,
-        "points_per_element": model.points_per_element,
-    }
+    settings = ResponseSettings(ModelSettings.of(model.modal), h, model.static_correction, model.points_per_element)
     return ForcedResponse(
         speeds=speeds,
         links=links,

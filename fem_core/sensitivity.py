@@ -29,7 +29,8 @@ from .assembly import ReducedSystem
 from .design import DesignParameter
 from .errors import FourbarInputError
 from .mechanism import Mechanism
-from .modal import ModalModel, modal_model
+from .modal import ModalModel
+from .settings import PAPER, StabilitySettings
 from .stability import HarmonicBalance, PeriodicSystem
 from .threads import single_threaded_blas
 
@@ -48,20 +49,17 @@ class CriticalSpeedSensitivity:
 
 @dataclass(frozen=True)
 class SensitivitySettings:
-    """The pipeline's settings (those of ``fourbar critical-speeds``) and the relative step."""
+    """The pipeline's settings (those of ``fourbar critical-speeds``: its model, N2 and N1; its
+    scan is not used), the element formulation (None: the default) and the relative step."""
 
-    n_modes: int = 2
-    n_fft: int = 1024
-    n_harmonics: int = 33
-    n_coef_harmonics: int = 16
-    derivative: str = "five-point"
+    analysis: StabilitySettings = PAPER
     element: str | None = None
     relative_step: float = 1e-5
 
 
 def _modal(mech: Mechanism, settings: SensitivitySettings) -> ModalModel:
     system = ReducedSystem(mech) if settings.element is None else ReducedSystem(mech, settings.element)
-    return modal_model(system, settings.n_modes, settings.n_fft, settings.derivative)
+    return settings.analysis.model.build(system)
 
 
 def _aligned(modal: ModalModel, reference: ModalModel, n_harmonics: int) -> PeriodicSystem:
@@ -99,9 +97,12 @@ def critical_speed_sensitivities(
     if method not in ("eigenvalue", "pipeline"):
         raise ValueError(f"method = {method!r}")
     settings = settings or SensitivitySettings()
+    if settings.analysis.e != 1.0:  # the eigenvalue derivative below is that of the mechanism, e = 1
+        raise FourbarInputError(f"sensitivity: e = {settings.analysis.e!r}: only of the mechanism itself (e = 1)")
     p0 = parameter.value(mech)
     h = settings.relative_step * (abs(p0) if p0 != 0.0 else 1.0)
-    hb = HarmonicBalance(settings.n_harmonics, settings.n_coef_harmonics)
+    n1 = settings.analysis.coef_harmonics
+    hb = HarmonicBalance(settings.analysis.harmonics, n1)
     base = _modal(mech, settings)
     plus = _modal(parameter.apply(mech, p0 + h), settings)
     try:
@@ -110,7 +111,7 @@ def critical_speed_sensitivities(
         minus, span = base, h
     else:
         minus, span = _modal(lowered, settings), 2.0 * h
-    systems = {k: _aligned(m, base, settings.n_coef_harmonics) for k, m in (("0", base), ("+", plus), ("-", minus))}
+    systems = {k: _aligned(m, base, n1) for k, m in (("0", base), ("+", plus), ("-", minus))}
     crit = hb.critical_speeds(systems["0"])
     # the pipeline's differences: every critical speed of each system, both periods, before any filter
     every = {k: hb.critical_speeds_only(systems[k]) for k in systems} if method == "pipeline" else {}

@@ -14,6 +14,7 @@ from compare.report.sections.damping import damped_mathieu
 from fem_core.assembly import ReducedSystem
 from fem_core.errors import FourbarInputError
 from fem_core.mechanism import load_mechanism
+from fem_core.settings import PAPER
 from fem_core.stability import Floquet, PeriodicSystem
 from fem_core.stability.analysis import stability_analysis
 from fem_core.stability.damping import (
@@ -82,7 +83,7 @@ def test_modal_damping_needs_positive_frequencies_and_a_ratio_below_one():
 
 @pytest.fixture(scope="module")
 def steel_window():
-    return stability_analysis(ReducedSystem(load_mechanism(STEEL)), speed_range=(225.0, 336.0))
+    return stability_analysis(ReducedSystem(load_mechanism(STEEL)), PAPER, speed_range=(225.0, 336.0))
 
 
 def test_thresholds_agree_with_the_damped_scan_of_each_range(steel_window):

@@ -20,6 +20,7 @@ from fem_core.forces import force_analysis
 from fem_core.kinematics import kinematics
 from fem_core.mechanism import BUILTIN_CASES, load_mechanism
 from fem_core.modal import modal_model
+from fem_core.settings import PAPER
 from fem_core.stability import Floquet, PeriodicSystem
 
 PHI = np.linspace(0.0, 2 * np.pi, 13, endpoint=False) + 0.1
@@ -333,7 +334,7 @@ def test_growth_crosscheck_of_one_speed_against_the_reference(case4, growth_120)
     from compare.crosscheck import SelectedSpeed, growth_crosscheck
     from fem_core.stability.analysis import stability_analysis
 
-    analysis = stability_analysis(ReducedSystem(case4))
+    analysis = stability_analysis(ReducedSystem(case4), PAPER)
     chosen = [SelectedSpeed(120.0, "unstable range", 105.0, 250.0, 1, 8.0)]
     (row,) = growth_crosscheck(case4, analysis, chosen, results=growth_120[0])  # the fixture's run, resumed
     assert len(read_results(growth_120[0])) == 1  # resumed, not run again under another key

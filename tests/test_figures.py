@@ -12,6 +12,7 @@ from compare.design_map import DesignMap
 from compare.figures import FigureFormats, data_path
 from fem_core.assembly import ReducedSystem
 from fem_core.mechanism import load_mechanism
+from fem_core.settings import ModelSettings
 
 ALL = FigureFormats(("png", "pdf", "svg"))
 
@@ -52,15 +53,15 @@ def test_mode_shapes_figure_is_drawn_in_mm(tmp_path):
 
 
 def test_growth_figure(tmp_path):
-    data = {
-        "speeds": [100.0, 110.0, 120.0],
-        "reference": [0.0, 0.5, 0.0],
-        "paper_method": [0.0, 0.0, 0.0],
-        "ranges": [(105.0, 115.0)],
-        "exudyn": [(110.0, 0.49, 0.01)],
-        "validity": [(100.0, 1e-3, 0.2, 1.0), (120.0, 2e-2, 0.5, float("nan"))],
-        "reference_label": "reference",
-    }
+    data = plots.GrowthFigure(
+        speeds=[100.0, 110.0, 120.0],
+        reference=[0.0, 0.5, 0.0],
+        paper_method=[0.0, 0.0, 0.0],
+        reference_label="reference",
+        ranges=[(105.0, 115.0)],
+        exudyn=[(110.0, 0.49, 0.01)],
+        validity=[(100.0, 1e-3, 0.2, 1.0), (120.0, 2e-2, 0.5, float("nan"))],
+    )
     path = plots.growth_and_validity(data, tmp_path / "g.png", "t", formats=ALL)
     _check_formats(path)
     rows = _rows(path)
@@ -111,7 +112,7 @@ def test_chart_and_response_figures_from_the_models(tmp_path):
     assert sorted(float(r["speed_rad_s"]) for r in rows if r["kind"] == "critical speed") == pytest.approx(
         sorted(w for _, w, _ in chart.rows_critical()), rel=1e-9
     )
-    model = response_model(system, 2)
+    model = response_model(system, ModelSettings(modes=2))
     speeds = np.array([20.0, 40.0])
     response = forced_response(model, speeds)
     path = plots.forced_response(response, response_stability(model, speeds), tmp_path / "r.png", "t", formats=ALL)

@@ -12,6 +12,7 @@ from compare.cli import main
 from fem_core.assembly import ReducedSystem
 from fem_core.errors import ModeTrackingError
 from fem_core.mechanism import load_mechanism
+from fem_core.settings import PAPER
 from fem_core.stability import Floquet
 from fem_core.stability.analysis import stability_analysis
 from fem_core.stability.convergence import modal_check
@@ -22,7 +23,6 @@ from fem_core.stability.modal_convergence import (
     compare_models,
     converge_modes,
 )
-from fem_core.stability.presets import PAPER
 
 WINDOW = (110.0, 120.0)  # holds 114.7 rad/s: stable with 2 modes, 0.854 per revolution with 10
 
@@ -37,7 +37,7 @@ def run(argv, capsys):
 def case1():
     system = ReducedSystem(load_mechanism("case1"))
     convergence, built = converge_modes(ModelFamily(system), WINDOW)
-    paper = stability_analysis(system, **PAPER.analysis_arguments(), speed_range=WINDOW)
+    paper = stability_analysis(system, PAPER, speed_range=WINDOW)
     return system, convergence, built, paper
 
 

@@ -151,6 +151,27 @@ def test_cli_knob_reaches_the_analysis(capsys):
     assert any(abs(w - 465.43) < 0.01 for w in out["critical_speeds_rad_s"]["4pi"])
 
 
+def test_cli_knob_reaches_the_forced_response(capsys):
+    # `response --modes M` built its model without --force-analysis-scale (issue 19 found it: the
+    # peaks were those of S = 1); they are now those of the modal model built with S
+    from fem_core.assembly import ReducedSystem
+    from fem_core.mechanism import load_mechanism
+    from fem_core.response import forced_response, response_model
+    from fem_core.settings import ModelSettings
+
+    code = main(["response", "case1", "--modes", "2", "--speeds", "100", "--force-analysis-scale", "2", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert code == 0
+    assert out["settings"]["force_analysis_scale"] == [2.0, 2.0]  # the output says which model it is
+    model = response_model(ReducedSystem(load_mechanism("case1")), ModelSettings(modes=2, force_analysis_scale=2.0))
+    direct = forced_response(model, [100.0]).links["coupler"].deflection
+    unscaled = forced_response(response_model(ReducedSystem(load_mechanism("case1"))), [100.0])
+    # the same computation through the command line: equal to round-off (1e-9 is far above it)
+    assert out["links"]["coupler"]["peak_deflection_m"] == pytest.approx(direct.tolist(), rel=1e-9)
+    # and S matters here: 0.110 m against 0.052 m at S = 1
+    assert direct[0] > 2.0 * unscaled.links["coupler"].deflection[0]
+
+
 @pytest.mark.parametrize(
     "argv",
     [

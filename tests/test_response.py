@@ -16,6 +16,7 @@ from fem_core.assembly import ReducedSystem
 from fem_core.mechanism import load_mechanism
 from fem_core.response import ViscousDamping, forced_response, response_model
 from fem_core.response_stability import harmonic_state, monodromy_state, response_stability
+from fem_core.settings import ModelSettings
 from fem_core.stability import Floquet, HarmonicBalance
 
 
@@ -31,7 +32,7 @@ def steel_system(steel):
 
 @pytest.fixture(scope="module")
 def steel_model(steel_system):
-    return response_model(steel_system, 2)
+    return response_model(steel_system, ModelSettings(modes=2))
 
 
 def test_harmonic_balance_and_the_monodromy_give_the_same_periodic_solution(steel_system, steel_model):
@@ -55,7 +56,7 @@ def test_harmonic_balance_and_the_monodromy_give_the_same_periodic_solution(stee
     # quarter's share) is of the size of that error (2.6e-4, 5.1e-6)
     errors = []
     for harmonics in (32, 64):
-        model = response_model(steel_system, 4, harmonics)
+        model = response_model(steel_system, ModelSettings(modes=4), harmonics)
         response = forced_response(model, [150.0])
         state, multipliers = monodromy_state(model, 150.0, 2048)
         hb = harmonic_state(response)
@@ -101,7 +102,7 @@ def test_at_low_speed_the_response_is_the_quasi_static_beam_with_two_modes_and_t
         assert response.links[name].stress_ratio[0] == pytest.approx(stress.max() / 250e6, rel=2e-3)
     # without the static correction of the modes above 2, two modes miss the rocker's peak by 3.7 %
     # and its stress by 4 %: the correction is what makes few modes enough
-    plain = forced_response(response_model(steel_system, 2, static_correction=False), [5.0])
+    plain = forced_response(response_model(steel_system, ModelSettings(modes=2), static_correction=False), [5.0])
     assert abs(plain.links["rocker"].deflection[0] / response.links["rocker"].deflection[0] - 1.0) > 0.02
 
 
@@ -123,7 +124,7 @@ def test_the_response_is_singular_at_the_2pi_critical_speeds_of_harmonic_balance
     # the 2 pi critical speeds of section 8 (same H, coefficients to 2H): approaching one, the
     # periodic response grows like 1 / |w - w_c| (forced resonance). 10 times closer: 10 times
     # larger, within 2 % (the regular part of the response; measured 0.1 %).
-    model = response_model(steel_system, 2, 16)
+    model = response_model(steel_system, ModelSettings(modes=2), 16)
     critical = HarmonicBalance(16, 32, convergence_drop=0).critical_speeds(model.periodic).period_2pi
     w_c = float(critical[np.argmin(np.abs(critical - 300.0))])
     far, near = forced_response(model, [w_c * (1 + 1e-5), w_c * (1 + 1e-6)]).links["coupler"].deflection
@@ -161,7 +162,7 @@ def test_the_full_exudyn_model_bends_the_links_as_much_at_a_dynamic_speed():
 
     case1 = load_mechanism("case1")
     system = ReducedSystem(case1)
-    model = response_model(system, 4, 64, sample_points=exudyn_nodes(case1))
+    model = response_model(system, ModelSettings(modes=4), 64, sample_points=exudyn_nodes(case1))
     damping = ViscousDamping.stiffness_proportional(model.modal, 2e-4)
     response = forced_response(model, [12.5], damping)
     point = validity_point(
@@ -299,7 +300,7 @@ def test_below_the_models_lowest_resolved_speed_fewer_modes_judge_and_say_so(cap
     floor = {m: Floquet().min_speed(PeriodicSystem.from_modal(modal_model(system, m), 64)) for m in (4, 6, 8, 10, 12)}
     for w, m, verdict in zip(speeds, stability["modes"], stability["verdict"], strict=True):
         assert floor[m] <= w and (m == 10 or floor[m + 2] > w)
-        own = response_stability(response_model(system, m), [w])
+        own = response_stability(response_model(system, ModelSettings(modes=m)), [w])
         assert verdict == own.verdicts[0] and stability["max_multiplier"][speeds.index(w)] == pytest.approx(
             own.max_multiplier[0], rel=1e-9
         )

@@ -13,9 +13,9 @@ from scipy.optimize import brentq
 
 from fem_core.assembly import ReducedSystem
 from fem_core.mechanism import load_mechanism
+from fem_core.settings import PAPER, ScanSettings
 from fem_core.stability import Floquet
 from fem_core.stability.analysis import stability_analysis
-from fem_core.stability.scan import ScanSettings
 
 WINDOW = (150.0, 345.0)  # rad/s: the steel linkage's combination bands of order 3 to 7
 
@@ -27,7 +27,7 @@ def steel():
 
 @pytest.fixture(scope="module")
 def scanned(steel):
-    return stability_analysis(steel, speed_range=WINDOW)
+    return stability_analysis(steel, PAPER, speed_range=WINDOW)
 
 
 def band_at(analysis, speed):
@@ -36,7 +36,7 @@ def band_at(analysis, speed):
 
 def test_the_midpoint_alone_calls_the_gap_stable(steel):
     # what the tool printed before: 326.22-337.15 rad/s "stable", only 331.68 checked
-    midpoint_only = stability_analysis(steel, speed_range=(320.0, 340.0), scan=False)
+    midpoint_only = stability_analysis(steel, PAPER.without_scan(), speed_range=(320.0, 340.0))
     gap = band_at(midpoint_only, 333.9)
     assert not gap.unstable and gap.lower == pytest.approx(326.222, abs=1e-3)
     assert gap.upper == pytest.approx(337.146, abs=1e-3)
@@ -85,7 +85,7 @@ def test_low_order_combination_bands_sit_where_first_order_theory_puts_them(scan
 
 
 def test_the_window_restricts_the_work_and_agrees_with_the_wider_scan(steel, scanned):
-    narrow = stability_analysis(steel, speed_range=(320.0, 340.0))
+    narrow = stability_analysis(steel, PAPER, speed_range=(320.0, 340.0))
     n_wide, n_narrow = scanned.settings.scan.speeds_scanned, narrow.settings.scan.speeds_scanned
     assert n_narrow == pytest.approx(np.log(340 / 320) / 5e-4, rel=0.05) and n_narrow < n_wide / 10
     a, b = band_at(narrow, 333.9), band_at(scanned, 333.9)

@@ -1,6 +1,8 @@
 """Stability pipeline: Table 5, and harmonic balance cross-checked by Floquet (and Hill, and the
 nodal route) for every paper case."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -9,6 +11,7 @@ from fem_core.assembly import ReducedSystem
 from fem_core.errors import FourbarInputError
 from fem_core.mechanism import BUILTIN_CASES, load_mechanism
 from fem_core.modal import modal_model
+from fem_core.settings import PAPER, ModelSettings, StabilitySettings
 from fem_core.stability import Floquet, HarmonicBalance, PeriodicSystem
 from fem_core.stability.analysis import stability_analysis
 from fem_core.stability.nodal import NodalFloquet
@@ -16,7 +19,7 @@ from fem_core.stability.nodal import NodalFloquet
 
 @pytest.fixture(scope="module")
 def analyses():
-    return {name: stability_analysis(ReducedSystem(load_mechanism(name))) for name in BUILTIN_CASES}
+    return {name: stability_analysis(ReducedSystem(load_mechanism(name)), PAPER) for name in BUILTIN_CASES}
 
 
 def test_table5_critical_speeds(analyses):
@@ -174,3 +177,20 @@ def test_a_stable_gap_has_no_peak_and_an_unstable_range_has_one_inside_it(analys
             assert r.max_multiplier > 1.0 + r.tolerance and r.lower <= r.peak_speed <= top
             unstable += 1
     assert stable > 10 and unstable > 10
+
+
+@pytest.mark.parametrize(
+    "build, field",
+    [
+        (lambda: ModelSettings(modes=None), "modes = None"),
+        (lambda: ModelSettings(modes=2.5), "modes = 2.5"),
+        (lambda: ModelSettings(n_fft=2), "nfft = 2"),
+        (lambda: ModelSettings(derivative="central"), "derivative = 'central'"),
+        (lambda: StabilitySettings(coef_harmonics=0), "coef-harmonics = 0"),
+        (lambda: StabilitySettings(scan=False), "scan = False"),  # the old API's "no scan"
+        (lambda: StabilitySettings(e=float("nan")), "e = nan"),
+    ],
+)
+def test_settings_refuse_bad_values_by_name(build, field):
+    with pytest.raises(FourbarInputError, match=re.escape(field)):
+        build()

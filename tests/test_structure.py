@@ -1,6 +1,7 @@
 """The code's structure (issue 10, section 2; issue 19): numerics load neither matplotlib nor
 Exudyn, every module is importable by its dotted name, no package's modules import each other in
 a circle (function-local imports included), no module is over 500 lines and no function over 80
+(60 in the command line), the settings travel as fem_core.settings records
 (no exceptions since issue 19), and Hill's method and Floquet answer in the same result type."""
 
 import ast
@@ -44,7 +45,7 @@ def test_every_module_is_importable_by_its_dotted_name(package):
 
 def _project_imports(path: Path, name: str) -> set[str]:
     """The project's modules that ``name`` imports anywhere in its file (function-local and
-    TYPE_CHECKING imports included)."""
+    TYPE_CHECKING imports included), with the packages whose ``__init__`` such an import runs."""
     tree = ast.parse(path.read_text())
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     out = set()
@@ -59,6 +60,11 @@ def _project_imports(path: Path, name: str) -> set[str]:
                 out.add(candidate if importlib.util.find_spec(base) and _is_module(candidate) else base)
         elif isinstance(node, ast.Import):
             out.update(alias.name for alias in node.names)
+    # importing a.b.c runs a/b/__init__.py too, unless a.b is being imported already (an ancestor)
+    ancestors = {name.rsplit(".", k)[0] for k in range(1, name.count(".") + 1)}
+    for module in list(out):
+        parts = module.split(".")
+        out.update(p for p in (".".join(parts[:k]) for k in range(1, len(parts))) if p not in ancestors)
     return {m for m in out if m.split(".")[0] in PACKAGES and m != name}
 
 
@@ -105,6 +111,40 @@ def test_no_module_over_500_lines_and_no_function_over_80_in_any_package():
                     long_functions.add(f"{name}:{node.name}")
     assert long_modules == set()
     assert long_functions == set()
+
+
+#: The command line's functions stay shorter still (issue 19): a command reads as a list of steps.
+CLI_FUNCTION_LINES = 60
+
+
+def test_no_command_line_function_over_60_lines():
+    long = []
+    for path in sorted((ROOT / "compare" / "cli").rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                if node.end_lineno - node.lineno + 1 > CLI_FUNCTION_LINES:
+                    long.append(f"{path.name}:{node.name}")
+    assert long == []
+
+
+def test_settings_travel_as_typed_records():
+    """fem_core.settings is the one form of the modal method's settings: no module keeps a second
+    copy of the paper's preset or builds an analysis from loose truncation arguments."""
+    import inspect
+
+    from fem_core.settings import PAPER, REFERENCE
+    from fem_core.stability.analysis import stability_analysis
+
+    assert list(inspect.signature(stability_analysis).parameters) == [
+        "system",
+        "settings",
+        "modal",
+        "speed_range",
+        "progress",
+    ]
+    assert PAPER.truncations() == {"modes": 2, "n_fft": 1024, "harmonics": 33, "coef_harmonics": 16}
+    assert (REFERENCE.modes, REFERENCE.coef_harmonics) == (10, 64)
+    assert importlib.util.find_spec("fem_core.stability.presets") is None
 
 
 def test_hill_and_floquet_answer_alike_on_mathieu():

@@ -195,6 +195,48 @@ def model_inputs(args):
     return mech, ReducedSystem(mech, given(args, "element", DEFAULT_ELEMENT))
 
 
+def model_settings(args, modes: int | None = None):
+    """The modal model of the options (``--modes``, ``--nfft``, ``--derivative``, the research
+    knobs) as :class:`fem_core.settings.ModelSettings`; what a command does not offer is the
+    default's. ``modes`` replaces ``--modes``; without it ``--modes`` must be settled (a command
+    that chooses it by convergence sets it first)."""
+    from fem_core.settings import ModelSettings
+
+    if modes is None:
+        _settled(args, "modes")
+    base = ModelSettings()
+    return ModelSettings(
+        modes=modes or given(args, "modes", base.modes),
+        n_fft=given(args, "nfft", base.n_fft),
+        derivative=given(args, "derivative", base.derivative),
+        axial_force_scale=given(args, "axial_force_scale", base.axial_force_scale),
+        force_analysis_scale=given(args, "force_analysis_scale", base.force_analysis_scale),
+    )
+
+
+def stability_settings(args, scan):
+    """The stability analysis of the options as :class:`fem_core.settings.StabilitySettings`:
+    :func:`model_settings`, ``--harmonics`` N2, ``--coef-harmonics`` N1 (settled, as
+    ``--modes``) and ``scan`` (a ScanSettings, or None for none)."""
+    from fem_core.settings import StabilitySettings
+
+    _settled(args, "coef_harmonics")
+    base = StabilitySettings()
+    return StabilitySettings(
+        model=model_settings(args),
+        harmonics=given(args, "harmonics", base.harmonics),
+        coef_harmonics=given(args, "coef_harmonics", base.coef_harmonics),
+        scan=scan,
+    )
+
+
+def _settled(args, name: str) -> None:
+    """An option the command offers but left open (None: chosen by convergence) cannot make a
+    model yet; building one then would silently take the paper's value."""
+    if hasattr(args, name) and getattr(args, name) is None:
+        raise RuntimeError(f"--{name.replace('_', '-')} is not settled yet: the model must be chosen first")
+
+
 # ------------------------------------------------------------------------------ output paths
 def writable_dir(path: Path, option: str = "out") -> Path:
     """Create ``path`` if needed and check that files can be written there, before computing."""

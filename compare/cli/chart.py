@@ -62,25 +62,15 @@ def register(sub) -> None:
 
 def cmd_chart(args) -> int:
     from compare import plots
-    from fem_core.stability import Floquet, PeriodicSystem
-    from fem_core.stability.chart import default_window, stability_chart
+    from fem_core.stability import PeriodicSystem
+    from fem_core.stability.chart import stability_chart
 
     mech, system = model_inputs(args)
     formats = figure_formats(args)
     out_dir = case_output_dir(args, mech)
     modal = modal_from_args(args, system)
     periodic = PeriodicSystem.from_modal(modal, args.coef_harmonics)
-    asked = speed_window(args)
-    window = asked or default_window(modal.lam)
-    floor = Floquet().min_speed(periodic)  # below it no interval can be judged
-    if window[0] < floor:
-        if asked:
-            raise FourbarInputError(
-                f"speed-range starts at {window[0] * UNITS[args.units]:.6g} {args.units}, below the lowest speed "
-                f"Floquet resolves for this system with {args.modes} modes ({floor * UNITS[args.units]:.3g} "
-                f"{args.units}): no verdict is possible there"
-            )
-        window = (floor, window[1])
+    window = _chart_window(args, modal, periodic)
     e_values = np.linspace(0.0, 1.0, args.e_steps) if args.e_steps > 1 else np.array([1.0])
     with Progress(f"{mech.name}: chart", unit="e") as bar:
         chart = stability_chart(periodic, window, e_values, args.harmonics, progress=bar.start(e_values.size))
@@ -98,7 +88,44 @@ def cmd_chart(args) -> int:
     png = plots.stability_chart(
         chart, out_dir / "chart.png", f"{mech.name}: stability chart ({args.modes} modes)", args.units, formats
     )
-    summary = {
+    files = {
+        "critical_csv": str(crit_csv),
+        "intervals_csv": str(iv_csv),
+        "figure_png": str(png),
+        "figures": [str(f) for f in formats.paths(png)],
+    }
+    summary = _summary(args, mech, system, e_values, window, files)
+    euler_warning(mech, np.array(window), args.units)  # the chart's speeds beyond a link's Euler load
+    if args.json:
+        print_json(summary)
+        return 0
+    _print_chart(args, mech, system, summary, e_values, window)
+    print(f"wrote {', '.join(map(str, [crit_csv, iv_csv, *formats.paths(png)]))}")
+    return 0
+
+
+def _chart_window(args, modal, periodic) -> tuple[float, float]:
+    """--speed-range, or the default window from the modal frequencies, checked against the
+    lowest speed Floquet resolves (below it no interval can be judged)."""
+    from fem_core.stability import Floquet
+    from fem_core.stability.chart import default_window
+
+    asked = speed_window(args)
+    window = asked or default_window(modal.lam)
+    floor = Floquet().min_speed(periodic)
+    if window[0] < floor:
+        if asked:
+            raise FourbarInputError(
+                f"speed-range starts at {window[0] * UNITS[args.units]:.6g} {args.units}, below the lowest speed "
+                f"Floquet resolves for this system with {args.modes} modes ({floor * UNITS[args.units]:.3g} "
+                f"{args.units}): no verdict is possible there"
+            )
+        window = (floor, window[1])
+    return window
+
+
+def _summary(args, mech, system, e_values, window, files) -> dict:
+    return {
         "case": mech.name,
         "axial_force_scale": args.axial_force_scale,
         "force_analysis_scale": args.force_analysis_scale,
@@ -115,17 +142,11 @@ def cmd_chart(args) -> int:
             # modes is not checked (critical-speeds converges its modes at e = 1)
             "modal_convergence": CHART_CONVERGENCE,
         },
-        "files": {
-            "critical_csv": str(crit_csv),
-            "intervals_csv": str(iv_csv),
-            "figure_png": str(png),
-            "figures": [str(f) for f in formats.paths(png)],
-        },
+        "files": files,
     }
-    euler_warning(mech, np.array(window), args.units)  # the chart's speeds beyond a link's Euler load
-    if args.json:
-        print_json(summary)
-        return 0
+
+
+def _print_chart(args, mech, system, summary, e_values, window) -> None:
     u = UNITS[args.units]
     values = f"{e_values.size} value{'s' if e_values.size != 1 else ''} of e"
     print(
@@ -137,5 +158,3 @@ def cmd_chart(args) -> int:
         f"{CHART_CONVERGENCE}"
     )
     print(f"checked: {summary['checked']}")
-    print(f"wrote {', '.join(map(str, [crit_csv, iv_csv, *formats.paths(png)]))}")
-    return 0

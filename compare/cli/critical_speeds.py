@@ -19,6 +19,7 @@ from .args import (
     given,
     model_inputs,
     speed_window,
+    stability_settings,
     writable_file,
 )
 from .caveats import analysed_top, resolution_warning, warn_where_doubtful
@@ -118,24 +119,25 @@ def cmd_critical_speeds(args) -> int:
     check = critical_speeds_check(args, system, analysis, choice, mech.name)
     if check is not None:
         out["modal_check"] = check.as_dict()
-    extra = critical_speeds_damping(args, mech, analysis, out)
+    damping = critical_speeds_damping(args, mech, analysis)
+    damping.add_to_json(out)
     if parameters:
         out["sensitivities"] = sensitivities(args, mech, analysis, parameters)
     u = UNITS[args.units]
-    thresholds = dict(zip(map(id, analysis.unstable_ranges), extra["thresholds"] or [], strict=False))
+    thresholds = dict(zip(map(id, analysis.unstable_ranges), damping.thresholds or [], strict=False))
     rows = [_band_row(iv, u, args.units, thresholds, args.suppression) for iv in analysis.intervals]
     _add_regions(rows, analysis)
     comment = [choice.describe(), *_convergence_lines(choice, check, args.units, u)]
-    if extra["surviving"] is not None:
-        _add_surviving(rows, analysis.intervals, extra["surviving"], args.units, u)
+    if damping.surviving is not None:
+        _add_surviving(rows, analysis.intervals, damping.surviving, args.units, u)
         tag = args.units.replace("/", "_")
         comment.append(f"surviving_damped_{tag}: the parts unstable with modal damping ratio {args.damping_ratio:g}")
     write_csv(args.csv, rows, comment=comment)
     if args.json:
         print_json(out)
     else:
-        print_critical_speeds(args, system, analysis, out, extra["thresholds"], check, choice)
-        print_damped(args, extra)
+        print_critical_speeds(args, system, analysis, out, damping.thresholds, check, choice)
+        print_damped(args, damping)
         for name, rows in out.get("sensitivities", {}).items():
             print_sensitivities(args, name, rows)
     if check is not None and check.holds is False:
@@ -228,9 +230,9 @@ def _check_scan_cost(args, modal, window) -> None:
 def critical_speeds_result(args, mech, system):
     """The stability analysis of ``critical-speeds``, its JSON object and the model choice."""
     from compare import paper
+    from fem_core.settings import ScanSettings
     from fem_core.stability.analysis import stability_analysis
     from fem_core.stability.regions import unstable_regions
-    from fem_core.stability.scan import ScanSettings
 
     window = speed_window(args)
     settle_paper_options(args)
@@ -242,20 +244,8 @@ def critical_speeds_result(args, mech, system):
     modal = choice.modal or modal_of(args, system)  # its resolution warning comes with the analysis
     _check_scan_cost(args, modal, window)
     with Progress(f"{mech.name}: Floquet scan") as bar:
-        analysis = stability_analysis(
-            system,
-            args.modes,
-            args.nfft,
-            args.harmonics,
-            args.coef_harmonics,
-            args.derivative,
-            args.axial_force_scale,
-            speed_range=window,
-            force_analysis_scale=args.force_analysis_scale,
-            scan=ScanSettings(resolution=args.scan_resolution / 100.0),
-            progress=bar.start,
-            modal=modal,
-        )
+        settings = stability_settings(args, ScanSettings(resolution=args.scan_resolution / 100.0))
+        analysis = stability_analysis(system, settings, modal, speed_range=window, progress=bar.start)
 
     def inside(w):
         return window is None or window[0] <= w <= window[1]

@@ -59,9 +59,10 @@ def print_critical_speeds(args, system, analysis, out, thresholds=None, check=No
     u = UNITS[args.units]
     ranges = analysis.unstable_ranges
     regions = unstable_regions(ranges)
+    used = analysis.settings.stability  # what the analysis was computed with
     print(
-        f"{system.describe()}; {args.modes} modes, N_FFT {args.nfft}, N2 = {args.harmonics}, "
-        f"N1 = {args.coef_harmonics}{knobs_text(args)}"
+        f"{system.describe()}; {used.modes} modes, N_FFT {used.model.n_fft}, N2 = {used.harmonics}, "
+        f"N1 = {used.coef_harmonics}{knobs_text(args)}"
     )
     print(
         f"critical speeds: {len(out['critical_speeds_rad_s']['2pi'])} of period 2 pi, "
@@ -69,15 +70,7 @@ def print_critical_speeds(args, system, analysis, out, thresholds=None, check=No
         f"({len(analysis.combination_ranges)} found by the Floquet scan only), {len(analysis.stable_gaps)} stable gaps"
     )
     print(f"checked: {analysis.describe_check()}")
-    if choice is not None and choice.convergence is not None:
-        print_convergence(choice, args.units, u)
-    elif check is not None:
-        print(choice.describe() if choice is not None else "")
-        print(check.describe(args.units, u))
-    elif args.check_modes:
-        print(f"modal check: none ({args.modes} modes, at least the --check-modes {args.check_modes} it would use)")
-    else:
-        print("modal check: none (--check-modes 0): whether more modes change these verdicts is not known")
+    _print_model_check(args, check, choice, u)
     print(f"\nUnstable ranges ({args.units}):")
     if analysis.combination_ranges:
         print(
@@ -116,11 +109,28 @@ def print_critical_speeds(args, system, analysis, out, thresholds=None, check=No
         print_table5(out["paper_table5"])
     if "paper_table7" in out:
         print_table7(out["paper_table7"])
-    d = out["diagnostics"]
+    _print_diagnostics(out["diagnostics"], args.units, u)
+
+
+def _print_model_check(args, check, choice, u: float) -> None:
+    """The line on the modes: the model sequence's choice, the check of a given model, or none."""
+    if choice is not None and choice.convergence is not None:
+        print_convergence(choice, args.units, u)
+    elif check is not None:
+        print(choice.describe() if choice is not None else "")
+        print(check.describe(args.units, u))
+    elif args.check_modes:
+        print(f"modal check: none ({args.modes} modes, at least the --check-modes {args.check_modes} it would use)")
+    else:
+        print("modal check: none (--check-modes 0): whether more modes change these verdicts is not known")
+
+
+def _print_diagnostics(d: dict, units: str, u: float) -> None:
+    """The links' axial-force margins and the first mode's Mathieu parameters."""
     print()
     for name, m in sorted(d["links"].items(), key=lambda item: item[1]["euler_speed_rad_s"]):
         reached = (
-            f"reached at w2 = {m['euler_speed_rad_s'] * u:.1f} {args.units}"
+            f"reached at w2 = {m['euler_speed_rad_s'] * u:.1f} {units}"
             if np.isfinite(m["euler_speed_rad_s"])
             else "never reached (no compression)"
         )

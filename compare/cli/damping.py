@@ -7,6 +7,8 @@ part of a tongue that survives damping; ``critical-speeds --damping-ratio`` scan
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 from .args import UNITS, checked, given, refuse_unused
 from .output import Progress, fmt, note, print_table
 
@@ -63,43 +65,61 @@ def exudyn_damping(args, mech) -> dict:
 
 
 # ------------------------------------------------------------------------------ critical-speeds
-def critical_speeds_damping(args, mech, analysis, out: dict) -> dict:
-    """``--suppression`` and ``--damping-ratio`` of ``critical-speeds``: computed, added to the
-    JSON object ``out``; returns {"thresholds": [...] or None, "surviving": ..., "damped": ...}."""
+@dataclass(frozen=True)
+class CriticalSpeedsDamping:
+    """What ``--suppression`` and ``--damping-ratio`` of ``critical-speeds`` computed (None where
+    not asked): each unstable range's suppression threshold, and with a damping ratio the damped
+    analysis, the parts of the ranges that survive it and the bands it makes unstable in undamped
+    gaps."""
+
+    thresholds: list | None = None
+    damping_ratio: float = 0.0
+    damped: object = None  # fem_core.stability.analysis.StabilityAnalysis, damped
+    surviving: list | None = None
+    destabilised: list | None = None
+
+    def add_to_json(self, out: dict) -> None:
+        """Into the command's JSON object ``out``: the thresholds beside each unstable range and
+        the definition, the damped ranges."""
+        if self.thresholds is not None:
+            for entry, th in zip(out["unstable_ranges"], self.thresholds, strict=True):
+                entry.update({k: v for k, v in th.as_dict().items() if k.startswith("suppression_")})
+                entry["suppression_resolved"] = th.resolved
+            out["suppression"] = {
+                "definition": "smallest modal damping ratio zeta with max|mu| <= 1 + 1e-09 at every speed of the "
+                "range (null: not suppressed by any zeta up to max_ratio_tried)",
+                "max_ratio_tried": self.thresholds[0].max_ratio if self.thresholds else None,
+            }
+        if self.damped is not None:
+            out["damped"] = {
+                "damping_ratio": self.damping_ratio,
+                "checked": self.damped.describe_check(),
+                "ranges": [
+                    {
+                        "lower_rad_s": s.range.lower,
+                        "upper_rad_s": s.range.upper,
+                        "surviving": [_part(b) for b in s.parts],
+                    }
+                    for s in self.surviving
+                ],
+                "unstable_in_undamped_gaps": [_part(b) for b in self.destabilised],
+            }
+
+
+def critical_speeds_damping(args, mech, analysis) -> CriticalSpeedsDamping:
+    """``--suppression`` and ``--damping-ratio`` of ``critical-speeds``, computed."""
     from fem_core.stability.damping import damped_analysis, suppression_thresholds, surviving_ranges
 
-    extra = {"thresholds": None, "surviving": None, "destabilised": None, "damped": None}
+    thresholds = None
     if args.suppression:
         thresholds = suppression_thresholds(analysis.system, analysis.unstable_ranges, analysis.settings.e)
-        extra["thresholds"] = thresholds
-        for entry, th in zip(out["unstable_ranges"], thresholds, strict=True):
-            entry.update({k: v for k, v in th.as_dict().items() if k.startswith("suppression_")})
-            entry["suppression_resolved"] = th.resolved
-        out["suppression"] = {
-            "definition": "smallest modal damping ratio zeta with max|mu| <= 1 + 1e-09 at every speed of the range "
-            "(null: not suppressed by any zeta up to max_ratio_tried)",
-            "max_ratio_tried": thresholds[0].max_ratio if thresholds else None,
-        }
     zeta = given(args, "damping_ratio", 0.0)
-    if zeta:
-        with Progress(f"{mech.name}: damped scan") as bar:
-            damped = damped_analysis(analysis, zeta, progress=bar.start)
-        surviving, destabilised = surviving_ranges(analysis, damped)
-        extra.update(surviving=surviving, destabilised=destabilised, damped=damped)
-        out["damped"] = {
-            "damping_ratio": zeta,
-            "checked": damped.describe_check(),
-            "ranges": [
-                {
-                    "lower_rad_s": s.range.lower,
-                    "upper_rad_s": s.range.upper,
-                    "surviving": [_part(b) for b in s.parts],
-                }
-                for s in surviving
-            ],
-            "unstable_in_undamped_gaps": [_part(b) for b in destabilised],
-        }
-    return extra
+    if not zeta:
+        return CriticalSpeedsDamping(thresholds)
+    with Progress(f"{mech.name}: damped scan") as bar:
+        damped = damped_analysis(analysis, zeta, progress=bar.start)
+    surviving, destabilised = surviving_ranges(analysis, damped)
+    return CriticalSpeedsDamping(thresholds, zeta, damped, surviving, destabilised)
 
 
 def _part(band) -> dict:
@@ -115,20 +135,20 @@ def threshold_text(th) -> str:
     return format(100.0 * th.damping_ratio, ".3g")
 
 
-def print_damped(args, extra) -> None:
+def print_damped(args, damping: CriticalSpeedsDamping) -> None:
     """The parts of the unstable ranges that survive ``--damping-ratio`` (after the table)."""
-    surviving = extra["surviving"]
+    surviving = damping.surviving
     if surviving is None:
         return
     u = UNITS[args.units]
     kept = [s for s in surviving if s.survives]
-    zeta = given(args, "damping_ratio", 0.0)
+    zeta = damping.damping_ratio
     print(
         f"\nWith modal damping ratio {zeta:g} ({100 * zeta:g} %): {len(kept)} of {len(surviving)} unstable ranges "
         f"survive, in part ({args.units}; bounds 'damped': where the damped motion changes state)"
     )
-    print(f"checked: {extra['damped'].describe_check()}")
-    _warn_destabilised(args, extra["destabilised"])
+    print(f"checked: {damping.damped.describe_check()}")
+    _warn_destabilised(args, damping.destabilised)
     rows = [
         {
             "range lower": s.range.lower * u,

@@ -28,6 +28,7 @@ from .args import (
     figure_formats,
     given,
     load_case,
+    model_settings,
     parse_range,
     results_file,
     to_rad_s,
@@ -138,33 +139,17 @@ def _check_designs(mech, vary) -> None:
 
 
 def cmd_design_map(args) -> int:
-    from compare import plots
     from compare.design_map import design_maps
     from compare.sweep import make_executor
-    from fem_core.design import MapSettings
+    from fem_core.design import MAP_ANALYSIS, MapSettings
 
-    if len(args.vary) > 2:
-        raise FourbarInputError(f"--vary given {len(args.vary)} times: at most two parameters")
-    vary = [parse_vary(v) for v in args.vary]
-    if len(vary) == 2 and vary[0][0] == vary[1][0]:
-        raise FourbarInputError(f"--vary: {vary[0][0]} given twice")
-    mech = load_case(args)
-    _check_designs(mech, vary)
-    lo, hi, n = parse_range(args.speed_range, count=True)
-    if n > MAX_MAP_SPEEDS:
-        raise FourbarInputError(f"speed-range = {args.speed_range!r}: at most {MAX_MAP_SPEEDS} speeds")
-    designs = len(vary[0][1]) * (len(vary[1][1]) if len(vary) == 2 else 1)
-    if designs > MAX_DESIGNS:
-        raise FourbarInputError(f"vary: {designs} designs, at most {MAX_DESIGNS}")
-    speeds = to_rad_s(np.linspace(lo, hi, n), args.units, "speed-range")
+    mech, vary, speeds = _map_inputs(args)
     out_dir = case_output_dir(args, mech)
     formats = figure_formats(args)
     results = results_file(args.results)
     choice, map_model_result = map_model(args, mech, vary, speeds)
     settings = MapSettings(
-        n_modes=choice.modes,
-        n_fft=args.nfft,
-        n_coef_harmonics=choice.coef_harmonics,
+        replace(MAP_ANALYSIS, model=model_settings(args), coef_harmonics=choice.coef_harmonics),
         damping_ratio=args.damping_ratio or 0.0,
         element=given(args, "element", DEFAULT_ELEMENT),
     )
@@ -180,16 +165,7 @@ def cmd_design_map(args) -> int:
         note(records.reuse_note(results))
     maps = [replace(m, deflection_limit=args.deflection_limit) for m in maps]  # `safe` is derived: no rerun
     u = UNITS[args.units]
-    files = []
-    for dmap in maps:
-        suffix = "" if dmap.fixed is None else f"_{dmap.fixed[0]}={dmap.fixed[1]:.6g}"
-        zeta = f", damping ratio {100 * settings.damping_ratio:g} %" if settings.damping_ratio else ""
-        title = f"{mech.name}: Floquet growth ({args.modes} modes{zeta})" + (
-            "" if dmap.fixed is None else f", {dmap.fixed[0]} = {dmap.fixed[1]:.6g}"
-        )
-        png = plots.design_map(dmap, out_dir / f"design_map{suffix}.png", title, args.units, u, formats)
-        csv_path = write_csv(out_dir / f"design_map{suffix}.csv", dmap.rows())
-        files += [str(f) for f in formats.paths(png)] + [str(csv_path)]
+    files = _write_maps(args, mech, maps, settings, out_dir, formats)
     summary = {
         "case": mech.name,
         "settings": settings.as_dict(),
@@ -210,6 +186,43 @@ def cmd_design_map(args) -> int:
     _print_maps(args, mech, maps, settings, choice, map_model_result, summary["checked"])
     print("wrote " + ", ".join(files))
     return 0
+
+
+def _map_inputs(args):
+    """(mechanism, the --vary parameters and their values, the map's speeds in rad/s), checked:
+    at most two different parameters, at most MAX_MAP_SPEEDS speeds and MAX_DESIGNS designs."""
+    if len(args.vary) > 2:
+        raise FourbarInputError(f"--vary given {len(args.vary)} times: at most two parameters")
+    vary = [parse_vary(v) for v in args.vary]
+    if len(vary) == 2 and vary[0][0] == vary[1][0]:
+        raise FourbarInputError(f"--vary: {vary[0][0]} given twice")
+    mech = load_case(args)
+    _check_designs(mech, vary)
+    lo, hi, n = parse_range(args.speed_range, count=True)
+    if n > MAX_MAP_SPEEDS:
+        raise FourbarInputError(f"speed-range = {args.speed_range!r}: at most {MAX_MAP_SPEEDS} speeds")
+    designs = len(vary[0][1]) * (len(vary[1][1]) if len(vary) == 2 else 1)
+    if designs > MAX_DESIGNS:
+        raise FourbarInputError(f"vary: {designs} designs, at most {MAX_DESIGNS}")
+    return mech, vary, to_rad_s(np.linspace(lo, hi, n), args.units, "speed-range")
+
+
+def _write_maps(args, mech, maps, settings, out_dir, formats) -> list[str]:
+    """Each map's figure and CSV; the paths written."""
+    from compare import plots
+
+    u = UNITS[args.units]
+    files = []
+    for dmap in maps:
+        suffix = "" if dmap.fixed is None else f"_{dmap.fixed[0]}={dmap.fixed[1]:.6g}"
+        zeta = f", damping ratio {100 * settings.damping_ratio:g} %" if settings.damping_ratio else ""
+        title = f"{mech.name}: Floquet growth ({args.modes} modes{zeta})" + (
+            "" if dmap.fixed is None else f", {dmap.fixed[0]} = {dmap.fixed[1]:.6g}"
+        )
+        png = plots.design_map(dmap, out_dir / f"design_map{suffix}.png", title, args.units, u, formats)
+        csv_path = write_csv(out_dir / f"design_map{suffix}.csv", dmap.rows())
+        files += [str(f) for f in formats.paths(png)] + [str(csv_path)]
+    return files
 
 
 def _print_maps(args, mech, maps, settings, choice, map_model_result, checked_text: str) -> None:

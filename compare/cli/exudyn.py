@@ -110,8 +110,6 @@ def run_exudyn_tasks(args, tasks, label: str):
 
 
 def growth_exudyn(args) -> int:
-    from exudyn_models.settings import STABLE_GROWTH
-
     from .caveats import warn_where_doubtful
     from .damping import exudyn_damping
     from .model_options import FEM_CORE_ONLY
@@ -139,35 +137,43 @@ def growth_exudyn(args) -> int:
     write_csv(args.csv, rows)
     failed = sum(not r.ok for r in records)
     if args.json:
+        print_json(_growth_json(mech, speeds, records, rows, settings, damping))
+    else:
+        _print_growth(mech, settings, rows, tag)
+    report_failures(records)
+    warn_where_doubtful(mech, speeds, args.units, [args.results])
+    return 1 if failed else 0
 
-        def get(key):
-            return [getattr(r, key) for r in records]
 
-        print_json(
-            {
-                "case": mech.name,
-                "method": "exudyn",
-                "model": "linear-stability",
-                "elements_per_link": settings.elements_per_link,
-                **beam_field(settings.beam),
-                "damping": damping["beta"],
-                "damping_ratio": damping["damping_ratio"],
-                "damping_reference_frequency_rad_s": damping["reference_frequency"],
-                "speeds_rad_s": [float(w) for w in speeds],
-                "growth_rate_per_s": get("growth_rate_per_s"),
-                "growth_per_revolution": get("growth_per_revolution"),
-                # the growth factor per revolution, the Exudyn counterpart of max |mu|
-                "max_multiplier": get("multiplier_per_revolution"),
-                "verdict": [row["verdict"] for row in rows],
-                "converged": get("converged"),
-                "peak_deflection_m": get("peak_deflection_m"),
-                "wall_time_s": get("wall_time_s"),
-                "status": get("status"),
-            }
-        )
-        report_failures(records)
-        warn_where_doubtful(mech, speeds, args.units, [args.results])
-        return 1 if failed else 0
+def _growth_json(mech, speeds, records, rows, settings, damping) -> dict:
+    def get(key):
+        return [getattr(r, key) for r in records]
+
+    return {
+        "case": mech.name,
+        "method": "exudyn",
+        "model": "linear-stability",
+        "elements_per_link": settings.elements_per_link,
+        **beam_field(settings.beam),
+        "damping": damping["beta"],
+        "damping_ratio": damping["damping_ratio"],
+        "damping_reference_frequency_rad_s": damping["reference_frequency"],
+        "speeds_rad_s": [float(w) for w in speeds],
+        "growth_rate_per_s": get("growth_rate_per_s"),
+        "growth_per_revolution": get("growth_per_revolution"),
+        # the growth factor per revolution, the Exudyn counterpart of max |mu|
+        "max_multiplier": get("multiplier_per_revolution"),
+        "verdict": [row["verdict"] for row in rows],
+        "converged": get("converged"),
+        "peak_deflection_m": get("peak_deflection_m"),
+        "wall_time_s": get("wall_time_s"),
+        "status": get("status"),
+    }
+
+
+def _print_growth(mech, settings, rows, tag: str) -> None:
+    from exudyn_models.settings import STABLE_GROWTH
+
     print(f"{mech.name}: Exudyn linear-stability mode, {mesh_text(settings)}")
     print(
         f"verdict: unstable where the growth exceeds {STABLE_GROWTH:g} per revolution (what a run of this length "
@@ -185,17 +191,10 @@ def growth_exudyn(args) -> int:
         ],
         rows,
     )
-    report_failures(records)
-    warn_where_doubtful(mech, speeds, args.units, [args.results])
-    return 1 if failed else 0
 
 
 def cmd_validity(args) -> int:
-    from compare.crosscheck import (
-        REFERENCE_MODES,
-        reference_growth_where_resolved,
-        reference_verdict,
-    )
+    from compare.crosscheck import REFERENCE_MODES, reference_growth_where_resolved
     from fem_core.errors import ModeTrackingError
 
     mech = load_case(args)
@@ -208,25 +207,8 @@ def cmd_validity(args) -> int:
         note(f"fem_core's linear reference ({REFERENCE_MODES} modes) is not available for this mechanism: {exc}")
         linear = np.full(len(speeds), np.nan)
     records, settings = exudyn_sweep(args, mech, speeds, False, f"{mech.name} Exudyn full model")
-    u, tag = UNITS[args.units], args.units.replace("/", "_")
-    rows = []
-    for r, g_lin in zip(records, linear, strict=True):
-        ok = r.ok
-        rows.append(
-            {
-                f"speed_{tag}": r.speed_rad_s * u,
-                "state": ("bounded" if r.bounded else "unbounded") if ok else "failed",
-                "peak_deflection_m": r.peak_deflection_m if ok else None,
-                "deflection_ratio": r.peak_deflection_ratio if ok else None,
-                "compression_ratio": r.peak_compression_ratio if ok else None,
-                "small_deflection": r.small if ok else None,
-                "growth_per_revolution": r.growth_per_revolution if ok else None,
-                "fem_core_growth_per_revolution": float(g_lin),
-                # below the reference's lowest resolved speed there is no linear verdict
-                "fem_core_verdict": reference_verdict(g_lin) if np.isfinite(g_lin) else "unresolved",
-                "status": r.status,
-            }
-        )
+    tag = args.units.replace("/", "_")
+    rows = [_validity_row(r, g_lin, UNITS[args.units], tag) for r, g_lin in zip(records, linear, strict=True)]
     write_csv(args.csv, rows)
     failed = sum(r["state"] == "failed" for r in rows)
     if args.json:
@@ -251,6 +233,26 @@ def cmd_validity(args) -> int:
     )
     report_failures(records)
     return 1 if failed else 0
+
+
+def _validity_row(r, g_lin: float, u: float, tag: str) -> dict:
+    """One speed of ``validity``: the full model's record next to the reference's growth."""
+    from compare.crosscheck import reference_verdict
+
+    ok = r.ok
+    return {
+        f"speed_{tag}": r.speed_rad_s * u,
+        "state": ("bounded" if r.bounded else "unbounded") if ok else "failed",
+        "peak_deflection_m": r.peak_deflection_m if ok else None,
+        "deflection_ratio": r.peak_deflection_ratio if ok else None,
+        "compression_ratio": r.peak_compression_ratio if ok else None,
+        "small_deflection": r.small if ok else None,
+        "growth_per_revolution": r.growth_per_revolution if ok else None,
+        "fem_core_growth_per_revolution": float(g_lin),
+        # below the reference's lowest resolved speed there is no linear verdict
+        "fem_core_verdict": reference_verdict(g_lin) if np.isfinite(g_lin) else "unresolved",
+        "status": r.status,
+    }
 
 
 def _validity_json(mech, settings, speeds, rows, linear) -> dict:

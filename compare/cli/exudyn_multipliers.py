@@ -14,11 +14,7 @@ def multipliers_exudyn(args) -> int:
     """``growth --method exudyn-multipliers``: the Exudyn model's leading Floquet multipliers
     per speed next to fem_core's converged reference (10 modes, N1 = 64)."""
 
-    from compare.crosscheck import (
-        REFERENCE_MODES,
-        compare_multipliers,
-        reference_multipliers,
-    )
+    from compare.crosscheck import REFERENCE_MODES, compare_multipliers, reference_multipliers
     from exudyn_models.integrator import check_speeds
     from exudyn_models.multipliers import MultiplierSettings
     from exudyn_models.tasks import MultiplierTask
@@ -52,23 +48,7 @@ def multipliers_exudyn(args) -> int:
     tasks = [MultiplierTask(mech, float(w), settings) for w in speeds]
     records = run_exudyn_tasks(args, tasks, f"{mech.name} Exudyn multipliers")
     compared = [compare_multipliers(r, ref) for r, ref in zip(records, reference, strict=True)]
-    u, tag = UNITS[args.units], args.units.replace("/", "_")
-    rows = [
-        {
-            f"speed_{tag}": c.speed * u,
-            "exudyn": c.exudyn_state,
-            "fem_core": c.reference_state,
-            "type_check": c.type_check,
-            "exudyn_max_multiplier": abs(c.exudyn[0]) if c.exudyn else None,
-            "fem_core_max_multiplier": abs(c.reference[0]) if c.reference else None,
-            "modulus_deviation_pct": None if c.modulus_deviation is None else 100 * c.modulus_deviation,
-            "numerical_damping": c.numerical_damping,
-            "resolution_per_rev": c.resolution,
-            "wall_time_s": c.wall_time,
-            "status": c.status,
-        }
-        for c in compared
-    ]
+    rows = [_row(c, UNITS[args.units], args.units.replace("/", "_")) for c in compared]
     write_csv(args.csv, rows)
     failed = sum(not r.ok for r in records)
     if args.json:
@@ -78,6 +58,23 @@ def multipliers_exudyn(args) -> int:
     report_failures(records)
     warn_where_doubtful(mech, speeds, args.units, [args.results])
     return 1 if failed else 0
+
+
+def _row(c, u: float, tag: str) -> dict:
+    """One speed's comparison as a table row."""
+    return {
+        f"speed_{tag}": c.speed * u,
+        "exudyn": c.exudyn_state,
+        "fem_core": c.reference_state,
+        "type_check": c.type_check,
+        "exudyn_max_multiplier": abs(c.exudyn[0]) if c.exudyn else None,
+        "fem_core_max_multiplier": abs(c.reference[0]) if c.reference else None,
+        "modulus_deviation_pct": None if c.modulus_deviation is None else 100 * c.modulus_deviation,
+        "numerical_damping": c.numerical_damping,
+        "resolution_per_rev": c.resolution,
+        "wall_time_s": c.wall_time,
+        "status": c.status,
+    }
 
 
 def _multipliers_json(mech, settings, speeds, records, reference, compared) -> dict:

@@ -166,23 +166,9 @@ def cmd_sweep(args) -> int:
     sweep = eigen_sweep(system, args.nfft, args.modes)
     freqs = sweep.frequencies_hz
     phi_deg = np.degrees(sweep.phi2)
-    names = [f"f{j + 1}_hz" for j in range(freqs.shape[1])]
-    freq_csv = write_csv(
-        out / "frequencies.csv",
-        [
-            {"phi2_deg": float(p), **dict(zip(names, map(float, row), strict=True))}
-            for p, row in zip(phi_deg, freqs, strict=True)
-        ],
-    )
     orders = min(args.orders, args.nfft // 2 + 1)
     cos, sin = sweep.harmonics_hz(orders)
-    harm_rows = []
-    for k in range(orders):
-        row = {"order": k}
-        for j in range(freqs.shape[1]):
-            row[f"f{j + 1}_cos_hz"], row[f"f{j + 1}_sin_hz"] = float(cos[k, j]), float(sin[k, j])
-        harm_rows.append(row)
-    harm_csv = write_csv(out / "harmonics.csv", harm_rows)
+    freq_csv, harm_csv = _write_sweep_tables(out, phi_deg, freqs, cos, sin)
     png = plots.frequencies_over_cycle(
         phi_deg,
         freqs,
@@ -217,6 +203,26 @@ def cmd_sweep(args) -> int:
         print(f"{j + 1:4d} {cos[0, j]:11.3f} {freqs[:, j].min():11.3f} {freqs[:, j].max():11.3f}")
     print(f"wrote {', '.join(map(str, [freq_csv, harm_csv, *formats.paths(png)]))}")
     return 0
+
+
+def _write_sweep_tables(out, phi_deg, freqs, cos, sin):
+    """frequencies.csv (each mode over the crank angles) and harmonics.csv (their Fourier
+    coefficients by order); the two paths."""
+    names = [f"f{j + 1}_hz" for j in range(freqs.shape[1])]
+    freq_csv = write_csv(
+        out / "frequencies.csv",
+        [
+            {"phi2_deg": float(p), **dict(zip(names, map(float, row), strict=True))}
+            for p, row in zip(phi_deg, freqs, strict=True)
+        ],
+    )
+    harm_rows = []
+    for k in range(cos.shape[0]):
+        row = {"order": k}
+        for j in range(freqs.shape[1]):
+            row[f"f{j + 1}_cos_hz"], row[f"f{j + 1}_sin_hz"] = float(cos[k, j]), float(sin[k, j])
+        harm_rows.append(row)
+    return freq_csv, write_csv(out / "harmonics.csv", harm_rows)
 
 
 def cmd_modes(args) -> int:

@@ -23,6 +23,13 @@ from .output import print_json
 
 
 def register(sub) -> None:
+    _register_report(sub)
+    _register_baseline(sub)
+    _register_regress(sub)
+    _register_bench(sub)
+
+
+def _register_report(sub) -> None:
     p = add_command(
         sub,
         "report",
@@ -41,6 +48,8 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="print the summary (checks) as one JSON object")
     p.set_defaults(func=cmd_report)
 
+
+def _register_baseline(sub) -> None:
     p = add_command(
         sub,
         "baseline",
@@ -57,6 +66,8 @@ def register(sub) -> None:
     q.add_argument("--out", type=Path, metavar="DIR", default=Path("results") / "baseline", help="output folder")
     q.set_defaults(func=cmd_baseline_save)
 
+
+def _register_regress(sub) -> None:
     p = add_command(
         sub,
         "regress",
@@ -73,6 +84,8 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(func=cmd_regress)
 
+
+def _register_bench(sub) -> None:
     p = add_command(
         sub, "bench", "timings of the expensive stages (median of repeats)", ["fourbar bench --repeats 3 --no-exudyn"]
     )

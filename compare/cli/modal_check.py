@@ -16,6 +16,7 @@ import numpy as np
 
 from fem_core.elements import DEFAULT_ELEMENT
 from fem_core.errors import FourbarInputError
+from fem_core.settings import PAPER, ModelSettings
 from fem_core.stability.modal_convergence import (
     FIRST_MODES,
     MAX_MODES,
@@ -25,13 +26,12 @@ from fem_core.stability.modal_convergence import (
     ModelFamily,
     converge_modes,
 )
-from fem_core.stability.presets import PAPER
 
-from .args import checked, given, refuse_unused
+from .args import checked, given, model_settings, refuse_unused
 from .output import Progress, note
 
 #: The paper's setting (Yu & Cleghorn 2002: 2 modes, N1 = 16, N_FFT 1024).
-PAPER_MODES, PAPER_COEF_HARMONICS, PAPER_NFFT = PAPER.modes, PAPER.coef_harmonics, PAPER.n_fft
+PAPER_MODES, PAPER_COEF_HARMONICS, PAPER_NFFT = PAPER.modes, PAPER.coef_harmonics, PAPER.model.n_fft
 #: N1 where --modes is given without --coef-harmonics: the converged sequence's.
 DEFAULT_COEF_HARMONICS = 64
 #: Time budget of the model sequence without --max-seconds (s).
@@ -90,7 +90,8 @@ def settle_paper_options(args) -> None:
 
 
 def family_of(args, system) -> ModelFamily:
-    return ModelFamily(system, args.nfft, args.derivative, args.axial_force_scale, args.force_analysis_scale)
+    # every model of the family replaces the modes: the options' N_FFT, derivative and knobs count
+    return ModelFamily(system, model_settings(args, modes=FIRST_MODES))
 
 
 def sequence_settings(args, first: int = FIRST_MODES, pointwise: bool = False) -> ConvergenceSettings:
@@ -253,7 +254,7 @@ def map_model(args, mech, vary, speeds):
             vary,
             speeds,
             sequence_settings(args, first),
-            args.nfft,
+            ModelSettings(n_fft=args.nfft),
             args.damping_ratio or 0.0,
             progress=lambda _what, total: bar.start(total),
             element=given(args, "element", DEFAULT_ELEMENT),

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from fem_core.errors import FourbarInputError
 
-from .args import add_beam, add_executor, add_model, checked
+from .args import add_beam, add_executor, add_model, checked, model_settings
 from .caveats import resolution_warning
 
 #: Options of the Exudyn growth runs, refused by fem_core's methods.
@@ -95,17 +95,8 @@ def add_exudyn_options(p, revolutions: int, multipliers: bool = False) -> None:
 
 
 def modal_of(args, system):
-    """The modal model of the command line's settings (modes, N_FFT, derivative, research knobs)."""
-    from fem_core.modal import modal_model
-
-    return modal_model(
-        system,
-        args.modes,
-        args.nfft,
-        args.derivative,
-        args.axial_force_scale,
-        force_analysis_scale=args.force_analysis_scale,
-    )
+    """The modal model of the command line's settings (:func:`~compare.cli.args.model_settings`)."""
+    return model_settings(args).build(system)
 
 
 def modal_from_args(args, system):

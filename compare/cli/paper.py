@@ -29,57 +29,20 @@ def register(sub) -> None:
 def cmd_paper_fit(args) -> int:
     from compare.paper_fit import STANDARD_GRAVITY
     from compare.paper_study import paper_fit
+    from fem_core.settings import PAPER
 
     result = paper_fit(np.geomspace(0.02, 1.5, args.grid_points))
     if args.json:
         print_json(result.as_dict())
         return 0
     print(
-        "Table 7 (case 4) fitted with the paper's settings (2 modes, N_FFT 1024, N1 16, N2 33): S scales the "
-        "force analysis' P_o and a_ox only (a research knob, not the physics)"
+        f"Table 7 (case 4) fitted with the paper's settings ({PAPER.modes} modes, N_FFT {PAPER.model.n_fft}, "
+        f"N1 {PAPER.coef_harmonics}, N2 {PAPER.harmonics}): S scales the force analysis' P_o and a_ox only (a "
+        "research knob, not the physics)"
     )
     print(f"1/g = {1.0 / STANDARD_GRAVITY:.5f}\n")
     for rule, fit in result.fits.items():
-        lo, hi = fit.interval
-        inside = "inside" if fit.contains_one_over_g else "outside"
-        rms = 100.0 * np.sqrt(fit.rss / fit.match.residuals.size)
-        print(
-            f"rule '{rule}': S = {fit.scale:.4f}, {100 * 0.95:.0f} % profile interval {lo:.4f} - {hi:.4f} "
-            f"(1/g {inside}); rms residual {rms:.2f} % of speed"
-        )
-        rows = [
-            {
-                "order": r["paper_order"],
-                "paper": f"{r['paper_lower_rad_s']:.3f} - {fmt(r['paper_upper_rad_s'], '.3f')}",
-                "ours": "-"
-                if r["ours"] is None
-                else f"{r['ours']['lower_rad_s']:.3f} - {fmt(r['ours']['upper_rad_s'], '.3f')}",
-                "type": "-" if r["ours"] is None else r["ours"]["lower_period"],
-                "our_order": None if r["ours"] is None else r["ours"]["lower_order"],
-                "lower_%": r["lower_residual_percent"],
-                "upper_%": r["upper_residual_percent"],
-            }
-            for r in fit.match.rows()
-        ]
-        print_table(
-            [
-                ("order", "d", 5),
-                ("paper", "s", 22),
-                ("ours", "s", 22),
-                ("type", "s", 5),
-                ("our_order", "d", 9),
-                ("lower_%", "+.3f", 8),
-                ("upper_%", "+.3f", 8),
-            ],
-            rows,
-        )
-        two = result.two_scale.get(rule)
-        if two is not None:
-            print(
-                f"  separate scales: P_o x {two.joint_force_scale:.4f}, a_ox x {two.acceleration_scale:.4f}; "
-                f"F-test of equal scales: F = {two.f_statistic:.3g}, p = {two.p_value:.3g}"
-            )
-        print()
+        _print_fit(rule, fit, result.two_scale.get(rule))
     for knob, rows in result.widths.items():
         text = ", ".join(
             f"order {r['paper_order']}: {fmt(r['times_weaker'], '.2f')}" for r in rows if r["times_weaker"] is not None
@@ -96,6 +59,50 @@ def cmd_paper_fit(args) -> int:
         f"{result.fits['paper'].scale:.4f} --units rpm`"
     )
     return 0
+
+
+def _print_fit(rule: str, fit, two) -> None:
+    """One rule's fit of S: the scale, its interval, each of Table 7's ranges against ours, and the
+    two-scale fit where made (``two``, else None)."""
+    lo, hi = fit.interval
+    inside = "inside" if fit.contains_one_over_g else "outside"
+    rms = 100.0 * np.sqrt(fit.rss / fit.match.residuals.size)
+    print(
+        f"rule '{rule}': S = {fit.scale:.4f}, {100 * 0.95:.0f} % profile interval {lo:.4f} - {hi:.4f} "
+        f"(1/g {inside}); rms residual {rms:.2f} % of speed"
+    )
+    rows = [
+        {
+            "order": r["paper_order"],
+            "paper": f"{r['paper_lower_rad_s']:.3f} - {fmt(r['paper_upper_rad_s'], '.3f')}",
+            "ours": "-"
+            if r["ours"] is None
+            else f"{r['ours']['lower_rad_s']:.3f} - {fmt(r['ours']['upper_rad_s'], '.3f')}",
+            "type": "-" if r["ours"] is None else r["ours"]["lower_period"],
+            "our_order": None if r["ours"] is None else r["ours"]["lower_order"],
+            "lower_%": r["lower_residual_percent"],
+            "upper_%": r["upper_residual_percent"],
+        }
+        for r in fit.match.rows()
+    ]
+    print_table(
+        [
+            ("order", "d", 5),
+            ("paper", "s", 22),
+            ("ours", "s", 22),
+            ("type", "s", 5),
+            ("our_order", "d", 9),
+            ("lower_%", "+.3f", 8),
+            ("upper_%", "+.3f", 8),
+        ],
+        rows,
+    )
+    if two is not None:
+        print(
+            f"  separate scales: P_o x {two.joint_force_scale:.4f}, a_ox x {two.acceleration_scale:.4f}; "
+            f"F-test of equal scales: F = {two.f_statistic:.3g}, p = {two.p_value:.3g}"
+        )
+    print()
 
 
 # ------------------------------------------------------------------ the paper's tables in critical-speeds

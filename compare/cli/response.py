@@ -23,6 +23,7 @@ from .args import (
     figure_formats,
     given,
     model_inputs,
+    model_settings,
     refuse_unused,
     results_file,
     sampled_speeds,
@@ -120,16 +121,14 @@ def cmd_response(args) -> int:
     speeds = sampled_speeds(args, default_count=50)
     check_harmonics(args.harmonics, 1024 if args.paper else args.nfft)  # before the model sequence
     choice, peaks = _model_choice(args, system, speeds)
-    model = response_model(
-        system, args.modes, args.harmonics, args.nfft, args.derivative, args.axial_force_scale, modal=choice.modal
-    )
+    model = response_model(system, model_settings(args, choice.modes), args.harmonics, modal=choice.modal)
     damping = ViscousDamping.stiffness_proportional(model.modal, args.damping) if args.damping else None
     response = forced_response(model, speeds, damping)
     judged = judge_with_fewer_modes_below(
         model,
         speeds,
         args.damping or 0.0,
-        lambda m: response_model(system, m, args.harmonics, args.nfft, args.derivative, args.axial_force_scale),
+        lambda m: response_model(system, model_settings(args, m), args.harmonics),
     )
     stability = judged.stability
     comparison = _exudyn_comparison(args, mech, system, model, response, damping) if args.exudyn else None
@@ -278,7 +277,7 @@ def _json(mech, response, stability, comparison, files) -> dict:
         }
     out = {
         "case": mech.name,
-        "settings": {**response.settings, "damping": response.damping},
+        "settings": {**response.settings.as_dict(), "damping": response.damping},
         "assumptions": ASSUMPTIONS,
         "speeds_rad_s": response.speeds.tolist(),
         "links": links,
@@ -317,8 +316,8 @@ def _why_tolerance(tolerance: float) -> str:
 def _print(system, response, stability, rows, comparison, units, files) -> None:
     s = response.settings
     print(
-        f"{system.describe()}; {s['modes']} modes (the modes above: quasi-static correction), H = {s['harmonics']} "
-        f"harmonics, coefficients to {s['coef_harmonics']}; damping: {response.damping}"
+        f"{system.describe()}; {s.modes} modes (the modes above: quasi-static correction), H = {s.harmonics} "
+        f"harmonics, coefficients to {s.coef_harmonics}; damping: {response.damping}"
     )
     print(ASSUMPTIONS)
     print(_checked(stability))

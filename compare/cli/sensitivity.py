@@ -11,9 +11,7 @@ def sensitivities(args, mech, analysis, parameters) -> dict:
     """d(w_c)/d(p) of the analysis' critical speeds (inside its window) for each parameter."""
     from fem_core.sensitivity import SensitivitySettings, critical_speed_sensitivities
 
-    settings = SensitivitySettings(
-        args.modes, args.nfft, args.harmonics, args.coef_harmonics, args.derivative, given(args, "element", None)
-    )
+    settings = SensitivitySettings(analysis.settings.stability, given(args, "element", None))
     window = analysis.settings.speed_range_rad_s
     out = {}
     for parameter in parameters:

@@ -13,8 +13,8 @@ import numpy as np
 
 from fem_core.assembly import ReducedSystem
 from fem_core.mechanism import BUILTIN_CASES, load_mechanism
+from fem_core.settings import PAPER
 from fem_core.stability.analysis import stability_analysis
-from fem_core.stability.presets import PAPER
 
 from ..figures import PNG, FigureFormats
 from ..reference import paper_tables
@@ -55,7 +55,11 @@ class Report:
     fresh: bool = False
     figure_formats: FigureFormats = PNG  # besides PNG, which the Markdown shows
     checks: list = field(default_factory=list)
-    data: dict = field(default_factory=dict)
+    data: dict = field(default_factory=dict)  # report.json beside the summary: written, never read back
+    #: Section 8's thresholds of every case's unstable ranges (None until it runs); section 9 reads them.
+    suppression_rows: list | None = None
+    #: The growth sweep of stage 3 (None until it ran): its task counts go into the summary.
+    growth_sweep: growth_plan.GrowthSweep | None = None
 
     def __post_init__(self):
         self.writer = ReportWriter(self.out, SECTION_TITLES, self.fresh)
@@ -122,7 +126,7 @@ class Report:
     def paper_tables(self, bar) -> None:
         """Stage 1, first part: the analyses, Tables 3-5 and 7, Figs. 5-7 (sections 1-4)."""
         for name in self.cases:
-            self.analyses[name] = stability_analysis(ReducedSystem(self.mechs[name]), **PAPER.analysis_arguments())
+            self.analyses[name] = stability_analysis(ReducedSystem(self.mechs[name]), PAPER)
             bar.update(1)
         self.run_stage("paper", StageContext(bar=bar, tables=paper_tables()))
 
@@ -143,6 +147,7 @@ class Report:
 
     def exudyn_growth(self, sweep: growth_plan.GrowthSweep) -> None:
         """Stage 3's sections from the sweep's records: growth rates (section 5), validity (6)."""
+        self.growth_sweep = sweep
         self.data.setdefault("timings_s", {})["sweep"] = sweep.wall_time_s
         self.data["sweep_tasks"] = len(sweep.items)
         self.data["sweep_tasks_reused"] = sweep.records.reused
@@ -156,8 +161,10 @@ class Report:
 
     # ------------------------------------------------------------------ output
     def _reuse_note(self) -> str:
-        reused, total = self.data.get("sweep_tasks_reused", 0), self.data.get("sweep_tasks", 0)
-        stale = self.data.get("sweep_tasks_stale", 0)
+        sweep = self.growth_sweep
+        if sweep is None:
+            return ""
+        reused, total, stale = sweep.records.reused, len(sweep.items), sweep.records.stale
         note = f", {reused} of {total} sweep tasks reused from an earlier run in this folder" if reused else ""
         if stale:
             note += f", {stale} earlier records recomputed because their mechanism or settings differ"

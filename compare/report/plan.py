@@ -16,8 +16,8 @@ import numpy as np
 from exudyn_models.tasks import RECORD_FORMAT, MultiplierTask, SpeedTask, settings_fingerprint
 from fem_core.assembly import ReducedSystem
 from fem_core.mechanism import Mechanism
+from fem_core.settings import PAPER
 from fem_core.stability.moduli import GROWTH_TOL, growth_stability
-from fem_core.stability.presets import PAPER
 
 from .. import crosscheck, reference_check
 from ..sweep import SweepRecords, key_text, run_own, run_sweep
@@ -96,13 +96,12 @@ class FloquetCurveTask:
     def run(self) -> dict:
         """The reference's and the paper setting's growth at the chunk's speeds (moduli
         converged) and the reference's multipliers, as a :class:`FloquetCurveRecord`."""
-        from fem_core.modal import modal_model
         from fem_core.stability import Floquet, PeriodicSystem
 
         t0 = time.perf_counter()
         ref = crosscheck.reference_growth(self.mechanism, self.speeds)
         paper_setting = PeriodicSystem.from_modal(
-            modal_model(ReducedSystem(self.mechanism), PAPER.modes, PAPER.n_fft), PAPER.coef_harmonics
+            PAPER.model.build(ReducedSystem(self.mechanism)), PAPER.coef_harmonics
         )
         pm = growth_stability(Floquet(), paper_setting, np.asarray(self.speeds)).growth_per_revolution
         leading = crosscheck.largest_first(ref.multipliers)

@@ -19,14 +19,14 @@ import numpy as np
 from ..assembly import ReducedSystem
 from ..errors import FourbarInputError
 from ..mechanism import LINK_NAMES
-from ..modal import ModalModel, modal_model
+from ..modal import ModalModel
+from ..settings import ModelSettings, ScanSettings, StabilitySettings
 from .floquet import Floquet
 from .harmonic_balance import HarmonicBalance
 from .periodic import PeriodicSystem
 from .results import STABILITY_TOLERANCE, CriticalSpeeds
 from .scan import (
     IntervalScan,
-    ScanSettings,
     bisect_changes,
     fixed_step_multipliers,
     grid,
@@ -382,55 +382,40 @@ def _resolved_window(periodic, critical, speed_range, n_modes, e):
 
 def stability_analysis(
     system: ReducedSystem,
-    n_modes: int = 2,
-    n_fft: int = 1024,
-    n_harmonics: int = 33,
-    n_coef_harmonics: int = 16,
-    derivative: str = "five-point",
-    axial_force_scale: float = 1.0,
-    e: float = 1.0,
+    settings: StabilitySettings,
     modal: ModalModel | None = None,
     speed_range=None,
-    scan: ScanSettings | bool | None = None,
     progress=None,
-    force_analysis_scale: float | tuple[float, float] = 1.0,
 ) -> StabilityAnalysis:
-    """Critical running speeds and the stable and unstable bands between them (paper sections 4-5).
-
-    Parameters follow the paper: ``n_modes`` modal coordinates (2), ``n_fft`` configurations
-    (1024), ``n_harmonics`` = N2 in the periodic solutions (33), ``n_coef_harmonics`` = N1 in
-    the coefficient series (16). The Floquet classification uses the same truncated
-    coefficients as the harmonic balance, so the two methods analyse the same equations.
+    """Critical running speeds and the stable and unstable bands between them (paper sections 4-5),
+    with ``settings`` (:class:`fem_core.settings.StabilitySettings`; :data:`fem_core.settings.PAPER`
+    reproduces the paper). The Floquet classification uses the same truncated coefficients as the
+    harmonic balance, so the two methods analyse the same equations.
 
     Each interval between critical speeds is classified at its midpoint and then scanned
-    (``scan``, default :class:`ScanSettings`: 0.05 % of speed) and split where its state
-    changes, which finds combination resonances. ``speed_range`` (lo, hi), rad/s, restricts the
-    classification and the scan to that window (default: from the lowest critical speed to
-    twice the highest). ``scan=False`` leaves the scan out (only the critical speeds are then
-    trustworthy: an interval judged by its midpoint alone can hide a combination resonance).
-    ``progress``: see :func:`scan_intervals`. ``axial_force_scale`` and
-    ``force_analysis_scale`` are research knobs (1 = physics; docs/formulation.md section 20),
-    used only when ``modal`` is not given (a given ``modal`` carries its own).
+    (``settings.scan``: 0.05 % of speed by default) and split where its state changes, which
+    finds combination resonances; with ``scan`` None only the critical speeds are trustworthy (an
+    interval judged by its midpoint alone can hide a combination resonance). ``speed_range`` (lo,
+    hi), rad/s, restricts the classification and the scan to that window (default: from the
+    lowest critical speed to twice the highest). ``modal``: a modal model already built (its own
+    settings then replace ``settings.model``, and the result records them). ``progress``: see
+    :func:`scan_intervals`.
     """
     if speed_range is not None:
         lo, hi = (float(v) for v in speed_range)
         if not (np.isfinite(lo) and np.isfinite(hi) and 0.0 < lo < hi):
             raise FourbarInputError(f"speed_range = {speed_range!r}: needs 0 < lo < hi (rad/s)")
-    if scan is None or scan is True:
-        scan = ScanSettings()
-    modal = modal or modal_model(
-        system, n_modes, n_fft, derivative, axial_force_scale, force_analysis_scale=force_analysis_scale
-    )
-    periodic = PeriodicSystem(modal.lam, modal.c, modal.p, n_coef_harmonics)
-    critical = HarmonicBalance(n_harmonics, n_coef_harmonics).critical_speeds(periodic, e)
+    modal = modal or settings.model.build(system)
+    settings = settings.with_model(ModelSettings.of(modal))
+    n_harmonics, e, scan = settings.harmonics, settings.e, settings.scan
+    periodic = PeriodicSystem(modal.lam, modal.c, modal.p, settings.coef_harmonics)
+    critical = HarmonicBalance(n_harmonics, settings.coef_harmonics).critical_speeds(periodic, e)
     given = speed_range
-    speed_range, floor = _resolved_window(periodic, critical, speed_range, n_modes, e)
+    speed_range, floor = _resolved_window(periodic, critical, speed_range, settings.modes, e)
     clipped = given is None and speed_range is not None
     intervals = classify_intervals(periodic, critical, modal.link_energy_share, e, window=speed_range)
-    scanned = 0
-    if scan:
+    if scan is not None:
         intervals, scanned = scan_intervals(periodic, intervals, e, scan, progress=progress)
-    if scan:
         below = f"; below {floor:.4g} rad/s, the lowest speed Floquet resolves, nothing is judged" if clipped else ""
         record = ScanRecord(
             scan.describe() + f" ({scanned} speeds)" + _below_note(critical, speed_range, n_harmonics) + below,
@@ -440,19 +425,12 @@ def stability_analysis(
         )
     else:
         record = ScanRecord("each interval judged by its midpoint only (no scan: combination resonances can hide)")
-    settings = AnalysisSettings(
-        modes=n_modes,
-        nfft=n_fft,
-        harmonics=n_harmonics,
-        coef_harmonics=n_coef_harmonics,
-        derivative=derivative,
-        axial_force_scale=modal.axial_force_scale,
-        force_analysis_scale=tuple(modal.force_analysis_scale),
-        e=e,
+    recorded = AnalysisSettings(
+        stability=settings,
         element=system.element_name,
         mesh=tuple(system.mechanism.mesh),
         speed_range_rad_s=None if speed_range is None else (float(speed_range[0]), float(speed_range[1])),
         lowest_resolved_speed_rad_s=floor,
         scan=record,
     )
-    return StabilityAnalysis(modal=modal, system=periodic, critical=critical, intervals=intervals, settings=settings)
+    return StabilityAnalysis(modal=modal, system=periodic, critical=critical, intervals=intervals, settings=recorded)

@@ -34,11 +34,12 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..errors import FourbarInputError
+from ..settings import ScanSettings
 from ..threads import single_threaded_blas
 from .floquet import Floquet
 from .periodic import PeriodicSystem
 from .results import STABILITY_TOLERANCE
-from .scan import ScanSettings, fixed_step_multipliers, grid, leading_multiplier
+from .scan import fixed_step_multipliers, grid, leading_multiplier
 
 #: Thresholds below this are below what the integration resolves (a growth of about 1e-6 per
 #: revolution and less): reported as found by the fixed steps, not confirmed, shown as "< 1e-06".
@@ -416,6 +417,7 @@ def damped_analysis(analysis, damping_ratio: float, scan: ScanSettings | None = 
             scan.bisection_rtol,
             scanned,
         ),
+        scan,
     )
     return StabilityAnalysis(analysis.modal, analysis.system, analysis.critical, intervals, settings)
 

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ModeTrackingError, ResourceLimitError
-from ..modal import modal_model
+from ..settings import ModelSettings
 from .floquet import Floquet
 from .kernel import kernel_name
 from .periodic import PeriodicSystem
@@ -307,26 +307,21 @@ def _runs(mask: np.ndarray):
 @dataclass(frozen=True)
 class ModelFamily:
     """How each model of the sequence is built: the mechanism's reduced system and everything
-    of the modal reduction but the number of modes (N_FFT, derivative, research knobs)."""
+    of the modal reduction but the number of modes (``model``'s N_FFT, derivative and research
+    knobs; its own ``modes`` is replaced by each model's)."""
 
     system: object  # fem_core.assembly.ReducedSystem
-    n_fft: int = 1024
-    derivative: str = "five-point"
-    axial_force_scale: float = 1.0
-    force_analysis_scale: float | tuple = 1.0
+    model: ModelSettings = field(default_factory=ModelSettings)
     coef_harmonics: int = COEF_HARMONICS  # the least N1 of a model
+
+    @property
+    def n_fft(self) -> int:
+        return self.model.n_fft
 
     def build(self, modes: int, coef_harmonics: int | None = None):
         """(ModalModel, PeriodicSystem) of ``modes`` modes truncated after ``coef_harmonics``
         (default :attr:`coef_harmonics`)."""
-        modal = modal_model(
-            self.system,
-            modes,
-            self.n_fft,
-            self.derivative,
-            self.axial_force_scale,
-            force_analysis_scale=self.force_analysis_scale,
-        )
+        modal = self.model.with_modes(modes).build(self.system)
         n1 = min(coef_harmonics or self.coef_harmonics, self.n_fft // 2)
         return modal, PeriodicSystem.from_modal(modal, n1)
 

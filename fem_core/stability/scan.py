@@ -27,42 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import FourbarInputError
 from .floquet import Floquet
 from .periodic import PeriodicSystem
-
-
-@dataclass(frozen=True)
-class ScanSettings:
-    """How finely the Floquet scan looks.
-
-    Attributes
-    ----------
-    resolution : relative spacing of the scan grid (5e-4: 0.05 % of the speed); a band of
-        instability narrower than this can be missed
-    bisection_rtol : relative width to which each change of state is bisected
-    step_factor : the grid's fixed steps per revolution, in multiples of the first guess
-    """
-
-    resolution: float = 5e-4
-    bisection_rtol: float = 1e-6
-    step_factor: int = 1
-
-    def __post_init__(self):
-        if not (np.isfinite(self.resolution) and 1e-7 <= self.resolution <= 0.1):
-            raise FourbarInputError(f"scan resolution = {self.resolution!r}: must be between 1e-7 and 0.1 (relative)")
-        if not (np.isfinite(self.bisection_rtol) and 0 < self.bisection_rtol < self.resolution):
-            raise FourbarInputError(
-                f"bisection rtol = {self.bisection_rtol!r}: must be positive and below the resolution"
-            )
-        if self.step_factor < 1:
-            raise FourbarInputError(f"scan step factor = {self.step_factor!r}: must be at least 1")
-
-    def describe(self) -> str:
-        return (
-            f"every interval scanned by Floquet at {100 * self.resolution:.3g} % of speed, "
-            f"changes of state bisected to {self.bisection_rtol:.0e} relative"
-        )
 
 
 @dataclass

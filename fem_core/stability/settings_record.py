@@ -1,10 +1,15 @@
 """What a stability analysis was computed with, as one typed record: the model, the harmonic
 balance, the window and the scan (docs/formulation.md sections 8-12). ``as_dict`` is the JSON
-the command line writes (the keys it always had)."""
+the command line writes (the keys it always had). The requested settings are
+:class:`fem_core.settings.StabilitySettings`."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from ..settings import ModelSettings, ScanSettings, StabilitySettings
 
 
 @dataclass(frozen=True)
@@ -30,16 +35,11 @@ class ScanRecord:
 
 @dataclass(frozen=True)
 class AnalysisSettings:
-    """The settings of a :class:`~fem_core.stability.analysis.StabilityAnalysis`."""
+    """What a :class:`~fem_core.stability.analysis.StabilityAnalysis` was computed with: the
+    requested ``stability`` settings (their model as the modal model was built), the discretised
+    mechanism's element and mesh, the window the verdicts cover, and the scan made."""
 
-    modes: int
-    nfft: int
-    harmonics: int
-    coef_harmonics: int
-    derivative: str
-    axial_force_scale: float
-    force_analysis_scale: tuple[float, ...]
-    e: float
+    stability: StabilitySettings
     element: str
     mesh: tuple[int, int, int]
     speed_range_rad_s: tuple[float, float] | None
@@ -47,20 +47,38 @@ class AnalysisSettings:
     scan: ScanRecord
     damping_ratio: float | None = None  # a modal damping ratio the bands were judged with
 
-    def damped(self, damping_ratio: float, scan: ScanRecord) -> AnalysisSettings:
-        """The same analysis rescanned with a modal damping ratio."""
-        return replace(self, damping_ratio=damping_ratio, scan=scan)
+    @property
+    def model(self) -> ModelSettings:
+        return self.stability.model
+
+    @property
+    def modes(self) -> int:
+        return self.stability.model.modes
+
+    @property
+    def coef_harmonics(self) -> int:
+        return self.stability.coef_harmonics
+
+    @property
+    def e(self) -> float:
+        return self.stability.e
+
+    def damped(self, damping_ratio: float, record: ScanRecord, scan: ScanSettings) -> AnalysisSettings:
+        """The same analysis rescanned with a modal damping ratio, by ``scan`` (what it made:
+        ``record``)."""
+        return replace(self, damping_ratio=damping_ratio, scan=record, stability=replace(self.stability, scan=scan))
 
     def as_dict(self) -> dict:
+        model = self.stability.model
         out = {
-            "modes": self.modes,
-            "nfft": self.nfft,
-            "harmonics": self.harmonics,
-            "coef_harmonics": self.coef_harmonics,
-            "derivative": self.derivative,
-            "axial_force_scale": self.axial_force_scale,
-            "force_analysis_scale": list(self.force_analysis_scale),
-            "e": self.e,
+            "modes": model.modes,
+            "nfft": model.n_fft,
+            "harmonics": self.stability.harmonics,
+            "coef_harmonics": self.stability.coef_harmonics,
+            "derivative": model.derivative,
+            "axial_force_scale": model.axial_force_scale,
+            "force_analysis_scale": list(model.force_analysis_scale),
+            "e": self.stability.e,
             "element": self.element,
             "mesh": list(self.mesh),
             "speed_range_rad_s": None if self.speed_range_rad_s is None else list(self.speed_range_rad_s),

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fem_core.stability.presets import PAPER
+from fem_core.settings import PAPER
 
 from ..rows import SuppressionRow
 
@@ -96,6 +96,7 @@ def survival(report) -> None:
         )
         md += _case_markdown(name, case_rows, thresholds, counts, report.mechs[name])
     report.writer.write_csv("damping_thresholds.csv", SuppressionRow, rows)
+    report.suppression_rows = rows
     report.data["damping_thresholds"] = [r.values() for r in rows]
     max_ratio = f"{100 * SuppressionSettings().max_ratio:g} %"
     intro = [

@@ -68,10 +68,11 @@ def _fem_core_responses(inputs) -> list:
     from compare.crosscheck import exudyn_nodes
     from fem_core.assembly import ReducedSystem
     from fem_core.response import ViscousDamping, forced_response, response_model
+    from fem_core.settings import REFERENCE
 
     _, mech, points = inputs  # (the case's name in the report, its mechanism, its points)
     system = ReducedSystem(mech)
-    model = response_model(system, 10, 64, sample_points=exudyn_nodes(mech))
+    model = response_model(system, REFERENCE.model, 64, sample_points=exudyn_nodes(mech))
     fine = response_model(system, modal=model.modal, harmonics=64)
     out = []
     for w, beta in points:
@@ -193,7 +194,7 @@ def map_runs(report, stop):
     DesignMap). Needs nothing of the other stages, so the report starts it first."""
     from compare.design_map import design_maps
     from compare.sweep import SweepStopped, TaskError
-    from fem_core.design import MapSettings
+    from fem_core.design import MAP_ANALYSIS, MapSettings
 
     inputs = _map_inputs(report)
     done = list(report.executor.map_unordered(_map_model, [inputs]))
@@ -202,7 +203,8 @@ def map_runs(report, stop):
     ((_, model),) = done
     if isinstance(model, TaskError):
         raise RuntimeError(f"the design map's modal model: {model.message}")
-    settings = MapSettings(n_modes=model.modes, n_coef_harmonics=model.coef_harmonics, damping_ratio=MAP_DAMPING_RATIO)
+    analysis = MAP_ANALYSIS.with_modes(model.modes, model.coef_harmonics)
+    settings = MapSettings(analysis, damping_ratio=MAP_DAMPING_RATIO)
     mech, vary, grid = inputs
     (dmap,), _ = design_maps(
         mech, vary, grid, settings, report.executor, report.writer.results_file("design_map.jsonl"), stop=stop
@@ -272,22 +274,21 @@ def design_map(report, runs) -> None:
 
 
 def surviving_ranges(report) -> None:
-    from ..rows import SuppressionRow
-
-    rows = report.data.get("damping_thresholds", [])
-    column = {name: k for k, name in enumerate(SuppressionRow.header())}
-    lower, upper, survives = column["lower_rad_s"], column["upper_rad_s"], column["survives_1_pct"]
+    rows = report.suppression_rows or []
     md = ["### Unstable ranges that survive 1 % damping", ""]
     if not rows:
         report.writer.add(TITLE, "\n".join(md + ["(section 8 did not run)", ""]))
         return
     md += ["| case | ranges | survive 1 % | the widest survivors (rad/s) |", "|---|---:|---:|---|"]
     for name in report.cases:
-        mine = [r for r in rows if r[column["case"]] == name]
-        survive = [r for r in mine if r[survives]]
-        widest = sorted(survive, key=lambda r: -((np.inf if r[upper] is None else r[upper]) - r[lower]))[:3]
+        mine = [r for r in rows if r.case == name]
+        survive = [r for r in mine if r.survives_1_pct]
+        widest = sorted(survive, key=lambda r: -((np.inf if r.upper_rad_s is None else r.upper_rad_s) - r.lower_rad_s))
         text = (
-            ", ".join(f"{r[lower]:.1f}-{'unbounded' if r[upper] is None else f'{r[upper]:.1f}'}" for r in widest)
+            ", ".join(
+                f"{r.lower_rad_s:.1f}-{'unbounded' if r.upper_rad_s is None else f'{r.upper_rad_s:.1f}'}"
+                for r in widest[:3]
+            )
             or "none"
         )
         md.append(f"| {name} | {len(mine)} | {len(survive)} | {text} |")

@@ -158,16 +158,17 @@ def _growth_row(name, c) -> GrowthRow:
     )
 
 
-def _case_growth(report, name, p, by_task, tally, floquet) -> tuple[list[GrowthRow], list, dict]:
+def _case_growth(report, name, p, by_task, tally, floquet) -> tuple[list[GrowthRow], list, tuple]:
     """One case's rows, its Exudyn figure points and its Floquet curves (``floquet``: what
     :func:`.multipliers.floquet_curves` read from the sweep's records)."""
     mech = report.mechs[name]
     reference, paper_method, _ = floquet
-    curves = {
-        "speeds": list(p.curve),
-        "reference": [reference[float(w)] for w in p.curve],
-        "paper_method": [paper_method[float(w)] for w in p.curve],
-    }
+    # the figure's curves: speeds, the reference's growth, the paper setting's growth
+    curves = (
+        list(p.curve),
+        [reference[float(w)] for w in p.curve],
+        [paper_method[float(w)] for w in p.curve],
+    )
     points, rows = [], []
     for sel in report.profile.growth_speeds(name, p.chosen):
         task = SpeedTask(mech, sel.speed, report.profile.growth_settings())
@@ -307,15 +308,18 @@ def _profile_note(profile, cases) -> list[str]:
 
 def _growth_figure(report, name, curves, points, vrows):
     ranges = [(iv.lower, iv.upper) for iv in report.analyses[name].unstable_ranges]
+    speeds, reference, paper_method = curves
     return plots.growth_and_validity(
-        {
-            **curves,
-            "ranges": ranges,
-            "exudyn": points,
-            "validity": validity.plot_points(vrows),
-            "reference_label": f"fem_core Floquet, {crosscheck.REFERENCE_MODES} modes, "
+        plots.GrowthFigure(
+            speeds=speeds,
+            reference=reference,
+            paper_method=paper_method,
+            reference_label=f"fem_core Floquet, {crosscheck.REFERENCE_MODES} modes, "
             f"N1 = {crosscheck.REFERENCE_COEF_HARMONICS}",
-        },
+            ranges=ranges,
+            exudyn=points,
+            validity=validity.plot_points(vrows),
+        ),
         report.writer.figure(f"growth_{name}.png"),
         f"{name}: growth of small disturbances, fem_core and Exudyn",
         formats=report.writer.figure_formats,
