@@ -30,6 +30,10 @@ from .threads import single_threaded_blas
 
 METHODS = ("substructure", "dense")
 
+#: The fewest crank angles of an eigen sweep (the five-point derivative of eq. 27 needs its stencil
+#: and the FFT of the frequencies a few harmonics).
+MIN_NFFT = 8
+
 
 @single_threaded_blas
 def natural_frequencies(system: ReducedSystem, phi2, n_modes: int = 10, method: str = "dense"):
@@ -112,8 +116,8 @@ def eigen_sweep(
     memory (:func:`fem_core.resources.sweep_memory_bytes`) exceeds ``memory_limit`` (bytes,
     default :func:`fem_core.resources.memory_limit`).
     """
-    if isinstance(n_fft, bool) or not isinstance(n_fft, (int, np.integer)) or n_fft < 8:
-        raise FourbarInputError(f"nfft = {n_fft!r}: must be a whole number of at least 8")
+    if isinstance(n_fft, bool) or not isinstance(n_fft, (int, np.integer)) or n_fft < MIN_NFFT:
+        raise FourbarInputError(f"nfft = {n_fft!r}: must be a whole number of at least {MIN_NFFT}")
     n_modes = _check_modes(system, n_modes)
     check_sweep_memory(system, n_fft, n_modes, spare_modes, memory_limit)
     n_solve = min(system.n, n_modes + spare_modes)

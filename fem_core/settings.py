@@ -21,6 +21,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from .eigen import MIN_NFFT
 from .errors import FourbarInputError
 from .modal import force_analysis_scales, modal_model
 
@@ -77,7 +78,7 @@ class ModelSettings:
 
     def __post_init__(self):
         _check_whole("modes", self.modes, 1)
-        _check_whole("nfft", self.n_fft, 4)
+        _check_whole("nfft", self.n_fft, MIN_NFFT)
         if self.derivative not in DERIVATIVES:
             raise FourbarInputError(f"derivative = {self.derivative!r}: must be one of {', '.join(DERIVATIVES)}")
         if not math.isfinite(self.axial_force_scale):

@@ -147,3 +147,38 @@ def test_a_scan_over_its_time_budget_is_refused_before_it_starts(capsys):
     err = capsys.readouterr().err
     assert "max-seconds = 1: the Floquet scan of up to 972 speeds with 10 modes" in err
     assert "Traceback" not in err
+
+
+def test_where_the_sequence_ends_does_not_depend_on_the_clock(monkeypatch):
+    # The budget counts estimated costs: a machine 1000 times slower (every clock reading 1000 s
+    # after the last) ends the sequence at the same model. Before, the measured time counted, and a
+    # loaded machine ended case 1's modal check at 12 modes instead of 14.
+    import time
+
+    from fem_core.stability import modal_convergence as mc
+
+    system = ReducedSystem(load_mechanism("case1"))
+    # estimates over 150-151 rad/s (compiled kernel): 2 modes 2.5e-4 s, 4 modes 2.0e-3, 6 modes
+    # 6.6e-3, 8 modes 1.6e-2: a 0.01 s budget admits 2, 4 and 6 (8.8e-3 s), not 8
+    settings = mc.ConvergenceSettings(budget_s=0.01, tolerance=ConvergenceTolerance(measure=0.0, growth_atol=0.0))
+    quick, _ = converge_modes(ModelFamily(system), (150.0, 151.0), settings)
+    clock = iter(range(0, 10**9, 1000))
+    monkeypatch.setattr(time, "perf_counter", lambda: float(next(clock)))
+    slow, _ = converge_modes(ModelFamily(system), (150.0, 151.0), settings)
+    assert [m.modes for m in quick.models] == [m.modes for m in slow.models] == [2, 4, 6]
+    assert any("over the 0.01 s budget; the sequence ends at 6" in n for n in slow.notes)
+
+
+def test_a_check_that_cannot_build_more_modes_says_it_is_not_known(capsys):
+    # tests/data/veering.toml: its mode 3 is 4 pi-periodic, so the check's sequence ends at the
+    # given 2 modes. It said "the verdicts hold with more modes" (holds: true) while it had compared
+    # 2 modes with themselves; now the answer is "not known", with a warning
+    data = "tests/data/veering.toml"
+    rc, out, err = run(["critical-speeds", data, "--modes", "2", "--speed-range", "150:200", "--json"], capsys)
+    check = json.loads(out)["modal_check"]
+    assert rc == 0 and check["holds"] is None and check["compared_modes"] == [2]
+    assert "4 modes cannot be used" in " ".join(check["notes"])
+    assert "whether more than 2 modes change these verdicts is not known" in err
+    rc, out, err = run(["growth", data, "--modes", "2", "--speeds", "166.43", "--json"], capsys)
+    assert rc == 0 and json.loads(out)["modal_check"]["holds"] is None
+    assert "not known" in err

@@ -138,3 +138,50 @@ def test_a_missing_output_folder_is_created_with_its_parents_before_computing(tm
     target = tmp_path / "a" / "b" / "ranges.csv"
     assert main(["growth", "case2", "--speeds", "50", "--paper", "--check-modes", "0", "--csv", str(target)]) == 0
     assert target.read_text().startswith("speed_rad_s,")
+
+
+@pytest.mark.parametrize(
+    "argv, expected",
+    [
+        # found by the issue-19 trial: design-map ran every design, failed each, and exited 0
+        (
+            [
+                "design-map",
+                STEEL,
+                "--vary",
+                "coupler.thickness=4e-3:6e-3:2",
+                "--speed-range",
+                "150:160:4",
+                "--modes",
+                "100",
+            ],
+            "modes = 100: the model has only",
+        ),
+        # the parser said at least 4; the eigen sweep then refused 4 to 7
+        (["critical-speeds", STEEL, "--nfft", "6"], "nfft = 6: must be at least 8"),
+        (
+            [
+                "design-map",
+                STEEL,
+                "--vary",
+                "coupler.thickness=4e-3:6e-3:2",
+                "--speed-range",
+                "150:160:4",
+                "--nfft",
+                "5",
+            ],
+            "nfft = 5: must be at least 8",
+        ),
+    ],
+)
+def test_model_settings_no_design_can_have_are_refused_before_computing(argv, expected, tmp_path, capsys):
+    assert run_cli([*argv, "--out", str(tmp_path)] if argv[0] == "design-map" else argv) == 2
+    err = capsys.readouterr().err
+    assert expected in err and "Traceback" not in err
+
+
+def test_the_command_line_knows_the_eigen_sweeps_fewest_angles():
+    from compare.cli.args import MIN_NFFT
+    from fem_core.eigen import MIN_NFFT as SWEEP_MIN_NFFT
+
+    assert MIN_NFFT == SWEEP_MIN_NFFT

@@ -145,6 +145,8 @@ def cmd_critical_speeds(args) -> int:
             f"warning: {args.modes} modes are not enough here: with {check.check_modes} the verdicts change in "
             f"{len(check.bands)} band(s) (see 'modal check')"
         )
+    elif check is not None and check.holds is None:
+        note(f"warning: whether more than {args.modes} modes change these verdicts is not known (see 'modal check')")
     warn_where_doubtful(mech, [analysed_top(analysis)], args.units)
     return 0
 

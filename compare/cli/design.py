@@ -15,6 +15,7 @@ from fem_core.elements import DEFAULT_ELEMENT
 from fem_core.errors import FourbarInputError
 
 from .args import (
+    MIN_NFFT,
     UNITS,
     add_case,
     add_command,
@@ -52,7 +53,8 @@ def register(sub) -> None:
             "fourbar design-map case2 --vary coupler.thickness=2e-3:4e-3:5 --vary rocker.thickness=3e-3:4e-3:2 "
             "--speed-range 10:60:200 --workers 2",
         ],
-        exit_status="0 the map was computed (failed designs are listed), 2 bad input, 130 interrupted",
+        exit_status="0 the map was computed (failed designs are listed), 1 no design could be analysed, "
+        "2 bad input, 130 interrupted",
     )
     add_case(p)
     add_model(p)
@@ -72,7 +74,7 @@ def register(sub) -> None:
         help="modal coordinates of every design (default: chosen by modal convergence at the first, middle and "
         "last design; the paper: 2)",
     )
-    p.add_argument("--nfft", type=checked("nfft", int, 4), default=1024, help="crank angles of the eigen sweep")
+    p.add_argument("--nfft", type=checked("nfft", int, MIN_NFFT), default=1024, help="crank angles of the eigen sweep")
     add_model_choice(p)
     add_max_seconds(
         p,
@@ -182,9 +184,12 @@ def cmd_design_map(args) -> int:
     if args.json:
         print_map_model(choice, map_model_result, args.units, u, text=False)
         print_json(summary)
-        return 0
-    _print_maps(args, mech, maps, settings, choice, map_model_result, summary["checked"])
-    print("wrote " + ", ".join(files))
+    else:
+        _print_maps(args, mech, maps, settings, choice, map_model_result, summary["checked"])
+        print("wrote " + ", ".join(files))
+    if all(len(m.failures) == m.values.size for m in maps):  # a map of failures is not a verdict
+        note("error: no design of the map could be analysed (each one's reason is listed)")
+        return 1
     return 0
 
 
@@ -197,6 +202,12 @@ def _map_inputs(args):
     if len(vary) == 2 and vary[0][0] == vary[1][0]:
         raise FourbarInputError(f"--vary: {vary[0][0]} given twice")
     mech = load_case(args)
+    if args.modes is not None:  # before any design: more modes than the base design has DOF
+        from fem_core.assembly import ReducedSystem
+
+        dof = ReducedSystem(mech, given(args, "element", DEFAULT_ELEMENT)).n
+        if args.modes > dof:
+            raise FourbarInputError(f"modes = {args.modes}: the model has only {dof} DOF")
     _check_designs(mech, vary)
     lo, hi, n = parse_range(args.speed_range, count=True)
     if n > MAX_MAP_SPEEDS:
@@ -239,11 +250,14 @@ def _print_maps(args, mech, maps, settings, choice, map_model_result, checked_te
     for dmap in maps:
         head = dmap.parameter if dmap.fixed is None else f"{dmap.parameter} ({dmap.fixed[0]} = {dmap.fixed[1]:.6g})"
         resolved = dmap.resolved
-        stable = float(np.mean(~dmap.unstable[resolved])) if resolved.any() else float("nan")
-        print(
-            f"  {head}: {100 * stable:.1f} % of the judged cells stable, {100 * np.mean(dmap.safe):.1f} % safe; "
-            f"{int((~resolved).sum())} cells without a verdict (below the lowest resolved speed or a failed design)"
-        )
+        if resolved.any():
+            stable = float(np.mean(~dmap.unstable[resolved]))
+            print(
+                f"  {head}: {100 * stable:.1f} % of the judged cells stable, {100 * np.mean(dmap.safe):.1f} % safe; "
+                f"{int((~resolved).sum())} cells without a verdict (below the lowest resolved speed or a failed design)"
+            )
+        else:
+            print(f"  {head}: no cell has a verdict (every design failed or lies below its lowest resolved speed)")
         _print_safe_limits(dmap, args.units, u)
         for value, reason in dmap.failures:
             print(f"    {dmap.parameter} = {value:.6g}: failed: {reason}")

@@ -9,6 +9,7 @@ import numpy as np
 from fem_core.elements import DEFAULT_ELEMENT
 
 from .args import (
+    MIN_NFFT,
     add_beam,
     add_case,
     add_command,
@@ -57,7 +58,7 @@ def register(sub) -> None:
         ["fourbar sweep case1 --nfft 1024 --modes 3 --out results/case1"],
     )
     add_case(p)
-    p.add_argument("--nfft", type=checked("nfft", int, 4), default=1024, help="crank angles over the cycle")
+    p.add_argument("--nfft", type=checked("nfft", int, MIN_NFFT), default=1024, help="crank angles over the cycle")
     p.add_argument("--modes", type=checked("modes", int, 1), default=10, help="number of modes")
     add_model(p)
     p.add_argument("--orders", type=checked("orders", int, 1), default=33, help="harmonic orders to write")

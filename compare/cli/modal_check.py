@@ -60,11 +60,14 @@ class ModelChoice:
         return f"model: {self.modes} modes, {harmonics} {self.coef_harmonics} ({what})"
 
 
-def add_model_choice(p) -> None:
+def add_model_choice(p, coefficients: str | None = None) -> None:
+    """--paper and --check-modes; ``coefficients``: what --paper does to the coefficient series
+    where that is not the paper's N1 (the forced response keeps 2H)."""
+    n1 = coefficients or f"N1 = {PAPER_COEF_HARMONICS}"
     p.add_argument(
         "--paper",
         action="store_true",
-        help=f"the paper's setting: {PAPER_MODES} modes, N1 = {PAPER_COEF_HARMONICS}, N_FFT {PAPER_NFFT} "
+        help=f"the paper's setting: {PAPER_MODES} modes, {n1}, N_FFT {PAPER_NFFT} "
         "(default: the number of modes chosen by convergence)",
     )
     p.add_argument(
@@ -165,6 +168,10 @@ def growth_check(args, system, speeds, result, choice: ModelChoice) -> dict | No
     if args.damping or args.damping_ratio:
         return {"checked": False, "notes": ["not checked with damping (the sequence is undamped)"]}
     convergence, _ = run_sequence(args, system, "growth", args.modes, speeds=speeds, pointwise=True)
+    if convergence.finest.modes <= args.modes:  # the next model could not be built or was over budget
+        notes = [*convergence.notes, f"no model with more than {args.modes} modes could be compared"]
+        note(f"warning: whether more than {args.modes} modes change these growth rates is not known")
+        return {"checked": False, "holds": None, "notes": notes, "modal_convergence": convergence.as_dict()}
     ref = convergence.chosen
     tol = convergence.tolerance
     ours = np.maximum(result.growth_per_revolution, 0.0)

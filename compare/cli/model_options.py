@@ -7,7 +7,7 @@ from pathlib import Path
 
 from fem_core.errors import FourbarInputError
 
-from .args import add_beam, add_executor, add_model, checked, model_settings
+from .args import MIN_NFFT, add_beam, add_executor, add_model, checked, model_settings
 from .caveats import resolution_warning
 
 #: Options of the Exudyn growth runs, refused by fem_core's methods.
@@ -40,7 +40,7 @@ def add_stability_model(
     if modes is None:
         modes_help = "modal coordinates (default: chosen by modal convergence; the paper: 2)"
     p.add_argument("--modes", type=checked("modes", int, 1), default=modes, help=modes_help)
-    p.add_argument("--nfft", type=checked("nfft", int, 4), default=1024, help="crank angles of the eigen sweep")
+    p.add_argument("--nfft", type=checked("nfft", int, MIN_NFFT), default=1024, help="crank angles of the eigen sweep")
     if coef_harmonics:
         p.add_argument(
             "--coef-harmonics",

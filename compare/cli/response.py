@@ -74,7 +74,7 @@ def register(sub) -> None:
         "convergence of the verdicts and the peaks; the paper: 2)",
         coef_harmonics=False,
     )
-    add_model_choice(p)
+    add_model_choice(p, "the coefficients kept to 2H as always in the response")
     add_max_seconds(
         p,
         "time budget of the model sequence (s; default 120)",
@@ -314,11 +314,7 @@ def _why_tolerance(tolerance: float) -> str:
 
 
 def _print(system, response, stability, rows, comparison, units, files) -> None:
-    s = response.settings
-    print(
-        f"{system.describe()}; {s.modes} modes (the modes above: quasi-static correction), H = {s.harmonics} "
-        f"harmonics, coefficients to {s.coef_harmonics}; damping: {response.damping}"
-    )
+    print(_header(system, response))
     print(ASSUMPTIONS)
     print(_checked(stability))
     tag = units.replace("/", "_")
@@ -367,6 +363,24 @@ def _print(system, response, stability, rows, comparison, units, files) -> None:
         )
     if files:
         print(f"wrote {', '.join([files['csv'], *files['figures']])}")
+
+
+def _header(system, response) -> str:
+    """The model the response was computed with, its research knobs where they are not 1."""
+    s, model = response.settings, response.settings.model
+    knobs = (
+        ""
+        if model.at_physics
+        else (
+            f"; research knobs (not the physics): axial-force scale {model.axial_force_scale:g}, "
+            f"force-analysis scale {'/'.join(f'{v:g}' for v in model.force_analysis_scale)}"
+        )
+    )
+    return (
+        f"{system.describe()}; {s.modes} modes (the modes above: quasi-static correction), H = {s.harmonics} "
+        f"harmonics, coefficients to {s.coef_harmonics}, N_FFT {model.n_fft}, {model.derivative} "
+        f"derivative; damping: {response.damping}{knobs}"
+    )
 
 
 def _warn(response, stability, speeds, units: str) -> None:

@@ -59,12 +59,22 @@ class ModalCheck:
     analysis_unstable: np.ndarray
     bands: tuple = ()
     notes: tuple = field(default_factory=tuple)
+    compared_modes: tuple = ()  # the modes of every model of the sequence (its finest the last)
+
+    @property
+    def more_modes_compared(self) -> bool:
+        """Did the sequence compare a model with more modes than the analysis'? Not where the next
+        one could not be built (its modes do not track) or was over the budget."""
+        return bool(self.compared_modes) and max(self.compared_modes) > self.modes
 
     @property
     def holds(self) -> bool | None:
-        """True if the reference model agrees with the analysis at every grid speed; None if no
-        speed was checked."""
-        return None if self.speeds.size == 0 else not self.bands
+        """True if the reference model agrees with the analysis at every grid speed and more
+        modes were compared; None (not known) if no speed was checked or no model with more modes
+        could be compared."""
+        if self.speeds.size == 0 or not self.more_modes_compared:
+            return None
+        return not self.bands
 
     @property
     def appearing(self) -> list:
@@ -78,6 +88,11 @@ class ModalCheck:
         """One paragraph for the text output: what was checked and what changed."""
         if self.speeds.size == 0:
             return f"modal check: nothing checked ({'; '.join(self.notes) or 'no speeds in the window'})"
+        if not self.more_modes_compared:
+            return (
+                f"modal check: not possible, no model with more than {self.modes} modes could be compared "
+                f"({'; '.join(self.notes)}): whether more modes change these verdicts is not known"
+            )
         head = (
             f"modal check: {self.check_modes} modes (N1 = {self.check_coef_harmonics}) against this "
             f"{self.modes}-mode model on {self.speeds.size} speeds {self.speeds[0] * scale:.4g}-"
@@ -85,6 +100,9 @@ class ModalCheck:
             f"{100 * np.mean(self.analysis_unstable):.1f} % with {self.modes} modes, "
             f"{100 * np.mean(self.check_unstable):.1f} % with {self.check_modes}"
         )
+        if self.check_modes <= self.modes:  # the sequence chose these modes: say what it compared
+            compared = ", ".join(map(str, self.compared_modes))
+            head += f" (the sequence compared {compared} modes and chose {self.check_modes})"
         notes = "".join(f"; {n}" for n in self.notes)
         if self.holds:
             return head + notes + ": the verdicts hold with more modes at every checked speed"
@@ -121,6 +139,7 @@ class ModalCheck:
             "unstable_fraction": float(np.mean(self.analysis_unstable)) if self.speeds.size else None,
             "check_unstable_fraction": float(np.mean(self.check_unstable)) if self.speeds.size else None,
             "holds": self.holds,
+            "compared_modes": list(self.compared_modes),
             "bands": [b.as_dict() for b in self.bands],
             "notes": list(self.notes),
         }
@@ -165,6 +184,7 @@ def modal_check(analysis, convergence) -> ModalCheck:
         analysis_unstable,
         tuple(bands),
         tuple(notes),
+        tuple(m.modes for m in convergence.models),
     )
 
 

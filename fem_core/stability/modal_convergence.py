@@ -336,6 +336,10 @@ class ConvergenceSettings:
     max_modes: int = MAX_MODES
     resolution: float = RESOLUTION
     tolerance: ConvergenceTolerance = field(default_factory=ConvergenceTolerance)
+    #: The sequence ends before a model whose estimated cost would take the estimated cost of the
+    #: models so far beyond this (s, :func:`estimate_seconds` at the compiled kernel's rate): an
+    #: estimate, not the clock, so that where the sequence ends, and so the answer, depends
+    #: neither on the machine's load nor on whether numba is installed.
     budget_s: float = 120.0
     #: End the sequence after the first model that leaves some speed unjudged (its floor, section
     #: 9, is above it): for a caller that needs every speed judged by one model (a design map),
@@ -373,7 +377,7 @@ def converge_modes(family: ModelFamily, window=None, settings=None, e: float = 1
                     "without it"
                 )
             break
-        estimate = estimate_seconds(periodic, speeds, e)
+        estimate = estimate_seconds(periodic, speeds, e, kernel="numba")
         if models and spent + estimate > settings.budget_s:
             notes.append(
                 f"{modes} modes would take about {estimate:.3g} s more, over the {settings.budget_s:g} s budget; "
@@ -385,7 +389,7 @@ def converge_modes(family: ModelFamily, window=None, settings=None, e: float = 1
         if models and not np.any(verdicts.judged):
             notes.append(f"{modes} modes resolve none of these speeds; the sequence ends at {models[-1].modes}")
             break
-        spent += verdicts.seconds
+        spent += estimate
         models.append(verdicts)
         built[modes] = (modal, periodic)
         if len(models) > 1:
@@ -437,12 +441,13 @@ def _check_coef_harmonics(family, chosen, built, speeds, settings, e, progress):
     return finer, change
 
 
-def estimate_seconds(periodic: PeriodicSystem, speeds: np.ndarray, e: float = 1.0) -> float:
+def estimate_seconds(periodic: PeriodicSystem, speeds: np.ndarray, e: float = 1.0, kernel: str | None = None) -> float:
     """About how long fixed-step Floquet takes at ``speeds`` on this machine (the measured cost
-    per Magnus step at 10 modes, :data:`STEP_SECONDS_10_MODES`, scaled by (n / 10)^3)."""
+    per Magnus step at 10 modes, :data:`STEP_SECONDS_10_MODES`, scaled by (n / 10)^3), with the
+    ``kernel`` in use (default: the one that runs; the numpy one is 2.5 times slower)."""
     floquet = Floquet()
     judged = speeds[speeds >= floquet.min_speed(periodic, e)]
     if not judged.size:
         return 0.0
-    per_step = STEP_SECONDS_10_MODES * (periodic.n / 10.0) ** 3 * (1.0 if kernel_name() == "numba" else 2.5)
+    per_step = STEP_SECONDS_10_MODES * (periodic.n / 10.0) ** 3 * (1.0 if (kernel or kernel_name()) == "numba" else 2.5)
     return per_step * float(np.sum(floquet.steps(periodic, judged, e)))
