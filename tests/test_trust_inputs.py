@@ -140,38 +140,18 @@ def test_a_missing_output_folder_is_created_with_its_parents_before_computing(tm
     assert target.read_text().startswith("speed_rad_s,")
 
 
+#: a small design map of the steel linkage
+MAP = ["design-map", STEEL, "--vary", "coupler.thickness=4e-3:6e-3:2", "--speed-range", "150:160:4"]
+
+
 @pytest.mark.parametrize(
     "argv, expected",
     [
         # found by the issue-19 trial: design-map ran every design, failed each, and exited 0
-        (
-            [
-                "design-map",
-                STEEL,
-                "--vary",
-                "coupler.thickness=4e-3:6e-3:2",
-                "--speed-range",
-                "150:160:4",
-                "--modes",
-                "100",
-            ],
-            "modes = 100: the model has only",
-        ),
+        ([*MAP, "--modes", "100"], "modes = 100: the model has only"),
         # the parser said at least 4; the eigen sweep then refused 4 to 7
         (["critical-speeds", STEEL, "--nfft", "6"], "nfft = 6: must be at least 8"),
-        (
-            [
-                "design-map",
-                STEEL,
-                "--vary",
-                "coupler.thickness=4e-3:6e-3:2",
-                "--speed-range",
-                "150:160:4",
-                "--nfft",
-                "5",
-            ],
-            "nfft = 5: must be at least 8",
-        ),
+        ([*MAP, "--nfft", "5"], "nfft = 5: must be at least 8"),
     ],
 )
 def test_model_settings_no_design_can_have_are_refused_before_computing(argv, expected, tmp_path, capsys):
