@@ -65,6 +65,13 @@ def test_growth_json(capsys):
     data = json.loads(out)
     assert data["method"] == "floquet-modal" and data["speeds_rad_s"] == [95.0, 120.0]
     assert data["stable"] == [True, False]
+    # what the model was made of (the issue-19 trial found these missing)
+    assert (data["element"], data["mesh"], data["nfft"], data["derivative"]) == (
+        "yu-cleghorn-3node",
+        [2, 4, 4],
+        1024,
+        "five-point",
+    )
     # a second method on the same equations: Hill's method (the harmonic-balance determinant's
     # characteristic exponents), which agrees with Floquet to 1e-6 relative in growth
     from fem_core.assembly import ReducedSystem
@@ -86,6 +93,7 @@ def test_chart_writes_files(tmp_path, capsys):
     assert rc == 0 and data["e_steps"] == 6
     # the chart names its model and says that its modal convergence is not checked
     assert data["model"]["modes"] == 2 and data["model"]["coef_harmonics"] == 16
+    assert (data["model"]["harmonics"], data["model"]["derivative"]) == (33, "five-point")
     assert data["model"]["modal_convergence"].startswith("whether more modes change this chart is not checked")
     rows = open(data["files"]["intervals_csv"]).read().splitlines()
     assert rows[0] == "e,lower_rad_s,upper_rad_s,max_multiplier,state"

@@ -137,6 +137,8 @@ def _summary(args, mech, system, e_values, window, files) -> dict:
             "modes": args.modes,
             "coef_harmonics": args.coef_harmonics,
             "nfft": args.nfft,
+            "harmonics": args.harmonics,
+            "derivative": args.derivative,
             "element": system.element_name,
             # the chart is the paper's construction over e, at a given model; its convergence in
             # modes is not checked (critical-speeds converges its modes at e = 1)

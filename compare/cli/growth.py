@@ -3,6 +3,8 @@ the modal or the nodal equations; Exudyn's time integration or multipliers)."""
 
 from __future__ import annotations
 
+from fem_core.elements import DEFAULT_ELEMENT
+
 from .args import (
     UNITS,
     add_case,
@@ -188,6 +190,12 @@ def _growth_json(args, mech, speeds, result, zeta, equivalent, check, choice) ->
     return {
         "case": mech.name,
         "method": args.method,
+        # the discretisation and (modal methods) the sweep the model was made of; null where the
+        # method has none (the nodal route has no modal sweep)
+        "element": given(args, "element", DEFAULT_ELEMENT),
+        "mesh": list(mech.mesh),
+        "nfft": None if args.method == "floquet-nodal" else given(args, "nfft", None),
+        "derivative": None if args.method == "floquet-nodal" else given(args, "derivative", None),
         "axial_force_scale": args.axial_force_scale,
         "force_analysis_scale": args.force_analysis_scale,
         "damping_s": args.damping,
