@@ -157,11 +157,7 @@ class MapSettings:
             "damping_ratio": self.damping_ratio,
             "element": element_fingerprint(self.element),
         }
-        if model.derivative != ModelSettings().derivative:
-            out["derivative"] = model.derivative
-        if not model.at_physics:
-            out["axial_force_scale"] = model.axial_force_scale
-            out["force_analysis_scale"] = list(model.force_analysis_scale)
+        out.update(model.departures())
         if analysis.e != 1.0:
             out["e"] = analysis.e
         return out

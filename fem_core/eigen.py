@@ -44,7 +44,7 @@ def natural_frequencies(system: ReducedSystem, phi2, n_modes: int = 10, method: 
     omega : (N, n_modes), ascending at each angle
     modes : (N, n, n_modes) with X^T M_r X = I
     """
-    n_modes = _check_modes(system, n_modes)
+    n_modes = check_modes(system, n_modes)
     phi2 = check_angles(phi2)
     if method == "dense":
         return dense_solve(system, phi2, n_modes)
@@ -53,7 +53,8 @@ def natural_frequencies(system: ReducedSystem, phi2, n_modes: int = 10, method: 
     raise FourbarInputError(f"method = {method!r}: one of {', '.join(METHODS)}")
 
 
-def _check_modes(system: ReducedSystem, n_modes: int) -> int:
+def check_modes(system: ReducedSystem, n_modes: int) -> int:
+    """``n_modes`` as an int, refused by name unless a whole number from 1 to the model's DOF."""
     if isinstance(n_modes, bool) or not isinstance(n_modes, (int, np.integer)) or n_modes < 1:
         raise FourbarInputError(f"modes = {n_modes!r}: must be a whole number of at least 1")
     if n_modes > system.n:
@@ -118,7 +119,7 @@ def eigen_sweep(
     """
     if isinstance(n_fft, bool) or not isinstance(n_fft, (int, np.integer)) or n_fft < MIN_NFFT:
         raise FourbarInputError(f"nfft = {n_fft!r}: must be a whole number of at least {MIN_NFFT}")
-    n_modes = _check_modes(system, n_modes)
+    n_modes = check_modes(system, n_modes)
     check_sweep_memory(system, n_fft, n_modes, spare_modes, memory_limit)
     n_solve = min(system.n, n_modes + spare_modes)
     phi2 = fourier.sample_angles(n_fft)

@@ -100,6 +100,18 @@ class ModelSettings:
         """True when both research knobs are 1 (the physics)."""
         return self.axial_force_scale == 1.0 and self.force_analysis_scale == (1.0, 1.0)
 
+    def departures(self) -> dict:
+        """The derivative rule and the research knobs where they are not the default's, by the
+        names the outputs use: what a record or cache key made before they could be chosen adds
+        (so that its default keys stay what they were)."""
+        out = {}
+        if self.derivative != DERIVATIVES[0]:
+            out["derivative"] = self.derivative
+        if not self.at_physics:
+            out["axial_force_scale"] = self.axial_force_scale
+            out["force_analysis_scale"] = list(self.force_analysis_scale)
+        return out
+
     def build(self, system, sweep=None, memory_limit: float | None = None):
         """The :class:`~fem_core.modal.ModalModel` of ``system`` (a ReducedSystem); ``sweep``: an
         eigen sweep to reuse (at least ``modes`` modes at ``n_fft`` angles)."""
@@ -180,22 +192,16 @@ class ResponseSettings:
         return 2 * self.harmonics
 
     def as_dict(self) -> dict:
-        """JSON: the keys it always had, and the derivative rule and the research knobs where
-        they are not the default's."""
-        out = {
+        """JSON: the keys it always had, and the model's :meth:`~ModelSettings.departures`."""
+        return {
             "modes": self.model.modes,
             "harmonics": self.harmonics,
             "coef_harmonics": self.coef_harmonics,
             "nfft": self.model.n_fft,
             "static_correction": self.static_correction,
             "points_per_element": self.points_per_element,
+            **self.model.departures(),
         }
-        if self.model.derivative != ModelSettings().derivative:
-            out["derivative"] = self.model.derivative
-        if not self.model.at_physics:
-            out["axial_force_scale"] = self.model.axial_force_scale
-            out["force_analysis_scale"] = list(self.model.force_analysis_scale)
-        return out
 
 
 def _check_whole(name: str, value, minimum: int) -> None:

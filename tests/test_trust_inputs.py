@@ -158,10 +158,3 @@ def test_model_settings_no_design_can_have_are_refused_before_computing(argv, ex
     assert run_cli([*argv, "--out", str(tmp_path)] if argv[0] == "design-map" else argv) == 2
     err = capsys.readouterr().err
     assert expected in err and "Traceback" not in err
-
-
-def test_the_command_line_knows_the_eigen_sweeps_fewest_angles():
-    from compare.cli.args import MIN_NFFT
-    from fem_core.eigen import MIN_NFFT as SWEEP_MIN_NFFT
-
-    assert MIN_NFFT == SWEEP_MIN_NFFT

@@ -42,11 +42,6 @@ class Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionH
         return super()._get_help_string(action)
 
 
-#: fem_core.eigen.MIN_NFFT, the fewest crank angles of a sweep (written here so that the command
-#: line loads without the numerics; a test holds the two equal).
-MIN_NFFT = 8
-
-
 def add_command(sub, name: str, help: str, examples: list[str], exit_status: str | None = None):
     """One subcommand with its one-line help, and its examples (and exit statuses) as the epilog
     of its ``--help``, which also shows each option's default."""

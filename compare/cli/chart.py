@@ -153,7 +153,7 @@ def _print_chart(args, mech, system, summary, e_values, window) -> None:
     values = f"{e_values.size} value{'s' if e_values.size != 1 else ''} of e"
     print(
         f"stability chart of {mech.name}, {values}, {window[0] * u:.4g} to {window[1] * u:.4g} "
-        f"{args.units}{knobs_text(args)}"
+        f"{args.units}{knobs_text(args.axial_force_scale, args.force_analysis_scale)}"
     )
     print(
         f"model: {args.modes} modes, N1 = {args.coef_harmonics}, N_FFT {args.nfft}, element {system.element_name}; "

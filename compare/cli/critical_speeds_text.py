@@ -62,7 +62,7 @@ def print_critical_speeds(args, system, analysis, out, thresholds=None, check=No
     used = analysis.settings.stability  # what the analysis was computed with
     print(
         f"{system.describe()}; {used.modes} modes, N_FFT {used.model.n_fft}, N2 = {used.harmonics}, "
-        f"N1 = {used.coef_harmonics}{knobs_text(args)}"
+        f"N1 = {used.coef_harmonics}{knobs_text(used.model.axial_force_scale, used.model.force_analysis_scale)}"
     )
     print(
         f"critical speeds: {len(out['critical_speeds_rad_s']['2pi'])} of period 2 pi, "

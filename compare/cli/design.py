@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 
 from compare.sweep import jsonable
+from fem_core.eigen import MIN_NFFT
 from fem_core.elements import DEFAULT_ELEMENT
 from fem_core.errors import FourbarInputError
 
 from .args import (
-    MIN_NFFT,
     UNITS,
     add_case,
     add_command,
@@ -204,10 +204,9 @@ def _map_inputs(args):
     mech = load_case(args)
     if args.modes is not None:  # before any design: more modes than the base design has DOF
         from fem_core.assembly import ReducedSystem
+        from fem_core.eigen import check_modes
 
-        dof = ReducedSystem(mech, given(args, "element", DEFAULT_ELEMENT)).n
-        if args.modes > dof:
-            raise FourbarInputError(f"modes = {args.modes}: the model has only {dof} DOF")
+        check_modes(ReducedSystem(mech, given(args, "element", DEFAULT_ELEMENT)), args.modes)
     _check_designs(mech, vary)
     lo, hi, n = parse_range(args.speed_range, count=True)
     if n > MAX_MAP_SPEEDS:

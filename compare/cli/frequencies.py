@@ -6,10 +6,10 @@ from pathlib import Path
 
 import numpy as np
 
+from fem_core.eigen import MIN_NFFT
 from fem_core.elements import DEFAULT_ELEMENT
 
 from .args import (
-    MIN_NFFT,
     add_beam,
     add_case,
     add_command,

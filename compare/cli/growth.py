@@ -220,7 +220,8 @@ def _print_growth(args, system, rows, result, zeta, check, choice, speeds) -> No
     damped = (
         f"; modal damping ratio {zeta:g}" if zeta else (f"; damping D = {args.damping:g} s x K" if args.damping else "")
     )
-    print(f"{system.describe()}; method {args.method}{damped}{knobs_text(args)}")
+    knobs = knobs_text(args.axial_force_scale, args.force_analysis_scale)
+    print(f"{system.describe()}; method {args.method}{damped}{knobs}")
     if choice is not None:
         print_convergence(choice, args.units, u)
     print(f"verdict: unstable where max|mu| > 1 + {result.tolerance:.0e} (any growth at all)")

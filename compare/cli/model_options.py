@@ -5,9 +5,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from fem_core.eigen import MIN_NFFT
 from fem_core.errors import FourbarInputError
 
-from .args import MIN_NFFT, add_beam, add_executor, add_model, checked, model_settings
+from .args import add_beam, add_executor, add_model, checked, model_settings
 from .caveats import resolution_warning
 
 #: Options of the Exudyn growth runs, refused by fem_core's methods.
@@ -107,16 +108,13 @@ def modal_from_args(args, system):
     return modal
 
 
-def knobs_text(args) -> str:
-    """The research knobs that are not at the physics, for the summary line ('' when none)."""
-    knobs = [
-        f"{name} {value:g}"
-        for name, value in (
-            ("axial-force scale", args.axial_force_scale),
-            ("force-analysis scale", args.force_analysis_scale),
-        )
-        if value != 1.0
-    ]
+def knobs_text(axial_force_scale: float, force_analysis_scale) -> str:
+    """The research knobs that are not at the physics, for the summary line ('' when none);
+    ``force_analysis_scale`` a number or the model's pair (S_P, S_a), one number where they agree."""
+    scales = tuple(force_analysis_scale) if isinstance(force_analysis_scale, tuple | list) else (force_analysis_scale,)
+    knobs = [f"axial-force scale {axial_force_scale:g}"] if axial_force_scale != 1.0 else []
+    if any(v != 1.0 for v in scales):
+        knobs.append(f"force-analysis scale {'/'.join(f'{v:g}' for v in dict.fromkeys(scales))}")
     return f"; research knobs (not the physics): {', '.join(knobs)}" if knobs else ""
 
 

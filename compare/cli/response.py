@@ -31,6 +31,7 @@ from .args import (
     writable_file,
 )
 from .modal_check import ModelChoice, add_model_choice, choose_model, model_json, run_sequence, wanted
+from .model_options import knobs_text
 from .output import note, print_json, print_table, write_csv
 
 #: Options of the Exudyn cross-check, refused without --exudyn.
@@ -368,14 +369,7 @@ def _print(system, response, stability, rows, comparison, units, files) -> None:
 def _header(system, response) -> str:
     """The model the response was computed with, its research knobs where they are not 1."""
     s, model = response.settings, response.settings.model
-    knobs = (
-        ""
-        if model.at_physics
-        else (
-            f"; research knobs (not the physics): axial-force scale {model.axial_force_scale:g}, "
-            f"force-analysis scale {'/'.join(f'{v:g}' for v in model.force_analysis_scale)}"
-        )
-    )
+    knobs = knobs_text(model.axial_force_scale, model.force_analysis_scale)
     return (
         f"{system.describe()}; {s.modes} modes (the modes above: quasi-static correction), H = {s.harmonics} "
         f"harmonics, coefficients to {s.coef_harmonics}, N_FFT {model.n_fft}, {model.derivative} "
