@@ -91,6 +91,7 @@ class FourBarModel:
     load_variables: dict = field(default_factory=dict)
     keep_alive: list = field(default_factory=list)  # symbolic functions must outlive the system
     step_size: float = 0.0
+    forcing_table: object = None  # cancellation.ForcingTable, built by the first load update
     beam: BeamFamily = BEAMS[DEFAULT_BEAM]  # the flexible links' element family
 
     @property
@@ -106,6 +107,7 @@ class FourBarModel:
     def set_step_size(self, h: float) -> None:
         """The fixed time step, which the pre-step hook needs to evaluate loads at t + h."""
         self.step_size = float(h)
+        self.forcing_table = None
 
     def residual_roundoff(self) -> float:
         """Round-off level (N) of the ODE2 residual's L2 norm, below which no Newton iteration

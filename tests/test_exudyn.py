@@ -10,6 +10,7 @@ import pytest
 
 from compare.sweep import SerialExecutor, SweepStopped, read_results, run_sweep
 from exudyn_models import build_fourbar, exudyn_frequencies, growth_rate, run_growth
+from exudyn_models.cancellation import update_load_variables
 from exudyn_models.growth import RunSettings
 from exudyn_models.records import SpeedRecord
 from exudyn_models.rigid import normal_acceleration, rigid_state
@@ -97,6 +98,31 @@ def test_cancellation_loads_keep_the_mechanism_straight_at_a_stable_speed(case4)
     assert run.peak_deflection < 2e-5
     assert run.axial_force_deviation < 0.01
     assert run.peak_compression_ratio > 0.5  # the coupler does carry a large compressive force
+
+
+def test_the_forcing_table_repeats_the_forcing_of_the_first_revolution(case1):
+    # The pre-step hook looks the cancellation loads up by step (exudyn_models.cancellation.
+    # ForcingTable) instead of recomputing the kinematics. A step of revolution 7 gets the values
+    # computed at its angle to round-off: the crank angle w t carries round-off growing with t,
+    # which moves a load by up to 1.9e-13 of the largest at revolution 40 (measured on cases 1,
+    # 2 and 4); held to 2e-11, 100 times that.
+    from exudyn_models.benettin import IntegratedModel
+    from exudyn_models.cancellation import load_items
+
+    model = IntegratedModel.build(case1, 150.0, RunSettings(elements_per_link=2), copies=2).model
+    update_load_variables(model, 0.0)
+    table, h = model.forcing_table, model.step_size
+    assert table.steps == round(2 * math.pi / (150.0 * h)) > 100
+    scale = max(abs(v) for _, v in load_items(model, 0.0))
+    for k in (0, 1, 37, table.steps - 1):
+        t = (7 * table.steps + k) * h
+        direct = np.array([v for _, v in load_items(model, t)])
+        np.testing.assert_allclose(table.at(t), direct, rtol=0, atol=2e-11 * scale)
+        assert table.at(t) is table.rows[k]  # looked up, not recomputed
+    assert table.at(10.5 * h) is None  # between two steps: computed, not looked up
+    update_load_variables(model, 10.5 * h)
+    ny = model.load_variables["coupler.ny"].Evaluate()
+    assert ny == pytest.approx(dict(load_items(model, 10.5 * h))["coupler.ny"], abs=1e-15)
 
 
 @pytest.fixture(scope="module")
