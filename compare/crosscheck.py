@@ -300,10 +300,10 @@ FORCED_SAMPLES = 512
 
 def forced_settings(damping: float = 0.0, elements_per_link: int = 8, **changes) -> RunSettings:
     """The full model's settings for the forced-response cross-check: the validity map's
-    (:meth:`RunSettings.full_model`) with :data:`FORCED_SAMPLES` samples per revolution."""
-    return RunSettings.full_model(
-        samples=FORCED_SAMPLES, damping=damping, elements_per_link=elements_per_link, **changes
-    )
+    (:meth:`RunSettings.full_model`) with :data:`FORCED_SAMPLES` samples per revolution, the
+    nominal copy alone (the check reads its deflection, not the growth of disturbances)."""
+    changes = {"samples": FORCED_SAMPLES, "disturbance": False, **changes}
+    return RunSettings.full_model(damping=damping, elements_per_link=elements_per_link, **changes)
 
 
 def exudyn_nodes(mech: Mechanism, elements_per_link: int = 8, beam: str = DEFAULT_BEAM) -> dict:

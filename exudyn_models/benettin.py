@@ -89,7 +89,7 @@ class GrowthRun:
 
     def _fit(self):
         values = np.asarray(self.log_growth[self.transient :] or self.log_growth, dtype=float)
-        if values.size == 0:
+        if values.size == 0 or not np.all(np.isfinite(values)):
             return float("nan"), float("nan")
         if values.size < 3:
             return float(np.mean(values)), float("nan")
@@ -134,7 +134,7 @@ class _Setup:
     run: GrowthRun
     model: FourBarModel
     recorder: Recorder
-    norm: SeparationNorm
+    norm: SeparationNorm | None  # None: the nominal copy alone (no disturbance)
     solve: Callable  # (start, end) -> exudyn.SimulationSettings
     period: float
     steps: int
@@ -145,7 +145,7 @@ class _Setup:
 
 def _set_up(mech: Mechanism, speed: float, cfg: RunSettings) -> _Setup:
     """Steps, the two-copy model (the simulation mechanism), sensors, norm and solver settings."""
-    integrated = IntegratedModel.build(mech, speed, cfg, copies=2)
+    integrated = IntegratedModel.build(mech, speed, cfg, copies=2 if cfg.disturbance else 1)
     run = GrowthRun(
         speed=speed,
         steps_per_revolution=integrated.steps,
@@ -154,7 +154,7 @@ def _set_up(mech: Mechanism, speed: float, cfg: RunSettings) -> _Setup:
         transient=cfg.transient,
     )
     omega_ref = float(modal_scales(mech, cfg.elements_per_link, cfg.phi2, cfg.beam)[0])
-    norm = SeparationNorm(integrated.model, omega_ref)
+    norm = SeparationNorm(integrated.model, omega_ref) if cfg.disturbance else None
     return _Setup(
         cfg,
         run,
@@ -239,10 +239,12 @@ def _measure(setup: _Setup, q, v, t_begin: float) -> None:
     after revolution until the fit is resolved (after ``revolutions``), ``max_revolutions`` or
     a failure."""
     cfg, run = setup.cfg, setup.run
-    # A velocity perturbation: a displacement perturbation of these shapes is not in
-    # equilibrium with the joints' moment conditions and throws energy into element-level modes.
-    v = v + setup.omega_ref * perturbation(setup.model, cfg.perturbation)
-    d0 = setup.norm(q, v)
+    d0 = float("nan")
+    if setup.norm is not None:
+        # A velocity perturbation: a displacement perturbation of these shapes is not in
+        # equilibrium with the joints' moment conditions and throws energy into element-level modes.
+        v = v + setup.omega_ref * perturbation(setup.model, cfg.perturbation)
+        d0 = setup.norm(q, v)
     step = 0  # time = t_begin + step * h, exact in steps
     # renormalisations per revolution, raised for strongly unstable motion: between two of them
     # the separation, and in linear-stability mode the nominal's own drift, grow by e^g / pieces
@@ -282,21 +284,22 @@ def _revolution(setup: _Setup, k: int, q, v, d0: float, t_begin: float, step: in
             break
         q = mbs.systemData.GetODE2Coordinates()
         v = mbs.systemData.GetODE2Coordinates_t()
-        d = setup.norm(q, v)
-        if not np.isfinite(d) or d <= 0.0:
+        d = setup.norm(q, v) if setup.norm is not None else 1.0
+        if not (np.isfinite(d) and d > 0.0 and np.all(np.isfinite(q))):
             run.status = f"non-finite state in revolution {k + 1}"
             break
-        log_growth += math.log(d / d0)
+        log_growth += math.log(d / d0)  # NaN without a disturbance
         peaks = setup.recorder.measure(cfg.linear_stability)
         peak = max(peak, peaks.deflection_ratio)
         for name, value in peaks.deflection_by_link.items():
             by_link[name] = max(by_link.get(name, 0.0), value)
         if k >= cfg.transient or not cfg.linear_stability:  # the peaks of the measured revolutions
             peaks.fold_into(run)
-        # Renormalise the perturbed copy back to the initial distance; in linear-stability
-        # mode also put the nominal copy back on the exact straight solution, so that a
-        # nominal drifting by round-off cannot carry the linearisation point away.
-        q, v = renormalise(setup.model, setup.norm, q, v, d0 / d, t1 if cfg.linear_stability else None)
+        if setup.norm is not None:
+            # Renormalise the perturbed copy back to the initial distance; in linear-stability
+            # mode also put the nominal copy back on the exact straight solution, so that a
+            # nominal drifting by round-off cannot carry the linearisation point away.
+            q, v = renormalise(setup.model, setup.norm, q, v, d0 / d, t1 if cfg.linear_stability else None)
     return q, v, log_growth, peak, by_link
 
 
@@ -307,6 +310,8 @@ def _next_pieces(cfg: RunSettings, pieces: int, log_growth: float, peak: float, 
     cancellation is exact to the order of the axial strain) grows at the unstable rate too, and a
     nominal bent by millimetres moves the growth by several per cent (case 1, 331.7 rad/s: 5.01
     with 2 mm, 4.75 with 0.1 mm)."""
+    if not math.isfinite(log_growth):  # no disturbance measured
+        return pieces
     wanted = math.ceil(log_growth)
     if cfg.linear_stability and peak > NOMINAL_DRIFT:
         wanted = max(wanted, 2 * pieces)

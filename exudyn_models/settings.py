@@ -42,6 +42,9 @@ class RunSettings:
         the growth per revolution exceeds ln 10 per renormalisation)
     beam : the flexible links' element family, "ancf" or "geometrically-exact"
         (:mod:`exudyn_models.beams`)
+    disturbance : True: a perturbed copy measures the growth of small disturbances; False (the
+        full model only): the nominal copy alone, for its forced motion (half the work; the
+        growth is NaN)
     """
 
     elements_per_link: int = 8
@@ -60,6 +63,7 @@ class RunSettings:
     samples: int = 16
     renormalisations: int = 4
     beam: str = DEFAULT_BEAM
+    disturbance: bool = True
 
     @classmethod
     def full_model(cls, revolutions: int = 8, **changes) -> RunSettings:
@@ -78,12 +82,17 @@ class RunSettings:
             )
         if not (math.isfinite(self.damping) and self.damping >= 0.0):
             raise ValueError(f"damping = {self.damping!r}: must be zero or positive (s)")
+        if self.linear_stability and not self.disturbance:
+            raise ValueError("disturbance = False: the linear-stability model measures only the disturbance")
         beam_family(self.beam)
 
     def key_fields(self) -> dict:
-        """The fields a task key is made of: all of them, the beam only when it is not the
-        default (the keys of ANCF runs are those they had before the beam could be chosen)."""
+        """The fields a task key is made of: all of them, the beam and the disturbance only when
+        they are not the default (the keys of earlier runs are those they had before they could
+        be chosen)."""
         fields = asdict(self)
         if fields["beam"] == DEFAULT_BEAM:
             del fields["beam"]
+        if fields["disturbance"]:
+            del fields["disturbance"]
         return fields

@@ -152,3 +152,29 @@ def test_a_validity_point_cannot_mix_a_failure_with_a_verdict():
     with pytest.raises(ValueError, match="needs its bounded and small verdicts"):
         ValidityPoint(bounded=None, small=None, status="ok", **fields)
     assert ValidityPoint(bounded=None, small=None, status="solver failure in revolution 2: x", **fields).failed
+
+
+def test_the_nominal_copy_alone_moves_as_it_does_beside_a_perturbed_copy():
+    # The forced-response check reads only the nominal copy's deflection, so it runs that copy
+    # alone (RunSettings.disturbance = False, half the work). The two copies of a Benettin run
+    # share no coupling, only Newton's stopping rule on their joint residual: the peaks agree to
+    # Newton's tolerance (measured 1.3e-10 relative on this coarse mesh, 8e-9 at 8 elements per link);
+    # held to 1e-6. Without a disturbance there is no growth (NaN), and no linear-stability run.
+    from dataclasses import replace
+
+    from compare.crosscheck import forced_settings
+    from exudyn_models.settings import RunSettings
+
+    case1 = load_mechanism("case1")
+    alone = forced_settings(2e-4, elements_per_link=2, revolutions=2, ramp_revolutions=1.0, settle_revolutions=0.5)
+    assert not alone.disturbance
+    single, pair = (validity_point(case1, 12.5, s) for s in (alone, replace(alone, disturbance=True)))
+    assert single.status == pair.status == "ok" and single.bounded and pair.bounded
+    assert math.isnan(single.growth_per_revolution) and math.isfinite(pair.growth_per_revolution)
+    assert single.revolutions == pair.revolutions == 2
+    for name, peak in pair.peak_deflection_by_link.items():
+        assert single.peak_deflection_by_link[name] == pytest.approx(peak, rel=1e-6)
+        assert single.peak_deflection_by_link[name] > 1e-5  # a real deflection (0.15 mm)
+    with pytest.raises(ValueError, match="disturbance = False"):
+        RunSettings(disturbance=False)
+    assert "disturbance" not in RunSettings().key_fields() and "disturbance" in alone.key_fields()

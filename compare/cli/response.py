@@ -228,7 +228,13 @@ def _exudyn_comparison(args, mech, system, model, response, damping):
     )
     at_nodes = forced_response(nodes, response.speeds, damping)
     records, _ = exudyn_sweep(
-        args, mech, response.speeds, False, f"{mech.name} Exudyn full model", samples=FORCED_SAMPLES
+        args,
+        mech,
+        response.speeds,
+        False,
+        f"{mech.name} Exudyn full model",
+        samples=FORCED_SAMPLES,
+        disturbance=False,  # the deflection is compared, not the growth of disturbances
     )
     for r in records:
         if r.status != "ok":
