@@ -188,3 +188,31 @@ def test_cli_refuses_bad_scales(argv, capsys):
     assert code == 2
     err = capsys.readouterr().err
     assert "force-analysis-scale" in err and "Traceback" not in err
+
+
+def test_growth_and_chart_report_the_knob_as_the_models_pair(capsys, tmp_path):
+    # critical-speeds and response report (S_P, S_a) as the model's pair; growth and chart wrote
+    # the option's number (a trial of issue 19 found the mismatch). Growth's multipliers are those
+    # of the model built with S directly (the same computation: 1e-9 is far above round-off).
+    from fem_core.assembly import ReducedSystem
+    from fem_core.mechanism import load_mechanism
+    from fem_core.settings import ModelSettings
+    from fem_core.stability import Floquet, PeriodicSystem
+
+    argv = ["growth", "case4", "--speeds", "100", "--modes", "2", "--check-modes", "0"]
+    assert main([*argv, "--force-analysis-scale", "0.5", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["force_analysis_scale"] == [0.5, 0.5]
+    system = ReducedSystem(load_mechanism("case4"))
+
+    def multipliers(scale):
+        modal = ModelSettings(modes=2, force_analysis_scale=scale).build(system)
+        periodic = PeriodicSystem.from_modal(modal, out["model"]["coef_harmonics"])
+        return np.sort_complex(Floquet().stability(periodic, [100.0]).multipliers[0])
+
+    given = np.sort_complex(np.array([complex(*m) for m in out["multipliers"][0]]))
+    np.testing.assert_allclose(given, multipliers(0.5), rtol=0, atol=1e-9)
+    assert np.max(np.abs(given - multipliers(1.0))) > 1e-3  # the knob moved them (stable: on the circle)
+    chart = ["chart", "case2", "--e-steps", "2", "--speed-range", "100:110", "--out", str(tmp_path), "--json"]
+    assert main([*chart, "--force-analysis-scale", "0.5"]) == 0
+    assert json.loads(capsys.readouterr().out)["force_analysis_scale"] == [0.5, 0.5]

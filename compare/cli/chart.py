@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from fem_core.errors import FourbarInputError
+from fem_core.modal import force_analysis_scales
 
 from .args import (
     UNITS,
@@ -128,7 +129,7 @@ def _summary(args, mech, system, e_values, window, files) -> dict:
     return {
         "case": mech.name,
         "axial_force_scale": args.axial_force_scale,
-        "force_analysis_scale": args.force_analysis_scale,
+        "force_analysis_scale": list(force_analysis_scales(args.force_analysis_scale)),  # (S_P, S_a)
         "e_steps": int(e_values.size),
         "speed_range_rad_s": list(window),
         "checked": "each interval at e judged by the Floquet multiplier at its midpoint (a chart, not a scan: "

@@ -4,6 +4,7 @@ the modal or the nodal equations; Exudyn's time integration or multipliers)."""
 from __future__ import annotations
 
 from fem_core.elements import DEFAULT_ELEMENT
+from fem_core.modal import force_analysis_scales
 
 from .args import (
     UNITS,
@@ -197,7 +198,7 @@ def _growth_json(args, mech, speeds, result, zeta, equivalent, check, choice) ->
         "nfft": None if args.method == "floquet-nodal" else given(args, "nfft", None),
         "derivative": None if args.method == "floquet-nodal" else given(args, "derivative", None),
         "axial_force_scale": args.axial_force_scale,
-        "force_analysis_scale": args.force_analysis_scale,
+        "force_analysis_scale": list(force_analysis_scales(args.force_analysis_scale)),  # (S_P, S_a)
         "damping_s": args.damping,
         "damping_ratio": zeta,
         "damping_ratio_equivalent": equivalent,
