@@ -95,3 +95,24 @@ def test_the_combination_inside_the_loop_gives_the_bits_of_the_combination_befor
     m = 2 * n_modes
     before = block_products(alphas.reshape(5, 3, 128, m, m), "numba")
     assert np.array_equal(combined_products(parts, coef, "numba"), before)
+
+
+@pytest.mark.parametrize("n_modes", [2, 4])
+def test_the_loops_compiled_for_a_size_give_the_generic_loops_bits(case1, n_modes):
+    # At 4 x 4 and 8 x 8 (kernel.CONSTANT_SIZES) the loops are compiled again with the size a
+    # constant (1.3-2 times faster). The same operations in the same order: identical bits to the
+    # loops compiled for any size, the fused and the pre-combined one alike, on a real system
+    # (case 1's Magnus parts, speeds straddling stable and unstable ones).
+    from fem_core.stability import kernel
+
+    periodic = PeriodicSystem.from_modal(modal_model(case1, n_modes), 16)
+    parts = Floquet()._step_parts(periodic, 128)
+    speeds = np.array([114.7, 150.0, 195.7])
+    coef = np.column_stack([np.ones(3), np.ones(3), np.ones(3), 1.0 / speeds**2])
+    m = 2 * n_modes
+    assert m in kernel.CONSTANT_SIZES
+    generic = kernel._GENERIC["_combined_loop"](parts, coef, False)
+    assert np.array_equal(kernel.combined_products(parts, coef, "numba"), generic)
+    alphas = np.einsum("sp,pqkij->sqkij", coef, parts)
+    assert np.array_equal(kernel.block_products(alphas, "numba"), kernel._GENERIC["_products_loop"](alphas, False))
+    assert not np.allclose(generic[0], np.eye(m))  # a real product, not the identity

@@ -194,3 +194,24 @@ def test_a_stable_gap_has_no_peak_and_an_unstable_range_has_one_inside_it(analys
 def test_settings_refuse_bad_values_by_name(build, field):
     with pytest.raises(FourbarInputError, match=re.escape(field)):
         build()
+
+
+def test_the_charts_steps_give_the_states_of_eight_times_as_many():
+    # The chart integrates each interval's midpoint with CHART_STEP_FACTOR (1) times the first
+    # guess of the steps. Over the four paper cases x 101 values of e the states equal those with
+    # 8 times the steps in all 29 001 intervals and an unstable midpoint's |mu| moves by at most
+    # 4.0e-5 (measured); here case 2 at 11 values of e, |mu| held to 4e-3, 100 times that.
+    from fem_core.stability.chart import CHART_STEP_FACTOR, default_window, stability_chart
+
+    periodic = PeriodicSystem.from_modal(modal_model(ReducedSystem(load_mechanism("case2")), 2), 16)
+    window, e = default_window(periodic.lam), np.linspace(0.0, 1.0, 11)
+    coarse = stability_chart(periodic, window, e, step_factor=CHART_STEP_FACTOR)
+    fine = stability_chart(periodic, window, e, step_factor=8)
+    unstable = 0
+    for a, b in zip(coarse.intervals, fine.intervals, strict=True):
+        np.testing.assert_array_equal(a[:, :2], b[:, :2])  # the same critical speeds (harmonic balance)
+        np.testing.assert_array_equal(a[:, 3], b[:, 3])  # the same states (NaN: not checked in both)
+        on = b[:, 3] == 1.0
+        np.testing.assert_allclose(a[on, 2], b[on, 2], rtol=4e-3)
+        unstable += int(on.sum())
+    assert unstable > 50  # the chart has unstable regions to compare

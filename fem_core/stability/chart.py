@@ -82,6 +82,13 @@ def default_window(lam: np.ndarray) -> tuple[float, float]:
     return float(means[0]) / 12.0, 2.5 * float(means[-1])
 
 
+#: The chart's Floquet steps per revolution, in multiples of the integrator's first guess at each
+#: interval's midpoint. Measured over the four paper cases x 101 values of e (29 001 intervals):
+#: the states with 1 equal those with 8 in every interval, and an unstable midpoint's |mu| moves
+#: by at most 4.0e-5 relative (6.7e-7 with 2, which cost 1.4-1.8 times as much).
+CHART_STEP_FACTOR = 1
+
+
 @single_threaded_blas
 def stability_chart(
     system: PeriodicSystem,
@@ -91,6 +98,7 @@ def stability_chart(
     floquet_steps: int | None = None,
     min_width: float | None = None,
     progress=None,
+    step_factor: int = CHART_STEP_FACTOR,
 ) -> StabilityChart:
     """Critical speeds inside ``speed_range`` for each e, with the Floquet state of each
     interval between them.
@@ -98,10 +106,10 @@ def stability_chart(
     The convergence filter of the harmonic balance is not needed inside a window well above
     the lowest resolved speed, so it is skipped here (it halves the cost); the Floquet check of
     every interval catches anything spurious anyway. The Floquet integration uses a fixed step
-    count per interval (``floquet_steps``, default twice the integrator's first guess at the
-    interval's speed): enough for a chart, since the symplectic integrator only shifts
-    boundaries slightly (for case 2, the same state as with 4096 steps in every checked
-    interval).
+    count per interval (``floquet_steps``, default ``step_factor`` times the integrator's first
+    guess at the interval's speed, :data:`CHART_STEP_FACTOR`): enough for a chart, since the
+    symplectic integrator keeps a stable multiplier on the unit circle whatever the step and
+    only shifts boundaries slightly (the measurement is at :data:`CHART_STEP_FACTOR`).
 
     Intervals of relative width below ``min_width`` (default 1/2000 of ln(hi / lo), below a
     pixel of the log-scaled figure) are not integrated: their state is NaN ("not checked") in
@@ -138,7 +146,7 @@ def stability_chart(
         if floquet_steps:
             mu = floquet.multipliers(system, mids[idx], e_of[idx], n_steps=int(floquet_steps))
         else:
-            mu = fixed_step_multipliers(floquet, system, mids[idx], e_of[idx], step_factor=2)
+            mu = fixed_step_multipliers(floquet, system, mids[idx], e_of[idx], step_factor=step_factor)
         mult[idx] = np.max(np.abs(mu), axis=-1)
     tol = stability_tolerance(system)
     state = np.where(np.isnan(mult), np.nan, (mult > 1.0 + tol).astype(float))

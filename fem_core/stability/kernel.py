@@ -12,6 +12,8 @@ Two interchangeable implementations give the same numbers to round-off (a test h
     parts and the speeds' weights itself (:func:`combined_products`: a step's parts are read
     once for all speeds of a batch); below it numpy combines them first. Small matrices (4 x 4
     at 2 modes, 20 x 20 at 10) are where numpy's per-call overhead and temporaries dominate.
+    At 4 x 4 and 8 x 8 (:data:`CONSTANT_SIZES`) the loops are compiled again with the size a
+    constant, and the combination is fused at 4 x 4 too: bit-identical, 1.3-2 times faster.
     From :data:`BLAS_MIN_SIZE` on the products are BLAS's dgemm called from the loop (numba's
     ``np.dot``).
 ``numpy``
@@ -34,6 +36,7 @@ from __future__ import annotations
 
 import os
 import threading
+import types
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 
@@ -135,8 +138,9 @@ def block_products(alphas: np.ndarray, kernel: str | None = None) -> np.ndarray:
     """E_(K-1) ... E_1 E_0 for each speed: ``alphas`` (S, 3, K, m, m) holds the Magnus
     quantities a1, a2, a3 of K steps; returns (S, m, m)."""
     if (kernel or kernel_name()) == "numba":
-        blas = alphas.shape[-1] >= BLAS_MIN_SIZE
-        return _numba_products(np.ascontiguousarray(alphas, dtype=np.float64), blas)
+        m = alphas.shape[-1]
+        products = _SIZED_PRODUCTS.get(m, _numba_products)
+        return products(np.ascontiguousarray(alphas, dtype=np.float64), m >= BLAS_MIN_SIZE)
     return _numpy_products(alphas)
 
 
@@ -147,11 +151,13 @@ def combined_products(parts: np.ndarray, coef: np.ndarray, kernel: str | None = 
     combines them inside its loop, step by step for all speeds, so that a step's parts are read
     from memory once per batch, not once per speed (numpy's combination beforehand read all of
     them for every speed: at 10 modes 10 of the 24 us per step and speed); the same operations
-    in the same order, so the same bits. Below it numpy's vectorised combination is cheaper."""
+    in the same order, so the same bits. Below it numpy's vectorised combination is cheaper, except
+    at the :data:`CONSTANT_SIZES`, whose fused loop is compiled for its size."""
     n_parts, _, n_steps, m, _ = parts.shape
-    if (kernel or kernel_name()) == "numba" and m >= FUSED_MIN_SIZE:
+    if (kernel or kernel_name()) == "numba" and (m >= FUSED_MIN_SIZE or m in CONSTANT_SIZES):
         parts = np.ascontiguousarray(parts, dtype=np.float64)
-        return _numba_combined(parts, np.ascontiguousarray(coef, dtype=np.float64), m >= BLAS_MIN_SIZE)
+        combined = _SIZED_COMBINED.get(m, _numba_combined)
+        return combined(parts, np.ascontiguousarray(coef, dtype=np.float64), m >= BLAS_MIN_SIZE)
     # a fixed sum over the parts, not a matrix product: BLAS would pick another kernel (and
     # another rounding) for a batch of one speed, and a speed's bits would depend on its batch
     flat = parts.reshape(n_parts, -1)
@@ -172,6 +178,16 @@ def _numpy_products(alphas: np.ndarray) -> np.ndarray:
     return steps[:, 0]
 
 
+#: The matrix size the loops below are compiled for: 0, any (read from the arrays' shapes); the
+#: copies of :data:`CONSTANT_SIZES` are compiled with it a constant (:func:`_compile_for_size`).
+_SIZE = 0
+
+#: Matrix sizes (2n) with loops of their own, compiled with the size a constant, which lets numba
+#: unroll and vectorise the loops over it. Measured on the fused loop (256-512 speeds x 128 steps,
+#: against the generic path of the same size): 1.5-2.0 times faster at 4 x 4 (2 modes), 1.3 at
+#: 8 x 8 (4 modes), 1.05 at 12 x 12 (not kept); the same bits (a test holds them identical).
+CONSTANT_SIZES = (4, 8)
+
 #: Systems of at least this size (2n, at 4 modes and more) have their Magnus parts combined inside
 #: the numba loop (:func:`combined_products`); at 2 modes that loop's scalar combination cost more
 #: than numpy's vectorised one (the case-3 pipeline 1.68 against 1.51 s, back to back).
@@ -185,7 +201,7 @@ BLAS_MIN_SIZE = 16
 
 def _product(a, b, out):
     """out = a @ b for small square matrices (loop order i, k, j: unit stride in b and out)."""
-    n = a.shape[0]
+    n = _SIZE if _SIZE else a.shape[0]
     for i in range(n):
         for j in range(n):
             out[i, j] = 0.0
@@ -208,7 +224,7 @@ def _commutator(a, b, out, scratch, blas):
     """out = a b - b a."""
     _mul(a, b, out, blas)
     _mul(b, a, scratch, blas)
-    n = a.shape[0]
+    n = _SIZE if _SIZE else a.shape[0]
     for i in range(n):
         for j in range(n):
             out[i, j] -= scratch[i, j]
@@ -216,8 +232,8 @@ def _commutator(a, b, out, scratch, blas):
 
 def _solve_in_place(a, b):
     """b = a^-1 b by Gaussian elimination with partial pivoting (a is overwritten)."""
-    n = a.shape[0]
-    m = b.shape[1]
+    n = _SIZE if _SIZE else a.shape[0]
+    m = _SIZE if _SIZE else b.shape[1]  # square here (the Pade step)
     for c in range(n):
         p = c
         big = abs(a[c, c])
@@ -250,7 +266,7 @@ def _solve_in_place(a, b):
 
 def _pade_step(a1, a2, a3, work, step, blas):
     """step = r(Omega(a1, a2, a3)) (the formulas of :mod:`.magnus`); ``work`` (6, m, m) scratch."""
-    n = a1.shape[0]
+    n = _SIZE if _SIZE else a1.shape[0]
     c12, inner, t1, t2, omega, omega2 = work[0], work[1], work[2], work[3], work[4], work[5]
     _commutator(a1, a2, c12, t2, blas)
     for i in range(n):
@@ -277,7 +293,8 @@ def _pade_step(a1, a2, a3, work, step, blas):
 
 
 def _products_loop(alphas, blas):
-    s_count, _, k_count, n, _ = alphas.shape
+    s_count, _, k_count, shape_n, _ = alphas.shape
+    n = _SIZE if _SIZE else shape_n
     out = np.empty((s_count, n, n))
     work = np.empty((6, n, n))
     step = np.empty((n, n))
@@ -298,7 +315,8 @@ def _products_loop(alphas, blas):
 def _combined_loop(parts, coef, blas):
     """:func:`_products_loop` with the Magnus quantities combined here (:func:`combined_products`),
     steps outside and speeds inside; each speed's numbers as there."""
-    n_parts, _, k_count, n, _ = parts.shape
+    n_parts, _, k_count, shape_n, _ = parts.shape
+    n = _SIZE if _SIZE else shape_n
     s_count = coef.shape[0]
     out = np.empty((s_count, n, n))  # the running products
     for s in range(s_count):
@@ -325,17 +343,36 @@ def _combined_loop(parts, coef, blas):
     return out
 
 
+#: The functions of the compiled loop, helpers before their callers.
+_HELPERS = ("_product", "_mul", "_commutator", "_solve_in_place", "_pade_step")
+_LOOP_FUNCTIONS = (*_HELPERS, "_products_loop", "_combined_loop")
+
+
+def _compile_for_size(size: int) -> dict:
+    """The loop's functions compiled with the matrix size ``size`` (0: any), by name: each a copy
+    of the function above whose globals say ``_SIZE = size`` and name the copies of its helpers.
+    A copy's qualified name carries the size, so that numba's disk cache keeps the variants apart."""
+    namespace = dict(globals(), _SIZE=size)
+    for name in _LOOP_FUNCTIONS:
+        py = _PYTHON[name]
+        copy = types.FunctionType(py.__code__, namespace, py.__name__, py.__defaults__, py.__closure__)
+        copy.__qualname__ = py.__qualname__ if size == 0 else f"{py.__qualname__}_size{size}"
+        loop = name in ("_products_loop", "_combined_loop")
+        namespace[name] = njit(cache=True, error_model="numpy", nogil=loop)(copy)
+    return {name: namespace[name] for name in _LOOP_FUNCTIONS}
+
+
+_PYTHON = {name: globals()[name] for name in _LOOP_FUNCTIONS}
 if njit is not None:
-    _product = njit(cache=True, error_model="numpy")(_product)
-    _mul = njit(cache=True, error_model="numpy")(_mul)
-    _commutator = njit(cache=True, error_model="numpy")(_commutator)
-    _solve_in_place = njit(cache=True, error_model="numpy")(_solve_in_place)
-    _pade_step = njit(cache=True, error_model="numpy")(_pade_step)
-    _numba_products = njit(cache=True, error_model="numpy", nogil=True)(_products_loop)
-    _numba_combined = njit(cache=True, error_model="numpy", nogil=True)(_combined_loop)
+    _GENERIC = _compile_for_size(0)
+    _numba_products, _numba_combined = _GENERIC["_products_loop"], _GENERIC["_combined_loop"]
+    _SIZED = {size: _compile_for_size(size) for size in CONSTANT_SIZES}
+    _SIZED_PRODUCTS = {size: f["_products_loop"] for size, f in _SIZED.items()}
+    _SIZED_COMBINED = {size: f["_combined_loop"] for size, f in _SIZED.items()}
 else:  # pragma: no cover
 
     def _numba_products(alphas, blas=False):
         raise FourbarInputError(f"{ENV_VAR} = 'numba': numba is not installed")
 
     _numba_combined = _numba_products
+    _SIZED_PRODUCTS, _SIZED_COMBINED = {}, {}
