@@ -18,7 +18,9 @@ Two models (see :func:`~exudyn_models.builder.build_fourbar`):
   (C2-smooth, ``ramp_revolutions``), the motion settles, then the same measurement runs while
   the forced deflection and the axial force of the nominal copy are recorded.
 
-Integration: fixed steps that both copies share (:mod:`exudyn_models.integrator`).
+Integration: fixed steps that both copies share (:mod:`exudyn_models.integrator`). The full
+model can also run its nominal copy alone (``RunSettings(disturbance=False)``), for its forced
+motion only: no perturbation, no growth.
 
 A solver failure (typically Newton diverging as the deflection runs away) is caught and reported
 with the growth seen before it; it never propagates.
@@ -127,8 +129,8 @@ def run_growth(mech: Mechanism, speed: float, settings: RunSettings | None = Non
 
 @dataclass
 class _Setup:
-    """What one Benettin integration works with: its settings, the two-copy model with its
-    sensors and separation norm, the time grid, and the result being filled in."""
+    """What one Benettin integration works with: its settings, the two-copy (or nominal-only)
+    model with its sensors and separation norm, the time grid, and the result being filled in."""
 
     cfg: RunSettings
     run: GrowthRun
@@ -144,12 +146,13 @@ class _Setup:
 
 
 def _set_up(mech: Mechanism, speed: float, cfg: RunSettings) -> _Setup:
-    """Steps, the two-copy model (the simulation mechanism), sensors, norm and solver settings."""
+    """Steps, the two-copy model (the nominal copy alone without a disturbance: the simulation
+    mechanism), sensors, norm and solver settings."""
     integrated = IntegratedModel.build(mech, speed, cfg, copies=2 if cfg.disturbance else 1)
     run = GrowthRun(
         speed=speed,
         steps_per_revolution=integrated.steps,
-        perturbation=cfg.perturbation,
+        perturbation=cfg.perturbation if cfg.disturbance else 0.0,
         linear_stability=cfg.linear_stability,
         transient=cfg.transient,
     )

@@ -132,7 +132,8 @@ def load_items(model: FourBarModel, t: float) -> list[tuple[str, float]]:
 class ForcingTable:
     """The load variables at the crank angles of a run's fixed steps: row k holds their values
     at t = k h, k = 0 .. steps - 1, for a model at constant speed whose revolution is a whole
-    number of steps h (rows filled as the steps first come). A time t is looked up where t / h
+    number of steps h to 1e-12 (h = period / steps: round-off; rows filled as the steps first
+    come). A time t is looked up where t / h
     is within 1e-6 of an integer n (row n mod steps: the forcing repeats every revolution,
     which moves a value by round-off only); any other time, a ramped motion or a step that does
     not divide the revolution has no row (:meth:`at` returns None)."""
@@ -149,7 +150,7 @@ class ForcingTable:
         steps = 0
         if h > 0.0 and motion is not None and motion.ramp_time == 0.0:
             per_revolution = 2.0 * math.pi / (motion.speed * h)
-            if abs(per_revolution - round(per_revolution)) <= 1e-9 * per_revolution:
+            if abs(per_revolution - round(per_revolution)) <= 1e-12 * per_revolution:
                 steps = round(per_revolution)
         return cls(model, steps)
 

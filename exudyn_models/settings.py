@@ -82,8 +82,14 @@ class RunSettings:
             )
         if not (math.isfinite(self.damping) and self.damping >= 0.0):
             raise ValueError(f"damping = {self.damping!r}: must be zero or positive (s)")
-        if self.linear_stability and not self.disturbance:
-            raise ValueError("disturbance = False: the linear-stability model measures only the disturbance")
+        if not self.disturbance:
+            if self.linear_stability:
+                raise ValueError("disturbance = False: the linear-stability model measures only the disturbance")
+            if self.max_revolutions != self.revolutions:  # the extension waits for a growth's error
+                raise ValueError(
+                    f"disturbance = False: revolutions = {self.revolutions} and max_revolutions = "
+                    f"{self.max_revolutions} must be equal (without a growth nothing decides to go on)"
+                )
         beam_family(self.beam)
 
     def key_fields(self) -> dict:

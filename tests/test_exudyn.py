@@ -119,10 +119,17 @@ def test_the_forcing_table_repeats_the_forcing_of_the_first_revolution(case1):
         direct = np.array([v for _, v in load_items(model, t)])
         np.testing.assert_allclose(table.at(t), direct, rtol=0, atol=2e-11 * scale)
         assert table.at(t) is table.rows[k]  # looked up, not recomputed
+    update_load_variables(model, (7 * table.steps + 37) * h)  # the hook sets the row's values
+    names = [name for name, _ in load_items(model, 0.0)]
+    assert model.load_variables["coupler.c1"].Evaluate() == table.rows[37][names.index("coupler.c1")]
     assert table.at(10.5 * h) is None  # between two steps: computed, not looked up
     update_load_variables(model, 10.5 * h)
     ny = model.load_variables["coupler.ny"].Evaluate()
     assert ny == pytest.approx(dict(load_items(model, 10.5 * h))["coupler.ny"], abs=1e-15)
+    # a step that does not divide the revolution has no table: every time is computed
+    model.set_step_size(1.001 * h)
+    update_load_variables(model, 0.0)
+    assert model.forcing_table.steps == 0 and model.forcing_table.at(5 * 1.001 * h) is None
 
 
 @pytest.fixture(scope="module")

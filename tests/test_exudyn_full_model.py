@@ -175,6 +175,8 @@ def test_the_nominal_copy_alone_moves_as_it_does_beside_a_perturbed_copy():
     for name, peak in pair.peak_deflection_by_link.items():
         assert single.peak_deflection_by_link[name] == pytest.approx(peak, rel=1e-6)
         assert single.peak_deflection_by_link[name] > 1e-5  # a real deflection (0.15 mm)
-    with pytest.raises(ValueError, match="disturbance = False"):
+    with pytest.raises(ValueError, match="disturbance = False: the linear-stability model"):
         RunSettings(disturbance=False)
+    with pytest.raises(ValueError, match="revolutions = 12 and max_revolutions = 40 must be equal"):
+        RunSettings(linear_stability=False, disturbance=False)
     assert "disturbance" not in RunSettings().key_fields() and "disturbance" in alone.key_fields()

@@ -73,10 +73,11 @@ def test_a_bad_thread_count_is_refused(monkeypatch):
         floquet_threads()
 
 
-@pytest.mark.parametrize("n_modes, damped", [(4, False), (5, True), (10, False)])
+@pytest.mark.parametrize("n_modes, damped", [(2, False), (4, False), (5, True), (10, False)])
 def test_the_combination_inside_the_loop_gives_the_bits_of_the_combination_beforehand(case1, n_modes, damped):
     # numba combines a step's Magnus parts with each speed's weights inside its loop
-    # (kernel.combined_products, from 4 modes on); numpy's combination of the whole block first,
+    # (kernel.combined_products, from 4 modes on, and at 2 modes in the loop compiled for 4 x 4);
+    # numpy's combination of the whole block first,
     # then the same loop, must give identical bits: the same operations in the same order (4
     # parts, or 5 with a damping term; the 20 x 20 products through BLAS).
     from fem_core.stability.kernel import block_products, combined_products
@@ -108,9 +109,11 @@ def test_the_loops_compiled_for_a_size_give_the_generic_loops_bits(case1, n_mode
     periodic = PeriodicSystem.from_modal(modal_model(case1, n_modes), 16)
     parts = Floquet()._step_parts(periodic, 128)
     speeds = np.array([114.7, 150.0, 195.7])
-    coef = np.column_stack([np.ones(3), np.ones(3), np.ones(3), 1.0 / speeds**2])
+    coef = np.column_stack([np.ones(3), np.linspace(0.8, 1.2, 3), np.linspace(0.8, 1.2, 3) ** 2, 1.0 / speeds**2])
     m = 2 * n_modes
     assert m in kernel.CONSTANT_SIZES
+    assert kernel._SIZED_COMBINED[m] is not kernel._numba_combined  # the public calls take the sized loops
+    assert kernel._SIZED_PRODUCTS[m] is not kernel._numba_products
     generic = kernel._GENERIC["_combined_loop"](parts, coef, False)
     assert np.array_equal(kernel.combined_products(parts, coef, "numba"), generic)
     alphas = np.einsum("sp,pqkij->sqkij", coef, parts)

@@ -189,8 +189,9 @@ _SIZE = 0
 CONSTANT_SIZES = (4, 8)
 
 #: Systems of at least this size (2n, at 4 modes and more) have their Magnus parts combined inside
-#: the numba loop (:func:`combined_products`); at 2 modes that loop's scalar combination cost more
-#: than numpy's vectorised one (the case-3 pipeline 1.68 against 1.51 s, back to back).
+#: the numba loop (:func:`combined_products`); at 2 modes the generic loop's scalar combination
+#: cost more than numpy's vectorised one (the case-3 pipeline 1.68 against 1.51 s, back to back),
+#: the loop compiled for 4 x 4 (:data:`CONSTANT_SIZES`) less, so it is fused there too.
 FUSED_MIN_SIZE = 8
 
 #: Matrices of at least this size (2n, at 8 modes and more) are multiplied by BLAS's dgemm, called
