@@ -28,8 +28,8 @@ speed's product is computed by the same loop whatever the chunking, so the numbe
 on the thread count (a test holds them bit-identical). ``FOURBAR_FLOQUET_THREADS`` sets the count
 (default: the CPUs this process may use, at most 4); worker processes of a sweep set it to 1, as
 they do BLAS's, so that a pool never runs more threads than cores.
-Weak spot: the first call in a fresh installation compiles the loop (a few seconds, then cached
-on disk beside this module).
+Weak spot: the first calls in a fresh installation compile the loops (about 18 s of CPU for the
+generic ones and those of the constant sizes, then cached on disk beside this module).
 """
 
 from __future__ import annotations
