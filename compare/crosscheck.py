@@ -297,12 +297,16 @@ def _float(value) -> float:
 #: validity map's 16 a third; 512 lose at most 1 - cos(pi 17 / 512) = 0.5 %.
 FORCED_SAMPLES = 512
 
+#: What a forced-response run changes in the full model's settings: the samples above, and the
+#: nominal copy alone (the check reads its deflection, not the growth of disturbances). The
+#: command's sweep and :func:`forced_settings` both take these, so that their task keys agree.
+FORCED_RUN = {"samples": FORCED_SAMPLES, "disturbance": False}
+
 
 def forced_settings(damping: float = 0.0, elements_per_link: int = 8, **changes) -> RunSettings:
     """The full model's settings for the forced-response cross-check: the validity map's
-    (:meth:`RunSettings.full_model`) with :data:`FORCED_SAMPLES` samples per revolution, the
-    nominal copy alone (the check reads its deflection, not the growth of disturbances)."""
-    changes = {"samples": FORCED_SAMPLES, "disturbance": False, **changes}
+    (:meth:`RunSettings.full_model`) with the changes of :data:`FORCED_RUN`."""
+    changes = {**FORCED_RUN, **changes}
     return RunSettings.full_model(damping=damping, elements_per_link=elements_per_link, **changes)
 
 

@@ -133,10 +133,10 @@ class ForcingTable:
     """The load variables at the crank angles of a run's fixed steps: row k holds their values
     at t = k h, k = 0 .. steps - 1, for a model at constant speed whose revolution is a whole
     number of steps h to 1e-12 (h = period / steps: round-off; rows filled as the steps first
-    come). A time t is looked up where t / h
-    is within 1e-6 of an integer n (row n mod steps: the forcing repeats every revolution,
-    which moves a value by round-off only); any other time, a ramped motion or a step that does
-    not divide the revolution has no row (:meth:`at` returns None)."""
+    come). A time t is looked up where t / h is within 1e-6 of an integer n (row n mod steps:
+    the forcing repeats every revolution, which moves a value by round-off only); any other
+    time, a ramped motion or a step that does not divide the revolution has no row (:meth:`at`
+    returns None)."""
 
     def __init__(self, model: FourBarModel, steps: int):
         self.variables = [model.load_variables[name] for name, _ in load_items(model, 0.0)]

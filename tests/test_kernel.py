@@ -112,10 +112,10 @@ def test_the_loops_compiled_for_a_size_give_the_generic_loops_bits(case1, n_mode
     coef = np.column_stack([np.ones(3), np.linspace(0.8, 1.2, 3), np.linspace(0.8, 1.2, 3) ** 2, 1.0 / speeds**2])
     m = 2 * n_modes
     assert m in kernel.CONSTANT_SIZES
-    assert kernel._SIZED_COMBINED[m] is not kernel._numba_combined  # the public calls take the sized loops
-    assert kernel._SIZED_PRODUCTS[m] is not kernel._numba_products
-    generic = kernel._GENERIC["_combined_loop"](parts, coef, False)
+    sized, generic_loops = kernel._compiled(m), kernel._COMPILED[0]
+    assert sized is kernel._COMPILED[m] and sized is not generic_loops  # the public calls take the sized loops
+    generic = generic_loops["_combined_loop"](parts, coef, False)
     assert np.array_equal(kernel.combined_products(parts, coef, "numba"), generic)
     alphas = np.einsum("sp,pqkij->sqkij", coef, parts)
-    assert np.array_equal(kernel.block_products(alphas, "numba"), kernel._GENERIC["_products_loop"](alphas, False))
+    assert np.array_equal(kernel.block_products(alphas, "numba"), generic_loops["_products_loop"](alphas, False))
     assert not np.allclose(generic[0], np.eye(m))  # a real product, not the identity

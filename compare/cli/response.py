@@ -214,7 +214,7 @@ def _warn_model(choice: ModelChoice, peaks) -> None:
 def _exudyn_comparison(args, mech, system, model, response, damping):
     """The full model at the same speeds (per-link peaks at its nodes, 512 samples per
     revolution) against fem_core's response measured at those nodes."""
-    from compare.crosscheck import FORCED_SAMPLES, exudyn_nodes, forced_comparison
+    from compare.crosscheck import FORCED_RUN, exudyn_nodes, forced_comparison
     from fem_core.response import forced_response, response_model
 
     from .exudyn import exudyn_sweep
@@ -233,8 +233,7 @@ def _exudyn_comparison(args, mech, system, model, response, damping):
         response.speeds,
         False,
         f"{mech.name} Exudyn full model",
-        samples=FORCED_SAMPLES,
-        disturbance=False,  # the deflection is compared, not the growth of disturbances
+        **FORCED_RUN,
     )
     for r in records:
         if r.status != "ok":

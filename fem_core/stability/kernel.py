@@ -139,8 +139,7 @@ def block_products(alphas: np.ndarray, kernel: str | None = None) -> np.ndarray:
     quantities a1, a2, a3 of K steps; returns (S, m, m)."""
     if (kernel or kernel_name()) == "numba":
         m = alphas.shape[-1]
-        products = _SIZED_PRODUCTS.get(m, _numba_products)
-        return products(np.ascontiguousarray(alphas, dtype=np.float64), m >= BLAS_MIN_SIZE)
+        return _compiled(m)["_products_loop"](np.ascontiguousarray(alphas, dtype=np.float64), m >= BLAS_MIN_SIZE)
     return _numpy_products(alphas)
 
 
@@ -156,8 +155,7 @@ def combined_products(parts: np.ndarray, coef: np.ndarray, kernel: str | None = 
     n_parts, _, n_steps, m, _ = parts.shape
     if (kernel or kernel_name()) == "numba" and (m >= FUSED_MIN_SIZE or m in CONSTANT_SIZES):
         parts = np.ascontiguousarray(parts, dtype=np.float64)
-        combined = _SIZED_COMBINED.get(m, _numba_combined)
-        return combined(parts, np.ascontiguousarray(coef, dtype=np.float64), m >= BLAS_MIN_SIZE)
+        return _compiled(m)["_combined_loop"](parts, np.ascontiguousarray(coef, dtype=np.float64), m >= BLAS_MIN_SIZE)
     # a fixed sum over the parts, not a matrix product: BLAS would pick another kernel (and
     # another rounding) for a batch of one speed, and a speed's bits would depend on its batch
     flat = parts.reshape(n_parts, -1)
@@ -345,17 +343,18 @@ def _combined_loop(parts, coef, blas):
 
 
 #: The functions of the compiled loop, helpers before their callers.
-_HELPERS = ("_product", "_mul", "_commutator", "_solve_in_place", "_pade_step")
-_LOOP_FUNCTIONS = (*_HELPERS, "_products_loop", "_combined_loop")
+_LOOP_FUNCTIONS = ("_product", "_mul", "_commutator", "_solve_in_place", "_pade_step")
+_LOOP_FUNCTIONS += ("_products_loop", "_combined_loop")
 
 
 def _compile_for_size(size: int) -> dict:
     """The loop's functions compiled with the matrix size ``size`` (0: any), by name: each a copy
-    of the function above whose globals say ``_SIZE = size`` and name the copies of its helpers.
-    A copy's qualified name carries the size, so that numba's disk cache keeps the variants apart."""
+    of the function above whose globals say ``_SIZE = size`` and name the copies of its helpers
+    (this module's own names stay the Python functions). A copy's qualified name carries the
+    size, so that numba's disk cache keeps the variants apart."""
     namespace = dict(globals(), _SIZE=size)
     for name in _LOOP_FUNCTIONS:
-        py = _PYTHON[name]
+        py = globals()[name]
         copy = types.FunctionType(py.__code__, namespace, py.__name__, py.__defaults__, py.__closure__)
         copy.__qualname__ = py.__qualname__ if size == 0 else f"{py.__qualname__}_size{size}"
         loop = name in ("_products_loop", "_combined_loop")
@@ -363,17 +362,12 @@ def _compile_for_size(size: int) -> dict:
     return {name: namespace[name] for name in _LOOP_FUNCTIONS}
 
 
-_PYTHON = {name: globals()[name] for name in _LOOP_FUNCTIONS}
-if njit is not None:
-    _GENERIC = _compile_for_size(0)
-    _numba_products, _numba_combined = _GENERIC["_products_loop"], _GENERIC["_combined_loop"]
-    _SIZED = {size: _compile_for_size(size) for size in CONSTANT_SIZES}
-    _SIZED_PRODUCTS = {size: f["_products_loop"] for size, f in _SIZED.items()}
-    _SIZED_COMBINED = {size: f["_combined_loop"] for size, f in _SIZED.items()}
-else:  # pragma: no cover
+#: The compiled loops by matrix size: 0, the generic ones, and each of :data:`CONSTANT_SIZES`.
+_COMPILED = {size: _compile_for_size(size) for size in (0, *CONSTANT_SIZES)} if njit is not None else {}
 
-    def _numba_products(alphas, blas=False):
+
+def _compiled(m: int) -> dict:
+    """The compiled functions for m x m matrices: their own where the size is constant, else the generic ones."""
+    if not _COMPILED:
         raise FourbarInputError(f"{ENV_VAR} = 'numba': numba is not installed")
-
-    _numba_combined = _numba_products
-    _SIZED_PRODUCTS, _SIZED_COMBINED = {}, {}
+    return _COMPILED.get(m, _COMPILED[0])
