@@ -13,7 +13,8 @@ Two interchangeable implementations give the same numbers to round-off (a test h
     once for all speeds of a batch); below it numpy combines them first. Small matrices (4 x 4
     at 2 modes, 20 x 20 at 10) are where numpy's per-call overhead and temporaries dominate.
     At 4 x 4 and 8 x 8 (:data:`CONSTANT_SIZES`) the loops are compiled again with the size a
-    constant, and the combination is fused at 4 x 4 too: bit-identical, 1.3-2 times faster.
+    constant, and the combination is fused at 4 x 4 too: bit-identical, 1.3-2 times faster; at
+    4 x 4 numba also inlines the helpers (:data:`INLINED_SIZES`, 1.56 times faster again).
     From :data:`BLAS_MIN_SIZE` on the products are BLAS's dgemm called from the loop (numba's
     ``np.dot``).
 ``numpy``
@@ -28,8 +29,9 @@ speed's product is computed by the same loop whatever the chunking, so the numbe
 on the thread count (a test holds them bit-identical). ``FOURBAR_FLOQUET_THREADS`` sets the count
 (default: the CPUs this process may use, at most 4); worker processes of a sweep set it to 1, as
 they do BLAS's, so that a pool never runs more threads than cores.
-Weak spot: the first calls in a fresh installation compile the loops (about 18 s of CPU for the
-generic ones and those of the constant sizes, then cached on disk beside this module).
+Weak spot: the first calls in a fresh installation compile the loops (about 14 s of CPU on a
+quiet machine for the generic ones and those of the constant sizes, 5 s of it the inlining at
+4 x 4, :data:`INLINED_SIZES`; then cached on disk beside this module).
 """
 
 from __future__ import annotations
@@ -185,6 +187,12 @@ _SIZE = 0
 #: against the generic path of the same size): 1.5-2.0 times faster at 4 x 4 (2 modes), 1.3 at
 #: 8 x 8 (4 modes), 1.05 at 12 x 12 (not kept); the same bits (a test holds them identical).
 CONSTANT_SIZES = (4, 8)
+
+#: Sizes whose helpers numba inlines into the loops (its own inlining, before LLVM, which left
+#: the calls in): 1.56 times faster at 4 x 4 (2 modes: 0.48 against 0.75 us per speed-step,
+#: single-threaded), 1.06 at 8 x 8, 1.17 at 12 x 12, 1.05 at 20 x 20; the same bits. Only 4 x 4
+#: is kept, as inlining everywhere tripled the first compile (7 -> 24 s of CPU; 4 x 4 alone 13 s).
+INLINED_SIZES = (4,)
 
 #: Systems of at least this size (2n, at 4 modes and more) have their Magnus parts combined inside
 #: the numba loop (:func:`combined_products`); at 2 modes the generic loop's scalar combination
@@ -358,7 +366,8 @@ def _compile_for_size(size: int) -> dict:
         copy = types.FunctionType(py.__code__, namespace, py.__name__, py.__defaults__, py.__closure__)
         copy.__qualname__ = py.__qualname__ if size == 0 else f"{py.__qualname__}_size{size}"
         loop = name in ("_products_loop", "_combined_loop")
-        namespace[name] = njit(cache=True, error_model="numpy", nogil=loop)(copy)
+        inline = "always" if size in INLINED_SIZES and not loop else "never"
+        namespace[name] = njit(cache=True, error_model="numpy", nogil=loop, inline=inline)(copy)
     return {name: namespace[name] for name in _LOOP_FUNCTIONS}
 
 
