@@ -92,22 +92,28 @@ EXUDYN_UNSTABLE = ("case1", 181.2)
 EXUDYN_STABLE = ("case4", 98.4)
 
 
-def exudyn_benchmarks(revolutions: int = 4) -> dict[str, float]:
+def exudyn_benchmarks(revolutions: int = 4, repeats: int = 3) -> dict[str, float]:
     """Exudyn figures: seconds per revolution (linear-stability mode, two copies, case 1, 8 ANCF
-    elements per link; the difference of a 2R- and an R-revolution run over R, so that building
-    the model is left out) and the wall time of converged growth rates (with the convergence
-    study: step halvings and the 100 x perturbation), and of the Exudyn model's Floquet
-    multipliers at the same speeds (with their step halving), with the ratio of the two."""
+    elements per link; the difference of the median 2R- and R-revolution runs over R, so that
+    building the model is left out, after an untimed run: a single pair's difference moved by
+    up to 2 times with the first call's costs) and the wall time of converged growth rates (with
+    the convergence study: step halvings and the 100 x perturbation), and of the Exudyn model's
+    Floquet multipliers at the same speeds (with their step halving), with the ratio of the two."""
     from exudyn_models.growth import default_steps, growth_rate, run_growth
     from exudyn_models.multipliers import exudyn_multipliers
 
     case1 = load_mechanism("case1")
-    fixed = dict(revolutions=revolutions, max_revolutions=revolutions, transient=0)
-    t_short = _median_time(lambda: run_growth(case1, EXUDYN_SPEED, **fixed), 1)
-    fixed.update(revolutions=2 * revolutions, max_revolutions=2 * revolutions)
-    t_long = _median_time(lambda: run_growth(case1, EXUDYN_SPEED, **fixed), 1)
+
+    def run(count: int) -> None:
+        run_growth(case1, EXUDYN_SPEED, revolutions=count, max_revolutions=count, transient=0)
+
+    run(revolutions)  # warm-up, untimed
+    short, long = [], []
+    for _ in range(repeats):  # alternating, so that both see the same load
+        short.append(_timed(lambda: run(revolutions)))
+        long.append(_timed(lambda: run(2 * revolutions)))
     steps = default_steps(case1, EXUDYN_SPEED)
-    per_rev = (t_long - t_short) / revolutions
+    per_rev = (statistics.median(long) - statistics.median(short)) / revolutions
     out = {
         "exudyn_seconds_per_revolution": per_rev,
         "exudyn_steps_per_revolution": float(steps),
@@ -229,7 +235,7 @@ def run_benchmarks(repeats: int = 5, exudyn: bool = True, converged: bool = True
     if converged:
         figures.update(converged_benchmarks())
     if exudyn:
-        figures.update(exudyn_benchmarks())
+        figures.update(exudyn_benchmarks(repeats=repeats))
     return figures
 
 
