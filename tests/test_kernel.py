@@ -44,6 +44,23 @@ def test_an_unknown_kernel_is_refused_by_name(monkeypatch):
             pass
 
 
+def test_without_numba_the_numba_kernel_is_refused_and_numpy_is_the_default(monkeypatch):
+    # Where numba does not import, _COMPILED is empty: asking for the numba kernel is one clear
+    # error (not a NameError or a crash inside the loop), and the default is the numpy path.
+    from fem_core.stability import kernel
+
+    monkeypatch.setattr(kernel, "_COMPILED", {})
+    monkeypatch.setattr(kernel, "njit", None)
+    monkeypatch.delenv("FOURBAR_KERNEL", raising=False)
+    alphas = np.zeros((1, 3, 2, 4, 4))
+    with pytest.raises(FourbarInputError, match="numba is not installed"):
+        kernel.block_products(alphas, "numba")
+    with pytest.raises(FourbarInputError, match="numba is not installed"):
+        kernel.combined_products(np.zeros((4, 3, 2, 4, 4)), np.ones((1, 4)), "numba")
+    assert kernel_name() == "numpy"
+    assert np.array_equal(kernel.block_products(alphas), np.broadcast_to(np.eye(4), (1, 4, 4)))
+
+
 @pytest.mark.parametrize("n_modes", [4, 8])
 def test_the_thread_count_does_not_change_a_bit(monkeypatch, n_modes):
     # Speeds are split into chunks run on threads (docs/formulation.md section 9.1); each speed's
@@ -113,7 +130,7 @@ def test_the_loops_compiled_for_a_size_give_the_generic_loops_bits(case1, n_mode
     m = 2 * n_modes
     assert m in kernel.CONSTANT_SIZES
     sized, generic_loops = kernel._compiled(m), kernel._COMPILED[0]
-    assert sized is kernel._COMPILED[m] and sized is not generic_loops  # the public calls take the sized loops
+    assert sized is kernel._COMPILED[m] and sized is not generic_loops  # the size has loops of its own
     generic = generic_loops["_combined_loop"](parts, coef, False)
     assert np.array_equal(kernel.combined_products(parts, coef, "numba"), generic)
     alphas = np.einsum("sp,pqkij->sqkij", coef, parts)

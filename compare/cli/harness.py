@@ -89,7 +89,9 @@ def _register_bench(sub) -> None:
     p = add_command(
         sub, "bench", "timings of the expensive stages (median of repeats)", ["fourbar bench --repeats 3 --no-exudyn"]
     )
-    p.add_argument("--repeats", type=checked("repeats", int, 1), default=5, help="repeats per figure")
+    p.add_argument(
+        "--repeats", type=checked("repeats", int, 1), default=5, help="repeats per figure (each Exudyn figure too)"
+    )
     p.add_argument("--no-exudyn", action="store_true", help="leave out the Exudyn figures (about a minute)")
     p.add_argument(
         "--no-converged",

@@ -191,7 +191,8 @@ CONSTANT_SIZES = (4, 8)
 #: Sizes whose helpers numba inlines into the loops (its own inlining, before LLVM, which left
 #: the calls in): 1.56 times faster at 4 x 4 (2 modes: 0.48 against 0.75 us per speed-step,
 #: single-threaded), 1.06 at 8 x 8, 1.17 at 12 x 12, 1.05 at 20 x 20; the same bits. Only 4 x 4
-#: is kept, as inlining everywhere tripled the first compile (7 -> 24 s of CPU; 4 x 4 alone 13 s).
+#: is kept: inlining everywhere tripled a test compile of the loops at 4, 6, 8 and 20 (7 -> 24 s
+#: of CPU; at 4 x 4 alone 13 s); the package's whole first compile takes 14.0 s against 8.6 s.
 INLINED_SIZES = (4,)
 
 #: Systems of at least this size (2n, at 4 modes and more) have their Magnus parts combined inside
