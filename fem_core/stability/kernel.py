@@ -351,9 +351,9 @@ def _combined_loop(parts, coef, blas):
     return out
 
 
-#: The functions of the compiled loop, helpers before their callers.
-_LOOP_FUNCTIONS = ("_product", "_mul", "_commutator", "_solve_in_place", "_pade_step")
-_LOOP_FUNCTIONS += ("_products_loop", "_combined_loop")
+#: The functions of the compiled loop, helpers before their callers (the loops, which release the GIL).
+_HELPERS = ("_product", "_mul", "_commutator", "_solve_in_place", "_pade_step")
+_LOOPS = ("_products_loop", "_combined_loop")
 
 
 def _compile_for_size(size: int) -> dict:
@@ -362,14 +362,14 @@ def _compile_for_size(size: int) -> dict:
     (this module's own names stay the Python functions). A copy's qualified name carries the
     size, so that numba's disk cache keeps the variants apart."""
     namespace = dict(globals(), _SIZE=size)
-    for name in _LOOP_FUNCTIONS:
+    for name in _HELPERS + _LOOPS:
         py = globals()[name]
         copy = types.FunctionType(py.__code__, namespace, py.__name__, py.__defaults__, py.__closure__)
         copy.__qualname__ = py.__qualname__ if size == 0 else f"{py.__qualname__}_size{size}"
-        loop = name in ("_products_loop", "_combined_loop")
+        loop = name in _LOOPS
         inline = "always" if size in INLINED_SIZES and not loop else "never"
         namespace[name] = njit(cache=True, error_model="numpy", nogil=loop, inline=inline)(copy)
-    return {name: namespace[name] for name in _LOOP_FUNCTIONS}
+    return {name: namespace[name] for name in _HELPERS + _LOOPS}
 
 
 #: The compiled loops by matrix size: 0, the generic ones, and each of :data:`CONSTANT_SIZES`.
